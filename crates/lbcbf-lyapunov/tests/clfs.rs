@@ -1,0 +1,300 @@
+//! CLF tests: the CARE against known solutions, gradients against finite
+//! differences, positivity, the position bounds, the translation structure.
+
+use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, close};
+use lbcbf_lyapunov::{
+    CareSettings, Clf, LyapunovError, QuadraticClf, RoverClf, RoverClfParams, solve_care,
+};
+use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector2, Vector4};
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+fn multirotor_clf(qs: f64, rs: f64) -> QuadraticClf<6> {
+    let m = PlanarMultirotor::new(Default::default()).unwrap();
+    QuadraticClf::from_lqr(
+        &m,
+        &(SMatrix::<f64, 6, 6>::identity() * qs),
+        &(SMatrix::<f64, 2, 2>::identity() * rs),
+        &CareSettings::default(),
+    )
+    .unwrap()
+    .0
+}
+
+fn cartpole_clf() -> QuadraticClf<4> {
+    let m = CartPole::new(Default::default()).unwrap();
+    QuadraticClf::from_lqr(
+        &m,
+        &SMatrix::<f64, 4, 4>::identity(),
+        &SMatrix::<f64, 1, 1>::identity(),
+        &CareSettings::default(),
+    )
+    .unwrap()
+    .0
+}
+
+/// The oracle of issue 2: the multirotor at hover with `Q = I6`, `R = I2`.
+#[test]
+fn care_matches_multirotor_oracle() {
+    let m = PlanarMultirotor::new(Default::default()).unwrap();
+    let (clf, care) = QuadraticClf::from_lqr(
+        &m,
+        &SMatrix::<f64, 6, 6>::identity(),
+        &SMatrix::<f64, 2, 2>::identity(),
+        &CareSettings::default(),
+    )
+    .unwrap();
+    let s = clf.s();
+    let oracle = [
+        ((0, 0), 2.487082874919344),
+        ((0, 1), 2.592790613358535),
+        ((0, 4), 2.886783556072500),
+        ((1, 1), 5.005093354699388),
+        ((4, 4), 11.45238428150831),
+        ((4, 5), 3.666759649805298),
+        ((5, 5), 2.041264228316682),
+        ((2, 2), 1.553773974030037),
+        ((2, 3), 0.7071067811865475),
+        ((3, 3), 1.098684113467810),
+    ];
+    let mut max_dev: f64 = 0.0;
+    for ((i, j), v) in oracle {
+        max_dev = max_dev.max((s[(i, j)] - v).abs()).max((s[(j, i)] - v).abs());
+    }
+    // zeros between the x-block {0, 1, 4, 5} and the y-block {2, 3}
+    for i in [0, 1, 4, 5] {
+        for j in [2, 3] {
+            max_dev = max_dev.max(s[(i, j)].abs()).max(s[(j, i)].abs());
+        }
+    }
+    println!(
+        "CARE multirotor: max deviation from oracle {max_dev:e}, residual {:e}, sign iterations {}, Newton steps {}",
+        care.residual, care.sign_iterations, care.newton_steps
+    );
+    assert!(max_dev <= 1e-10, "max deviation {max_dev}");
+    assert!(care.residual < 1e-12, "residual {}", care.residual);
+    assert!(care.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+    assert_eq!(care.closed_loop_eigenvalues.len(), 6);
+}
+
+/// Scalar CARE `2 a s - s^2 b^2 / r + q = 0`: `s = r (a + sqrt(a^2 + b^2 q / r)) / b^2`.
+#[test]
+fn care_matches_scalar_closed_form() {
+    for (a, b, q, r) in [(1.0, 1.0, 1.0, 1.0), (-2.0, 0.5, 3.0, 0.1), (10.0, 2.0, 1e-2, 5.0)] {
+        let sol = solve_care(
+            &Matrix1::new(a),
+            &Matrix1::new(b),
+            &Matrix1::new(q),
+            &Matrix1::new(r),
+            &CareSettings::default(),
+        )
+        .unwrap();
+        let expected = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
+        assert!(close(sol.s[(0, 0)], expected, 1e-12, 1e-12), "{} vs {expected}", sol.s[(0, 0)]);
+        assert!(close(sol.k[(0, 0)], b * expected / r, 1e-12, 1e-12));
+    }
+}
+
+/// Double integrator with `Q = diag(q1, q2)`, `R = r`: closed form
+/// `S = [[sqrt(q1) sqrt(2 sqrt(q1 r) + q2 ) ... ]]` checked through the
+/// Riccati identities `s12 = sqrt(q1 r)`, `s22 = sqrt(r (2 s12 + q2))`,
+/// `s11 = s12 s22 / r`.
+#[test]
+fn care_matches_double_integrator_closed_form() {
+    let (q1, q2, r) = (4.0, 0.5, 2.0);
+    let sol = solve_care(
+        &Matrix2::new(0.0, 1.0, 0.0, 0.0),
+        &Vector2::new(0.0, 1.0),
+        &Matrix2::new(q1, 0.0, 0.0, q2),
+        &Matrix1::new(r),
+        &CareSettings::default(),
+    )
+    .unwrap();
+    let s12 = (q1 * r).sqrt();
+    let s22 = (r * (2.0 * s12 + q2)).sqrt();
+    let s11 = s12 * s22 / r;
+    assert!(close(sol.s[(0, 0)], s11, 1e-12, 1e-12));
+    assert!(close(sol.s[(0, 1)], s12, 1e-12, 1e-12));
+    assert!(close(sol.s[(1, 1)], s22, 1e-12, 1e-12));
+}
+
+#[test]
+fn care_rejects_bad_input() {
+    let set = CareSettings::default();
+    let a = Matrix2::new(1.0, 0.0, 0.0, -1.0);
+    let b = Vector2::new(0.0, 1.0); // the unstable mode is uncontrollable
+    let e = solve_care(&a, &b, &Matrix2::identity(), &Matrix1::new(1.0), &set).unwrap_err();
+    assert!(matches!(e, LyapunovError::NotStabilizable { .. }), "{e:?}");
+
+    let a = Matrix2::new(0.0, 1.0, 0.0, 0.0);
+    let q_bad = Matrix2::new(1.0, 0.0, 0.0, -1.0);
+    let e = solve_care(&a, &b, &q_bad, &Matrix1::new(1.0), &set).unwrap_err();
+    assert!(matches!(e, LyapunovError::NotPositiveDefinite { what: "Q", .. }), "{e:?}");
+
+    let q_asym = Matrix2::new(1.0, 0.5, 0.0, 1.0);
+    let e = solve_care(&a, &b, &q_asym, &Matrix1::new(1.0), &set).unwrap_err();
+    assert!(matches!(e, LyapunovError::NotSymmetric { what: "Q", .. }), "{e:?}");
+
+    let e = solve_care(&a, &b, &Matrix2::identity(), &Matrix1::new(0.0), &set).unwrap_err();
+    assert!(matches!(e, LyapunovError::NotPositiveDefinite { what: "R", .. }), "{e:?}");
+
+    let a_nan = Matrix2::new(0.0, f64::NAN, 0.0, 0.0);
+    let e = solve_care(&a_nan, &b, &Matrix2::identity(), &Matrix1::new(1.0), &set).unwrap_err();
+    assert!(matches!(e, LyapunovError::NonFinite { what: "A", index: 2, .. }), "{e:?}");
+}
+
+#[test]
+fn rover_clf_rejects_bad_parameters() {
+    let e = RoverClf::new(RoverClfParams {
+        mu_theta: -1.0,
+        ..Default::default()
+    })
+    .unwrap_err();
+    assert_eq!(
+        e,
+        LyapunovError::NonPositiveParameter {
+            name: "mu_theta",
+            value: -1.0
+        }
+    );
+}
+
+#[test]
+fn clfs_vanish_only_at_the_origin() {
+    let mr = multirotor_clf(10.0, 10.0);
+    assert_eq!(mr.value(&SVector::<f64, 6>::zeros()), 0.0);
+    let rv = RoverClf::new(Default::default()).unwrap();
+    assert_eq!(rv.value(&Vector4::<f64>::zeros()), 0.0);
+}
+
+fn fd_gradient<C: Clf<N>, const N: usize>(clf: &C, x: &SVector<f64, N>) -> SVector<f64, N> {
+    let h = 1e-6;
+    SVector::from_fn(|i, _| {
+        let mut xp = *x;
+        let mut xm = *x;
+        xp[i] += h;
+        xm[i] -= h;
+        (clf.value(&xp) - clf.value(&xm)) / (2.0 * h)
+    })
+}
+
+fn state<const N: usize>(scale: f64) -> impl Strategy<Value = SVector<f64, N>> {
+    proptest::collection::vec(-scale..scale, N).prop_map(|v| SVector::from_column_slice(&v))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 128,
+        rng_seed: RngSeed::Fixed(0x1bcbf_0002),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn quadratic_gradient_matches_finite_differences(x in state::<6>(3.0)) {
+        let clf = multirotor_clf(1.0, 1.0);
+        let (g, fd) = (clf.gradient(&x), fd_gradient(&clf, &x));
+        for i in 0..6 {
+            prop_assert!(close(g[i], fd[i], 1e-6, 1e-7), "{} vs {}", g[i], fd[i]);
+        }
+    }
+
+    #[test]
+    fn rover_gradient_matches_finite_differences(x in state::<4>(3.0), a_m in 0.1f64..2.0) {
+        let clf = RoverClf::new(RoverClfParams { a_m, ..Default::default() }).unwrap();
+        let (g, fd) = (clf.gradient(&x), fd_gradient(&clf, &x));
+        for i in 0..4 {
+            prop_assert!(close(g[i], fd[i], 1e-5, 1e-6), "{i}: {} vs {}", g[i], fd[i]);
+        }
+    }
+
+    #[test]
+    fn clfs_are_positive_away_from_the_origin(x6 in state::<6>(5.0), x4 in state::<4>(3.0)) {
+        prop_assume!(x6.norm() > 1e-3 && x4.norm() > 1e-3);
+        prop_assert!(multirotor_clf(10.0, 10.0).value(&x6) > 0.0);
+        prop_assert!(cartpole_clf().value(&x4) > 0.0);
+        prop_assert!(RoverClf::new(Default::default()).unwrap().value(&x4) > 0.0);
+    }
+
+    /// `1/2 dp^T S~ dp <= V(x)` whenever `position(x) = dp`, with equality at
+    /// the minimiser `x_r = -S_rr^{-1} S_rp dp`.
+    #[test]
+    fn schur_bound_is_a_tight_lower_bound(x in state::<6>(5.0), xc in state::<4>(3.0)) {
+        let clf = multirotor_clf(10.0, 10.0);
+        let dp = clf.embedding().position_f64(&x);
+        let bound = clf.position_bound().eval(&dp);
+        prop_assert!(bound <= clf.value(&x) * (1.0 + 1e-12) + 1e-12);
+        let st = clf.s_tilde();
+        prop_assert!(close(bound, 0.5 * dp.dot(&(st * dp)), 1e-12, 1e-10));
+        // minimiser over the rest {1, 3, 4, 5}
+        let s = clf.s();
+        let rest = [1usize, 3, 4, 5];
+        let srr = SMatrix::<f64, 4, 4>::from_fn(|i, j| s[(rest[i], rest[j])]);
+        let srp = SMatrix::<f64, 4, 2>::from_fn(|i, j| s[(rest[i], [0usize, 2][j])]);
+        let xr = -srr.try_inverse().unwrap() * srp * dp;
+        let mut xs = SVector::<f64, 6>::zeros();
+        xs[0] = dp[0];
+        xs[2] = dp[1];
+        for (k, &i) in rest.iter().enumerate() { xs[i] = xr[k]; }
+        prop_assert!(close(clf.value(&xs), bound, 1e-10, 1e-9));
+
+        // cart-pole: n_q = 1
+        let cp = cartpole_clf();
+        let dp = cp.embedding().position_f64(&xc);
+        prop_assert!(cp.position_bound().eval(&dp) <= cp.value(&xc) * (1.0 + 1e-12) + 1e-12);
+    }
+
+    /// `Vbar(|p|) <= V(x)` (the corrected (27)), and the gap is exactly
+    /// `mu_theta (1 - cos theta*)` at the optimal speed and heading.
+    #[test]
+    fn rover_vbar_is_a_tight_lower_bound(
+        x in state::<4>(4.0), a_m in 0.1f64..2.0, mu_v in 0.1f64..3.0, angle in -3.1f64..3.1,
+        radius in 0.0f64..6.0,
+    ) {
+        let clf = RoverClf::new(RoverClfParams { a_m, mu_v, mu_theta: 1e-3 }).unwrap();
+        let p = Vector2::new(x[0], x[1]);
+        prop_assert!(clf.v_bar(&p) <= clf.value(&x) + 1e-12);
+        // tightness: position at distance `radius` in direction `angle`; drive
+        // the braking point back by sigma* = max(0, |p| - mu_v a_m), heading
+        // along p with v < 0.
+        let p = radius * Vector2::new(angle.cos(), angle.sin());
+        let sigma = (radius - mu_v * a_m).max(0.0);
+        let v = -(2.0 * a_m * sigma).sqrt();
+        let xs = Vector4::new(p[0], p[1], v, angle);
+        let gap = clf.value(&xs) - clf.v_bar(&p);
+        prop_assert!(close(gap, 1e-3 * (1.0 - angle.cos()), 1e-10, 1e-8), "gap {gap}");
+    }
+
+    /// `V(x - E q) = V(x) - q . z(x) + 1/2 q^T P q`, the structure behind the
+    /// fast argmax.
+    #[test]
+    fn translation_structure_holds(x6 in state::<6>(3.0), x4 in state::<4>(3.0), q in state::<2>(10.0)) {
+        let mr = multirotor_clf(10.0, 10.0);
+        let lhs = mr.value_at(&x6, &q);
+        let rhs = mr.value(&x6) - q.dot(&mr.lifted_point(&x6)) + 0.5 * q.dot(&(mr.translation_form() * q));
+        prop_assert!(close(lhs, rhs, 1e-9, 1e-11), "{lhs} vs {rhs}");
+        let rv = RoverClf::new(RoverClfParams { a_m: 0.18, ..Default::default() }).unwrap();
+        let lhs = rv.value_at(&x4, &q);
+        let rhs = rv.value(&x4) - q.dot(&rv.lifted_point(&x4)) + 0.5 * q.dot(&(rv.translation_form() * q));
+        prop_assert!(close(lhs, rhs, 1e-9, 1e-11), "{lhs} vs {rhs}");
+        let cp = cartpole_clf();
+        let q1 = Vector2::new(q[0], 0.0);
+        let lhs = cp.value_at(&x4, &q1);
+        let rhs = cp.value(&x4) - q1.dot(&cp.lifted_point(&x4)) + 0.5 * q1.dot(&(cp.translation_form() * q1));
+        prop_assert!(close(lhs, rhs, 1e-9, 1e-11), "{lhs} vs {rhs}");
+    }
+}
+
+#[test]
+fn cartpole_lqr_is_stabilising() {
+    let m = CartPole::new(Default::default()).unwrap();
+    let (_, care) = QuadraticClf::from_lqr(
+        &m,
+        &SMatrix::<f64, 4, 4>::identity(),
+        &SMatrix::<f64, 1, 1>::identity(),
+        &CareSettings::default(),
+    )
+    .unwrap();
+    assert!(care.residual < 1e-12, "{}", care.residual);
+    assert!(care.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+    let _ = m.name();
+}
