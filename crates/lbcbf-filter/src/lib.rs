@@ -1,1 +1,2 @@
-
+//! `lbcbf-filter` (work in progress).
+#![warn(missing_docs)]

@@ -1,1 +1,2 @@
-
+//! `lbcbf-geometry` (work in progress).
+#![warn(missing_docs)]

@@ -1,1 +1,2 @@
-
+//! `lbcbf-grid` (work in progress).
+#![warn(missing_docs)]

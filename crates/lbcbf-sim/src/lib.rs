@@ -1,1 +1,2 @@
-
+//! `lbcbf-sim` (work in progress).
+#![warn(missing_docs)]
