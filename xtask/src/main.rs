@@ -25,7 +25,10 @@ fn main() {
     let cli = Cli::parse();
     match cli.command {
         Command::Experiments | Command::Certify | Command::Campaign => {
-            eprintln!("{:?}: not implemented yet (see the open issues)", cli.command);
+            eprintln!(
+                "{:?}: not implemented yet (see the open issues)",
+                cli.command
+            );
             std::process::exit(2);
         }
     }

@@ -104,7 +104,12 @@ impl ControlAffine<4, 1> for CartPole {
         let (s, c) = (x[1].sin(), x[1].cos());
         let den = T::from_f64(m1) + T::from_f64(m2) * s.sqr();
         let zero = T::from_f64(0.0);
-        Vector4::new(zero, zero, T::from_f64(1.0) / den, -c / (T::from_f64(l) * den))
+        Vector4::new(
+            zero,
+            zero,
+            T::from_f64(1.0) / den,
+            -c / (T::from_f64(l) * den),
+        )
     }
 
     fn input_set(&self) -> &InputPolytope<1> {

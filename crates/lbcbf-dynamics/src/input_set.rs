@@ -154,7 +154,14 @@ mod tests {
         let e = InputPolytope::<2>::new(vec![Vector2::zeros()], vec![1.0]).unwrap_err();
         assert_eq!(e, DynamicsError::ZeroNormal { index: 0 });
         let e = InputPolytope::<2>::new(vec![Vector2::new(1.0, 0.0)], vec![]).unwrap_err();
-        assert!(matches!(e, DynamicsError::DimensionMismatch { expected: 1, got: 0, .. }));
+        assert!(matches!(
+            e,
+            DynamicsError::DimensionMismatch {
+                expected: 1,
+                got: 0,
+                ..
+            }
+        ));
     }
 
     #[test]

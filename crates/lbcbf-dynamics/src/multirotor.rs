@@ -92,7 +92,14 @@ impl ControlAffine<6, 2> for PlanarMultirotor {
     #[inline]
     fn drift<T: Real>(&self, x: &SVector<T, 6>) -> SVector<T, 6> {
         let zero = T::from_f64(0.0);
-        Vector6::new(x[1], zero, x[3], -T::from_f64(self.params.gravity), x[5], zero)
+        Vector6::new(
+            x[1],
+            zero,
+            x[3],
+            -T::from_f64(self.params.gravity),
+            x[5],
+            zero,
+        )
     }
 
     #[inline]

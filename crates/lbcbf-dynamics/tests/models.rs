@@ -43,10 +43,16 @@ fn assert_jacobians_match<S: ControlAffine<N, M>, const N: usize, const M: usize
     let lin = linearize(m, x, u).unwrap();
     let (a, b) = fd_jacobians(m, x, u);
     for (ad, fd) in lin.a.iter().zip(a.iter()) {
-        assert!(close(*ad, *fd, 1e-6, 1e-6), "A: AD {ad} vs FD {fd} at {x:?}");
+        assert!(
+            close(*ad, *fd, 1e-6, 1e-6),
+            "A: AD {ad} vs FD {fd} at {x:?}"
+        );
     }
     for (ad, fd) in lin.b.iter().zip(b.iter()) {
-        assert!(close(*ad, *fd, 1e-6, 1e-6), "B: AD {ad} vs FD {fd} at {x:?}");
+        assert!(
+            close(*ad, *fd, 1e-6, 1e-6),
+            "B: AD {ad} vs FD {fd} at {x:?}"
+        );
     }
 }
 
@@ -57,7 +63,7 @@ fn state<const N: usize>(scale: f64) -> impl Strategy<Value = SVector<f64, N>> {
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 64,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(0x1bcbf),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0001_bcbf),
         ..ProptestConfig::default()
     })]
 
@@ -136,11 +142,23 @@ fn multirotor_hover_linearisation_matches_hand_derivation() {
 #[test]
 fn equilibria_are_equilibria() {
     let mr = PlanarMultirotor::new(Default::default()).unwrap();
-    assert_eq!(mr.dynamics(&SVector::zeros(), &mr.equilibrium_input()).norm(), 0.0);
+    assert_eq!(
+        mr.dynamics(&SVector::zeros(), &mr.equilibrium_input())
+            .norm(),
+        0.0
+    );
     let cp = CartPole::new(Default::default()).unwrap();
-    assert_eq!(cp.dynamics(&SVector::zeros(), &cp.equilibrium_input()).norm(), 0.0);
+    assert_eq!(
+        cp.dynamics(&SVector::zeros(), &cp.equilibrium_input())
+            .norm(),
+        0.0
+    );
     let rv = Rover::new(Default::default()).unwrap();
-    assert_eq!(rv.dynamics(&SVector::zeros(), &rv.equilibrium_input()).norm(), 0.0);
+    assert_eq!(
+        rv.dynamics(&SVector::zeros(), &rv.equilibrium_input())
+            .norm(),
+        0.0
+    );
 }
 
 #[test]
@@ -150,7 +168,10 @@ fn input_sets_follow_table_1() {
     assert_eq!((*lo, *hi), (Vector2::new(0.0, 0.0), Vector2::new(2.0, 2.0)));
     let rv = Rover::new(RoverParams::HARDWARE).unwrap();
     let (lo, hi) = rv.input_set().bounds().unwrap();
-    assert_eq!((*lo, *hi), (Vector2::new(-0.18, -1.4), Vector2::new(0.18, 1.4)));
+    assert_eq!(
+        (*lo, *hi),
+        (Vector2::new(-0.18, -1.4), Vector2::new(0.18, 1.4))
+    );
     let cp = CartPole::new(Default::default()).unwrap();
     assert_eq!(cp.input_set().bounds().unwrap().1[0], 2.0);
 }
@@ -162,26 +183,55 @@ fn bad_parameters_are_typed_errors() {
         ..Default::default()
     })
     .unwrap_err();
-    assert_eq!(e, DynamicsError::NonPositiveParameter { name: "m1", value: -0.3 });
+    assert_eq!(
+        e,
+        DynamicsError::NonPositiveParameter {
+            name: "m1",
+            value: -0.3
+        }
+    );
     let e = CartPole::new(CartPoleParams {
         l: f64::NAN,
         ..Default::default()
     })
     .unwrap_err();
-    assert!(matches!(e, DynamicsError::NonPositiveParameter { name: "l", .. }));
-    let e = Rover::new(RoverParams { a_m: 0.0, omega_m: 1.0 }).unwrap_err();
-    assert_eq!(e, DynamicsError::NonPositiveParameter { name: "a_m", value: 0.0 });
+    assert!(matches!(
+        e,
+        DynamicsError::NonPositiveParameter { name: "l", .. }
+    ));
+    let e = Rover::new(RoverParams {
+        a_m: 0.0,
+        omega_m: 1.0,
+    })
+    .unwrap_err();
+    assert_eq!(
+        e,
+        DynamicsError::NonPositiveParameter {
+            name: "a_m",
+            value: 0.0
+        }
+    );
     let e = PlanarMultirotor::new(MultirotorParams {
         gravity: 5.0,
         ..Default::default()
     })
     .unwrap_err();
-    assert!(matches!(e, DynamicsError::EquilibriumOutsideInputSet { .. }));
+    assert!(matches!(
+        e,
+        DynamicsError::EquilibriumOutsideInputSet { .. }
+    ));
     let e = linearize(
         &Rover::new(Default::default()).unwrap(),
         &SVector::<f64, 4>::new(0.0, f64::INFINITY, 0.0, 0.0),
         &Vector2::zeros(),
     )
     .unwrap_err();
-    assert!(matches!(e, DynamicsError::NonFinite { what: "state", index: 1, .. }));
+    assert!(matches!(
+        e,
+        DynamicsError::NonFinite {
+            what: "state",
+            index: 1,
+            ..
+        }
+    ));
 }

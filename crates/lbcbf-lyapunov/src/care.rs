@@ -59,11 +59,7 @@ pub struct CareSolution<const N: usize, const M: usize> {
     pub newton_steps: usize,
 }
 
-fn check_symmetric_pd(
-    what: &'static str,
-    m: &DMatrix<f64>,
-    tol: f64,
-) -> Result<(), LyapunovError> {
+fn check_symmetric_pd(what: &'static str, m: &DMatrix<f64>, tol: f64) -> Result<(), LyapunovError> {
     check_finite_slice(what, m.as_slice())?;
     let asym = (m - m.transpose()).amax();
     if asym > tol * m.amax().max(1.0) {
@@ -129,14 +125,14 @@ pub fn solve_care<const N: usize, const M: usize>(
     let rd = DMatrix::from_column_slice(M, M, r.as_slice());
     check_symmetric_pd("Q", &qd, settings.symmetry_tolerance)?;
     check_symmetric_pd("R", &rd, settings.symmetry_tolerance)?;
-    let rinv = rd
-        .clone()
-        .cholesky()
-        .map(|c| c.inverse())
-        .ok_or(LyapunovError::NotPositiveDefinite {
-            what: "R",
-            min_eigenvalue: 0.0,
-        })?;
+    let rinv =
+        rd.clone()
+            .cholesky()
+            .map(|c| c.inverse())
+            .ok_or(LyapunovError::NotPositiveDefinite {
+                what: "R",
+                min_eigenvalue: 0.0,
+            })?;
     let g = &bd * &rinv * bd.transpose();
     let g = 0.5 * (&g + g.transpose());
 

@@ -82,10 +82,17 @@ mod tests {
 
     #[test]
     fn inverse_inverts() {
-        for phi in [Phi::Quadratic, Phi::Huber { knee: 0.18 }, Phi::Huber { knee: 1.0 }] {
+        for phi in [
+            Phi::Quadratic,
+            Phi::Huber { knee: 0.18 },
+            Phi::Huber { knee: 1.0 },
+        ] {
             for s in [0.0, 0.01, 0.1, 0.18, 0.5, 1.0, 3.0, 40.0] {
                 let w = phi.eval(s);
-                assert!((phi.inverse(w) - s).abs() <= 1e-12 * (1.0 + s), "{phi:?} {s}");
+                assert!(
+                    (phi.inverse(w) - s).abs() <= 1e-12 * (1.0 + s),
+                    "{phi:?} {s}"
+                );
             }
             assert_eq!(phi.inverse(f64::INFINITY), f64::INFINITY);
         }

@@ -75,12 +75,13 @@ impl<const N: usize> QuadraticClf<N> {
         let schur = if rest.is_empty() {
             spp
         } else {
-            let srr_inv = srr.cholesky().map(|c| c.inverse()).ok_or(
-                LyapunovError::NotPositiveDefinite {
-                    what: "S_rr",
-                    min_eigenvalue: min_eig,
-                },
-            )?;
+            let srr_inv =
+                srr.cholesky()
+                    .map(|c| c.inverse())
+                    .ok_or(LyapunovError::NotPositiveDefinite {
+                        what: "S_rr",
+                        min_eigenvalue: min_eig,
+                    })?;
             &spp - &spr * srr_inv * spr.transpose()
         };
         let (s_tilde, t) = if nq == 2 {

@@ -48,18 +48,20 @@ fn care_matches_multirotor_oracle() {
     let oracle = [
         ((0, 0), 2.487082874919344),
         ((0, 1), 2.592790613358535),
-        ((0, 4), 2.886783556072500),
+        ((0, 4), 2.8867835560725),
         ((1, 1), 5.005093354699388),
         ((4, 4), 11.45238428150831),
         ((4, 5), 3.666759649805298),
         ((5, 5), 2.041264228316682),
         ((2, 2), 1.553773974030037),
         ((2, 3), 0.7071067811865475),
-        ((3, 3), 1.098684113467810),
+        ((3, 3), 1.09868411346781),
     ];
     let mut max_dev: f64 = 0.0;
     for ((i, j), v) in oracle {
-        max_dev = max_dev.max((s[(i, j)] - v).abs()).max((s[(j, i)] - v).abs());
+        max_dev = max_dev
+            .max((s[(i, j)] - v).abs())
+            .max((s[(j, i)] - v).abs());
     }
     // zeros between the x-block {0, 1, 4, 5} and the y-block {2, 3}
     for i in [0, 1, 4, 5] {
@@ -80,7 +82,11 @@ fn care_matches_multirotor_oracle() {
 /// Scalar CARE `2 a s - s^2 b^2 / r + q = 0`: `s = r (a + sqrt(a^2 + b^2 q / r)) / b^2`.
 #[test]
 fn care_matches_scalar_closed_form() {
-    for (a, b, q, r) in [(1.0, 1.0, 1.0, 1.0), (-2.0, 0.5, 3.0, 0.1), (10.0, 2.0, 1e-2, 5.0)] {
+    for (a, b, q, r) in [
+        (1.0, 1.0, 1.0, 1.0),
+        (-2.0, 0.5, 3.0, 0.1),
+        (10.0, 2.0, 1e-2, 5.0),
+    ] {
         let sol = solve_care(
             &Matrix1::new(a),
             &Matrix1::new(b),
@@ -90,7 +96,11 @@ fn care_matches_scalar_closed_form() {
         )
         .unwrap();
         let expected = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
-        assert!(close(sol.s[(0, 0)], expected, 1e-12, 1e-12), "{} vs {expected}", sol.s[(0, 0)]);
+        assert!(
+            close(sol.s[(0, 0)], expected, 1e-12, 1e-12),
+            "{} vs {expected}",
+            sol.s[(0, 0)]
+        );
         assert!(close(sol.k[(0, 0)], b * expected / r, 1e-12, 1e-12));
     }
 }
@@ -129,18 +139,37 @@ fn care_rejects_bad_input() {
     let a = Matrix2::new(0.0, 1.0, 0.0, 0.0);
     let q_bad = Matrix2::new(1.0, 0.0, 0.0, -1.0);
     let e = solve_care(&a, &b, &q_bad, &Matrix1::new(1.0), &set).unwrap_err();
-    assert!(matches!(e, LyapunovError::NotPositiveDefinite { what: "Q", .. }), "{e:?}");
+    assert!(
+        matches!(e, LyapunovError::NotPositiveDefinite { what: "Q", .. }),
+        "{e:?}"
+    );
 
     let q_asym = Matrix2::new(1.0, 0.5, 0.0, 1.0);
     let e = solve_care(&a, &b, &q_asym, &Matrix1::new(1.0), &set).unwrap_err();
-    assert!(matches!(e, LyapunovError::NotSymmetric { what: "Q", .. }), "{e:?}");
+    assert!(
+        matches!(e, LyapunovError::NotSymmetric { what: "Q", .. }),
+        "{e:?}"
+    );
 
     let e = solve_care(&a, &b, &Matrix2::identity(), &Matrix1::new(0.0), &set).unwrap_err();
-    assert!(matches!(e, LyapunovError::NotPositiveDefinite { what: "R", .. }), "{e:?}");
+    assert!(
+        matches!(e, LyapunovError::NotPositiveDefinite { what: "R", .. }),
+        "{e:?}"
+    );
 
     let a_nan = Matrix2::new(0.0, f64::NAN, 0.0, 0.0);
     let e = solve_care(&a_nan, &b, &Matrix2::identity(), &Matrix1::new(1.0), &set).unwrap_err();
-    assert!(matches!(e, LyapunovError::NonFinite { what: "A", index: 2, .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            LyapunovError::NonFinite {
+                what: "A",
+                index: 2,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -185,7 +214,7 @@ fn state<const N: usize>(scale: f64) -> impl Strategy<Value = SVector<f64, N>> {
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 128,
-        rng_seed: RngSeed::Fixed(0x1bcbf_0002),
+        rng_seed: RngSeed::Fixed(0x0001_bcbf_0002),
         ..ProptestConfig::default()
     })]
 
