@@ -180,10 +180,17 @@ impl RandomDiskWorld {
         ];
         let mut centers: Vec<[f64; 2]> = Vec::new();
         let mut attempts = 0;
+        let mut since_restart = 0;
         while centers.len() < self.count {
             attempts += 1;
+            since_restart += 1;
             if attempts > self.max_attempts {
                 return Err(GeometryError::NoConnectedWorld { attempts });
+            }
+            // a jammed placement: start over (rejection sampling with restarts)
+            if since_restart > 200 {
+                centers.clear();
+                since_restart = 0;
             }
             let c = [
                 rng.random_range(margin..self.size[0] - margin),

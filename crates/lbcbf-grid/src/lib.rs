@@ -1,2 +1,38 @@
-//! `lbcbf-grid` (work in progress).
+//! The grid `Q` of CBF centres and the margin map `W(q)`.
+//!
+//! # The objects
+//!
+//! One CBF per grid point `q` (Jang & Kim 2024, (15)):
+//! `h_q(x) = W(q) - V(x - E q)`, with the margin (16), (21)
+//!
+//! ```text
+//! W(q) = min{ b, min_i phi(dist_T(q, O_i ⊕ B_r)) } - epsilon  <  min{ b, inf_{X_obs} V(x - E q) }
+//! ```
+//!
+//! where `Vmin(dp) >= phi(|T dp|)` is the CLF's position bound
+//! (design.md fact 1). Points with `W(q) <= 0` are dropped. The safe set is
+//! `C = union_q {h_q >= 0}` and `h(x) = max_q h_q(x)`.
+//!
+//! # What is here
+//!
+//! - [`Grid`]: the regular grid (2-D cell centres, or the 1-D points of the
+//!   cart-pole's track).
+//! - [`MarginMap`]: build (pruned, parallel), incremental updates when
+//!   obstacles move, appear or disappear.
+//! - [`MarginMap::argmax`]: the exact argmax of `h_q(x)` by branch and bound
+//!   over a max-pyramid of `W` (allocation-free, warm-started), beside
+//!   [`MarginMap::argmax_brute`].
 #![warn(missing_docs)]
+
+mod argmax;
+mod error;
+mod grid;
+mod margin_map;
+mod pyramid;
+mod settings;
+
+pub use argmax::Argmax;
+pub use error::GridError;
+pub use grid::Grid;
+pub use margin_map::MarginMap;
+pub use settings::MarginSettings;

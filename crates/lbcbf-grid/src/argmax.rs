@@ -1,0 +1,239 @@
+//! The exact argmax `S(argmax_q h_q(x))` over the margin map.
+//!
+//! With the CLF's translation structure,
+//!
+//! ```text
+//! h_q(x) = c_q + q . z - V(x),          c_q = W(q) - 1/2 q^T P q
+//!        = W(q) - 1/2 |q - q*|_P^2 + K - V(x),   q* = P^{-1} z,  K = 1/2 z^T P^{-1} z
+//! ```
+//!
+//! so over a block `B` of grid points
+//! `max_{q in B} h_q(x) <= max_B W - 1/2 min_{q in box(B)} |q - q*|_P^2 + K - V(x)`.
+//! A depth-first branch and bound over the max-pyramid of `W`, started from
+//! the last answer (`hint`), visits the blocks whose bound can still beat the
+//! best point found; leaves (`2 x 2` blocks) are scanned. It is exact and
+//! allocation-free.
+//!
+//! **Selection rule `S`** (paper footnote 2): among exact ties the smallest
+//! linear index `k = j nx + i` wins.
+
+use lbcbf_lyapunov::Clf;
+use nalgebra::{SVector, Vector2};
+
+use crate::error::GridError;
+use crate::margin_map::MarginMap;
+
+/// The maximiser of `h_q(x)` over the kept grid points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Argmax {
+    /// The linear grid index of `q`.
+    pub index: usize,
+    /// The grid point `q`.
+    pub q: Vector2<f64>,
+    /// Its margin `W(q)`.
+    pub w: f64,
+    /// `h_q(x) = W(q) - V(x - E q)`, evaluated directly.
+    pub h: f64,
+}
+
+/// Level at which blocks are scanned point by point.
+const LEAF_LEVEL: usize = 1;
+/// Stack capacity of the depth-first search: 4 children for each of up to
+/// 40 levels (a grid of 2^40 points per side).
+const STACK: usize = 160;
+
+fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), GridError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(GridError::NonFinite {
+            index,
+            value: x[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+impl MarginMap {
+    fn check_clf<C: Clf<N>, const N: usize>(&self, clf: &C) -> Result<(), GridError> {
+        let n_q = clf.embedding().n_q();
+        if n_q != self.grid.n_q() {
+            return Err(GridError::EmbeddingMismatch {
+                grid: self.grid.n_q(),
+                clf: n_q,
+            });
+        }
+        Ok(())
+    }
+
+    /// `h_q(x) = W(q) - V(x - E q)` at grid point `k` (`-inf` when dropped).
+    #[inline]
+    pub fn h<C: Clf<N>, const N: usize>(&self, clf: &C, x: &SVector<f64, N>, k: usize) -> f64 {
+        if !self.is_kept(k) {
+            return f64::NEG_INFINITY;
+        }
+        self.w[k] - clf.value_at(x, &self.grid.point(k))
+    }
+
+    fn result<C: Clf<N>, const N: usize>(&self, clf: &C, x: &SVector<f64, N>, k: usize) -> Argmax {
+        Argmax {
+            index: k,
+            q: self.grid.point(k),
+            w: self.w[k],
+            h: self.h(clf, x, k),
+        }
+    }
+
+    /// The reference answer: `h_q(x)` evaluated directly at every kept point
+    /// (ties: smallest index). `O(|Q|)`.
+    pub fn argmax_brute<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+    ) -> Result<Argmax, GridError> {
+        check_state(x)?;
+        self.check_clf(clf)?;
+        let (mut best, mut arg) = (f64::NEG_INFINITY, usize::MAX);
+        for k in 0..self.grid.len() {
+            if !self.is_kept(k) {
+                continue;
+            }
+            let h = self.h(clf, x, k);
+            if h > best {
+                best = h;
+                arg = k;
+            }
+        }
+        if arg == usize::MAX {
+            return Err(GridError::EmptyFreeSpace {
+                cells: self.grid.len(),
+            });
+        }
+        Ok(self.result(clf, x, arg))
+    }
+
+    /// `1/2 min_{q in box} |q - q*|_P^2` for the box of grid indices
+    /// `[i0, i1] x [j0, j1]` (inclusive).
+    #[inline]
+    fn half_min_dist2(&self, qs: &Vector2<f64>, i0: usize, i1: usize, j0: usize, j1: usize) -> f64 {
+        let o = self.grid.origin();
+        let d = self.grid.d();
+        let gap = |v: f64, lo: f64, hi: f64| (lo - v).max(0.0).max(v - hi);
+        let dx = gap(qs.x, o.x + i0 as f64 * d, o.x + i1 as f64 * d);
+        let dy = gap(qs.y, o.y + j0 as f64 * d, o.y + j1 as f64 * d);
+        if self.p_diagonal {
+            0.5 * (self.p_form[(0, 0)] * dx * dx + self.p_form[(1, 1)] * dy * dy)
+        } else {
+            0.5 * self.p_lambda_min * (dx * dx + dy * dy)
+        }
+    }
+
+    /// The exact argmax `S(argmax_q h_q(x))` by branch and bound (see the
+    /// module docs), warm-started at `hint` (the previous answer). Equal to
+    /// [`MarginMap::argmax_brute`] up to rounding in near-ties.
+    /// Allocation-free.
+    pub fn argmax<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+        hint: Option<usize>,
+    ) -> Result<Argmax, GridError> {
+        check_state(x)?;
+        self.check_clf(clf)?;
+        let mut z = clf.lifted_point(x);
+        if self.grid.n_q() == 1 {
+            z.y = 0.0;
+        }
+        let qs = self.p_inv * z;
+        let k_const = 0.5 * z.dot(&qs);
+        let nx = self.grid.nx();
+        let ny = self.grid.ny();
+        let o = self.grid.origin();
+        let d = self.grid.d();
+        let base = o.dot(&z);
+        let (zx, zy) = (d * z.x, d * z.y);
+        let g_at = |k: usize| -> f64 {
+            let (i, j) = (k % nx, k / nx);
+            self.c[k] + base + i as f64 * zx + j as f64 * zy
+        };
+        let (mut best, mut arg) = (f64::NEG_INFINITY, usize::MAX);
+        if let Some(h) = hint {
+            if h < self.grid.len() && self.c[h] > f64::NEG_INFINITY {
+                best = g_at(h);
+                arg = h;
+            }
+        }
+        // rounding slack: bounds are computed differently from point values
+        let slack = 1e-12 * (1.0 + k_const.abs() + self.settings.b.min(1e300).abs());
+        let levels = &self.pyramid.levels;
+        let top = levels.len() - 1;
+        let mut stack = [(0u8, 0u32, 0u32, 0.0f64); STACK];
+        let mut sp = 0usize;
+        stack[sp] = (top as u8, 0, 0, f64::INFINITY);
+        sp += 1;
+        while sp > 0 {
+            sp -= 1;
+            let (lv, bi, bj, bound) = stack[sp];
+            if bound + slack < best {
+                continue;
+            }
+            let lv = lv as usize;
+            let (bi, bj) = (bi as usize, bj as usize);
+            if lv <= LEAF_LEVEL {
+                let (i0, j0) = (bi << lv, bj << lv);
+                let (i1, j1) = (((bi + 1) << lv).min(nx), ((bj + 1) << lv).min(ny));
+                for j in j0..j1 {
+                    for i in i0..i1 {
+                        let k = j * nx + i;
+                        if self.c[k] == f64::NEG_INFINITY {
+                            continue;
+                        }
+                        let g = g_at(k);
+                        if g > best || (g == best && k < arg) {
+                            best = g;
+                            arg = k;
+                        }
+                    }
+                }
+                continue;
+            }
+            // children at level lv - 1, pushed lowest bound first
+            let cl = lv - 1;
+            let level = &levels[cl];
+            let mut kids = [(0u32, 0u32, f64::NEG_INFINITY); 4];
+            let mut nk = 0;
+            for dj in 0..2 {
+                for di in 0..2 {
+                    let (ci, cj) = (2 * bi + di, 2 * bj + dj);
+                    if ci >= level.nx || cj >= level.ny {
+                        continue;
+                    }
+                    let wmax = level.data[cj * level.nx + ci];
+                    if wmax == f64::NEG_INFINITY {
+                        continue;
+                    }
+                    let (i0, j0) = (ci << cl, cj << cl);
+                    let i1 = (((ci + 1) << cl).min(nx)) - 1;
+                    let j1 = (((cj + 1) << cl).min(ny)) - 1;
+                    let ub = wmax - self.half_min_dist2(&qs, i0, i1, j0, j1) + k_const;
+                    if ub + slack < best {
+                        continue;
+                    }
+                    kids[nk] = (ci as u32, cj as u32, ub);
+                    nk += 1;
+                }
+            }
+            kids[..nk].sort_unstable_by(|a, b| a.2.total_cmp(&b.2));
+            for &(ci, cj, ub) in &kids[..nk] {
+                if sp < STACK {
+                    stack[sp] = (cl as u8, ci, cj, ub);
+                    sp += 1;
+                }
+            }
+        }
+        if arg == usize::MAX {
+            return Err(GridError::EmptyFreeSpace {
+                cells: self.grid.len(),
+            });
+        }
+        Ok(self.result(clf, x, arg))
+    }
+}

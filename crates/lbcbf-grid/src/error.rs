@@ -1,0 +1,70 @@
+//! The error type of this crate.
+
+use lbcbf_geometry::GeometryError;
+
+/// Everything that can go wrong when building or querying a margin map.
+///
+/// Panic policy: no public function of this crate panics on bad input; a
+/// malformed argument is reported with one of these variants, carrying the
+/// offending numbers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GridError {
+    /// The grid spacing `d` is not positive and finite.
+    #[error("grid spacing d must be positive and finite, got {d}")]
+    NonPositiveSpacing {
+        /// The rejected spacing.
+        d: f64,
+    },
+    /// The grid would have more cells than the configured limit.
+    #[error("grid of {cells} cells exceeds the limit of {limit}")]
+    TooManyCells {
+        /// Cells the grid would have.
+        cells: usize,
+        /// The limit (`MarginSettings::max_cells`).
+        limit: usize,
+    },
+    /// No grid point has a positive margin: `C` is empty.
+    #[error("no free grid point: all {cells} cells have W(q) <= 0")]
+    EmptyFreeSpace {
+        /// Cells examined.
+        cells: usize,
+    },
+    /// A settings field is out of its documented range.
+    #[error("setting `{name}` = {value} is out of range ({expected})")]
+    InvalidSetting {
+        /// Field name.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The documented range.
+        expected: &'static str,
+    },
+    /// A state has a non-finite entry.
+    #[error("state[{index}] is not finite ({value})")]
+    NonFinite {
+        /// Index of the first offending entry.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// An obstacle index does not exist.
+    #[error("obstacle index {index} out of range (the map has {len} obstacles)")]
+    NoSuchObstacle {
+        /// The index given.
+        index: usize,
+        /// Obstacles in the map.
+        len: usize,
+    },
+    /// The CLF's embedding does not match the grid (`n_q`).
+    #[error("embedding mismatch: grid has n_q = {grid}, CLF has n_q = {clf}")]
+    EmbeddingMismatch {
+        /// The grid's `n_q`.
+        grid: usize,
+        /// The CLF's `n_q`.
+        clf: usize,
+    },
+    /// A geometry error (invalid obstacle).
+    #[error(transparent)]
+    Geometry(#[from] GeometryError),
+}

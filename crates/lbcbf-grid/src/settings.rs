@@ -1,0 +1,67 @@
+//! Settings of the margin map, with documented and validated defaults.
+
+use lbcbf_geometry::Inflation;
+
+use crate::error::GridError;
+
+/// Settings of [`crate::MarginMap`].
+///
+/// `W(q) = min{ b, phi(dist_T(q, nearest inflated obstacle)) } - epsilon`
+/// (paper (16), (21); design.md fact 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MarginSettings {
+    /// The CLF level `b` of the certified domain `D = {V <= b}` (may be
+    /// `f64::INFINITY`, the rover simulation's `b = ∞`). Default `1`
+    /// (always set it from a certificate).
+    pub b: f64,
+    /// The conservatism `epsilon > 0` making (16) strict. Default `1e-6`
+    /// (paper Table I).
+    pub epsilon: f64,
+    /// How obstacles are grown by the robot radius. Default
+    /// [`Inflation::Exact`]; the paper's experiments use `InfNormBox`.
+    pub inflation: Inflation,
+    /// The largest grid accepted (cells, kept or not). Default `4_000_000`.
+    pub max_cells: usize,
+    /// Build in parallel (rayon) from this many cells on. Default `50_000`.
+    pub parallel_threshold: usize,
+}
+
+impl Default for MarginSettings {
+    fn default() -> Self {
+        Self {
+            b: 1.0,
+            epsilon: 1e-6,
+            inflation: Inflation::Exact,
+            max_cells: 4_000_000,
+            parallel_threshold: 50_000,
+        }
+    }
+}
+
+impl MarginSettings {
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), GridError> {
+        if !(self.b > 0.0) {
+            return Err(GridError::InvalidSetting {
+                name: "b",
+                value: self.b,
+                expected: "b > 0 (may be +inf)",
+            });
+        }
+        if !(self.epsilon > 0.0 && self.epsilon.is_finite() && self.epsilon < self.b) {
+            return Err(GridError::InvalidSetting {
+                name: "epsilon",
+                value: self.epsilon,
+                expected: "0 < epsilon < b, finite",
+            });
+        }
+        if self.max_cells == 0 {
+            return Err(GridError::InvalidSetting {
+                name: "max_cells",
+                value: 0.0,
+                expected: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
