@@ -155,11 +155,12 @@ impl MarginMap {
             self.c[k] + base + i as f64 * zx + j as f64 * zy
         };
         let (mut best, mut arg) = (f64::NEG_INFINITY, usize::MAX);
-        if let Some(h) = hint {
-            if h < self.grid.len() && self.c[h] > f64::NEG_INFINITY {
-                best = g_at(h);
-                arg = h;
-            }
+        if let Some(h) = hint
+            && h < self.grid.len()
+            && self.c[h] > f64::NEG_INFINITY
+        {
+            best = g_at(h);
+            arg = h;
         }
         // rounding slack: bounds are computed differently from point values
         let slack = 1e-12 * (1.0 + k_const.abs() + self.settings.b.min(1e300).abs());
