@@ -1,0 +1,90 @@
+//! The error type of this crate.
+
+use lbcbf_dynamics::DynamicsError;
+use lbcbf_grid::GridError;
+
+/// Everything that can go wrong when building or stepping a filter.
+///
+/// Outcomes such as "the filter modified the input" or "the QP was
+/// infeasible, the fallback was used" are **not** errors: they are
+/// [`crate::FilterStatus`] values in the returned [`crate::FilterOutput`].
+///
+/// Panic policy: no public function of this crate panics on bad input; a
+/// malformed argument is reported with one of these variants, carrying the
+/// offending numbers. After an `Err` from `step` the filter's state is
+/// unchanged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FilterError {
+    /// A state, reference or time has a non-finite entry.
+    #[error("{what}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// `state`, `reference` or `time`.
+        what: &'static str,
+        /// Index of the first offending entry.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A slice has the wrong length.
+    #[error("dimension mismatch for {what}: expected {expected}, got {got}")]
+    DimensionMismatch {
+        /// What was checked.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// `t` is earlier than the previous call's.
+    #[error("time went backwards: {t} < previous {previous}")]
+    TimeWentBackwards {
+        /// The time given.
+        t: f64,
+        /// The previous call's time.
+        previous: f64,
+    },
+    /// At the first call the state is outside the safe set `C`
+    /// (`h(x) = max_q h_q(x) < 0`): Theorem 1's assumption 3 fails.
+    #[error("start outside the safe set: h(x0) = {h}")]
+    StartOutsideSafeSet {
+        /// `h(x0)`.
+        h: f64,
+    },
+    /// A settings field is out of its documented range.
+    #[error("setting `{name}` = {value} is out of range ({expected})")]
+    InvalidSetting {
+        /// Field name.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The documented range.
+        expected: &'static str,
+    },
+    /// The exact solver handles at most three inputs.
+    #[error("the exact QP solver handles m <= 3 inputs, got m = {m}")]
+    TooManyInputs {
+        /// The input dimension.
+        m: usize,
+    },
+    /// The input set `U` is empty (no vertex).
+    #[error("the input set U is empty")]
+    EmptyInputSet,
+    /// The margin map and the CLF do not fit together.
+    #[error(transparent)]
+    Grid(#[from] GridError),
+    /// A model error.
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}
+
+pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), FilterError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(FilterError::NonFinite {
+            what,
+            index,
+            value: v[index],
+        }),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,301 @@
+//! The exact CBF-QP for small inputs (`m <= 3`): a Euclidean projection onto
+//! `U ∩ {c . u >= d}` by active-set enumeration.
+//!
+//! The optimum `u* = proj(u_ref)` lies on a face of the polytope; with `S` a
+//! linearly independent subset (`|S| <= m`) of the constraints active there,
+//! `u*` is the projection of `u_ref` onto the affine set
+//! `{a_i . u = b_i, i in S}` and the multipliers
+//! `lambda = (A_S A_S^T)^{-1} (A_S u_ref - b_S)` are `>= 0` (KKT, sufficient
+//! for this convex problem). Subsets are enumerated by increasing size and
+//! the first feasible KKT point is returned. Allocation-free.
+
+use lbcbf_dynamics::InputPolytope;
+use nalgebra::SVector;
+
+use crate::error::FilterError;
+
+/// The solution of one CBF-QP.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpSolution<const M: usize> {
+    /// The input, always inside `U`.
+    pub u: SVector<f64, M>,
+    /// `false` when `U ∩ {c . u >= d}` is empty and the fallback was used.
+    pub feasible: bool,
+}
+
+/// Tolerances of the exact solver, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExactQpSettings {
+    /// Feasibility tolerance, relative to `1 + |b_i|`. Default `1e-12`.
+    pub feasibility_tolerance: f64,
+    /// Multipliers above `-kkt_tolerance` count as non-negative. Default `1e-12`.
+    pub kkt_tolerance: f64,
+    /// A CBF row with `|c| <= zero_row_tolerance` is treated as constant.
+    /// Default `1e-14`.
+    pub zero_row_tolerance: f64,
+}
+
+impl Default for ExactQpSettings {
+    fn default() -> Self {
+        Self {
+            feasibility_tolerance: 1e-12,
+            kkt_tolerance: 1e-12,
+            zero_row_tolerance: 1e-14,
+        }
+    }
+}
+
+/// The exact small-QP solver for one input set `U` (its cache: the
+/// half-spaces and the vertices, allocated once by [`ExactQp::new`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExactQp<const M: usize> {
+    normals: Vec<SVector<f64, M>>,
+    offsets: Vec<f64>,
+    vertices: Vec<SVector<f64, M>>,
+    bounds: Option<(SVector<f64, M>, SVector<f64, M>)>,
+    settings: ExactQpSettings,
+}
+
+/// Solves `G lambda = r` for `s <= 3` (Cramer's rule); `None` when `G` is
+/// (numerically) singular.
+#[inline]
+fn solve_small(g: &[[f64; 3]; 3], r: &[f64; 3], s: usize, scale: f64) -> Option<[f64; 3]> {
+    match s {
+        0 => Some([0.0; 3]),
+        1 => (g[0][0] > 1e-12 * scale).then(|| [r[0] / g[0][0], 0.0, 0.0]),
+        2 => {
+            let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+            (det.abs() > 1e-12 * scale * scale).then(|| {
+                [
+                    (r[0] * g[1][1] - g[0][1] * r[1]) / det,
+                    (g[0][0] * r[1] - r[0] * g[1][0]) / det,
+                    0.0,
+                ]
+            })
+        }
+        _ => {
+            let det = g[0][0] * (g[1][1] * g[2][2] - g[1][2] * g[2][1])
+                - g[0][1] * (g[1][0] * g[2][2] - g[1][2] * g[2][0])
+                + g[0][2] * (g[1][0] * g[2][1] - g[1][1] * g[2][0]);
+            if det.abs() <= 1e-12 * scale * scale * scale {
+                return None;
+            }
+            let mut out = [0.0; 3];
+            for (c, o) in out.iter_mut().enumerate() {
+                let mut m = *g;
+                for row in 0..3 {
+                    m[row][c] = r[row];
+                }
+                *o = (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                    - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                    + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+                    / det;
+            }
+            Some(out)
+        }
+    }
+}
+
+/// Advances the combination `idx[..s]` of `0..n` in lexicographic order.
+#[inline]
+fn next_combination(idx: &mut [usize; 3], s: usize, n: usize) -> bool {
+    let mut i = s;
+    while i > 0 {
+        i -= 1;
+        if idx[i] < n - s + i {
+            idx[i] += 1;
+            for j in i + 1..s {
+                idx[j] = idx[j - 1] + 1;
+            }
+            return true;
+        }
+    }
+    false
+}
+
+impl<const M: usize> ExactQp<M> {
+    /// The solver for the input set `u_set` (`M <= 3`). Enumerates the
+    /// vertices of `U` once (for the infeasible-QP fallback); `U` must be
+    /// non-empty and bounded (a box always is).
+    pub fn new(u_set: &InputPolytope<M>, settings: ExactQpSettings) -> Result<Self, FilterError> {
+        if M > 3 || M == 0 {
+            return Err(FilterError::TooManyInputs { m: M });
+        }
+        let mut solver = Self {
+            normals: u_set.normals().to_vec(),
+            offsets: u_set.offsets().to_vec(),
+            vertices: Vec::new(),
+            bounds: u_set.bounds().map(|(l, h)| (*l, *h)),
+            settings,
+        };
+        let n = solver.normals.len();
+        if n >= M {
+            let mut idx = [0usize, 1, 2];
+            loop {
+                if let Some(v) = solver.affine_point(&SVector::zeros(), &idx, M, None, true)
+                    && solver.feasible(&v, None)
+                    && !solver.vertices.iter().any(|w| (w - v).norm() <= 1e-12)
+                {
+                    solver.vertices.push(v);
+                }
+                if !next_combination(&mut idx, M, n) {
+                    break;
+                }
+            }
+        }
+        if solver.vertices.is_empty() {
+            return Err(FilterError::EmptyInputSet);
+        }
+        Ok(solver)
+    }
+
+    /// The vertices of `U`.
+    pub fn vertices(&self) -> &[SVector<f64, M>] {
+        &self.vertices
+    }
+
+    #[inline]
+    fn constraint(
+        &self,
+        i: usize,
+        extra: Option<&(SVector<f64, M>, f64)>,
+    ) -> (SVector<f64, M>, f64) {
+        if i < self.normals.len() {
+            (self.normals[i], self.offsets[i])
+        } else {
+            let e = extra.expect("index past U only with an extra row");
+            (e.0, e.1)
+        }
+    }
+
+    #[inline]
+    fn feasible(&self, u: &SVector<f64, M>, extra: Option<&(SVector<f64, M>, f64)>) -> bool {
+        let tol = self.settings.feasibility_tolerance;
+        let ok = |a: &SVector<f64, M>, b: f64| a.dot(u) <= b + tol * (1.0 + b.abs());
+        self.normals
+            .iter()
+            .zip(&self.offsets)
+            .all(|(a, b)| ok(a, *b))
+            && extra.is_none_or(|(a, b)| ok(a, *b))
+    }
+
+    /// The projection of `u_ref` onto `{a_i . u = b_i, i in idx[..s]}`; with
+    /// `kkt`, `None` unless the multipliers are non-negative.
+    #[inline]
+    fn affine_point(
+        &self,
+        u_ref: &SVector<f64, M>,
+        idx: &[usize; 3],
+        s: usize,
+        extra: Option<&(SVector<f64, M>, f64)>,
+        vertex_mode: bool,
+    ) -> Option<SVector<f64, M>> {
+        let mut rows = [(SVector::<f64, M>::zeros(), 0.0); 3];
+        let mut scale: f64 = 0.0;
+        for k in 0..s {
+            rows[k] = self.constraint(idx[k], extra);
+            scale = scale.max(rows[k].0.norm_squared());
+        }
+        let mut g = [[0.0; 3]; 3];
+        let mut r = [0.0; 3];
+        for a in 0..s {
+            for b in 0..s {
+                g[a][b] = rows[a].0.dot(&rows[b].0);
+            }
+            r[a] = rows[a].0.dot(u_ref) - rows[a].1;
+        }
+        let lambda = solve_small(&g, &r, s, scale.max(1e-300))?;
+        if !vertex_mode
+            && lambda[..s]
+                .iter()
+                .any(|l| *l < -self.settings.kkt_tolerance)
+        {
+            return None;
+        }
+        let mut p = *u_ref;
+        for k in 0..s {
+            p -= rows[k].0 * lambda[k];
+        }
+        Some(p)
+    }
+
+    /// Clamps into the box exactly (removes rounding outside `U`).
+    #[inline]
+    fn finish(&self, mut u: SVector<f64, M>) -> SVector<f64, M> {
+        if let Some((lo, hi)) = &self.bounds {
+            for k in 0..M {
+                u[k] = u[k].clamp(lo[k], hi[k]);
+            }
+        }
+        u
+    }
+
+    /// The projection of `u_ref` onto `U ∩ {a . u <= b}` (`extra = (a, b)`),
+    /// or onto `U` alone; `None` when the set is empty.
+    pub fn project(
+        &self,
+        u_ref: &SVector<f64, M>,
+        extra: Option<(SVector<f64, M>, f64)>,
+    ) -> Option<SVector<f64, M>> {
+        let extra = extra.as_ref();
+        let n = self.normals.len() + usize::from(extra.is_some());
+        for s in 0..=M.min(n) {
+            let mut idx = [0usize, 1, 2];
+            loop {
+                if let Some(p) = self.affine_point(u_ref, &idx, s, extra, false)
+                    && self.feasible(&p, extra)
+                {
+                    return Some(self.finish(p));
+                }
+                if s == 0 || !next_combination(&mut idx, s, n) {
+                    break;
+                }
+            }
+        }
+        None
+    }
+
+    /// `max_{u in U} c . u` (over the vertices).
+    pub fn maximize(&self, c: &SVector<f64, M>) -> f64 {
+        self.vertices
+            .iter()
+            .map(|v| c.dot(v))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The CBF-QP `min ||u - u_ref||^2` s.t. `c . u >= d`, `u in U`.
+    ///
+    /// When the constraint cannot be met in `U` (only possible, numerically,
+    /// when `h < 0`), returns the input in `U` that maximises `c . u`
+    /// (maximises `hdot`), closest to `u_ref` among ties, with
+    /// `feasible = false`.
+    pub fn solve_cbf(&self, u_ref: &SVector<f64, M>, c: &SVector<f64, M>, d: f64) -> QpSolution<M> {
+        let zero_row = c.norm() <= self.settings.zero_row_tolerance;
+        if zero_row {
+            let u = self
+                .project(u_ref, None)
+                .unwrap_or_else(|| self.vertices[0]);
+            return QpSolution {
+                u,
+                feasible: d <= 0.0,
+            };
+        }
+        if let Some(u) = self.project(u_ref, Some((-c, -d))) {
+            return QpSolution { u, feasible: true };
+        }
+        // fallback: the face of U that maximises c . u, closest to u_ref
+        let cmax = self.maximize(c);
+        let relax = cmax - 1e-12 * (1.0 + cmax.abs());
+        let u = self
+            .project(u_ref, Some((-c, -cmax)))
+            .or_else(|| self.project(u_ref, Some((-c, -relax))))
+            .unwrap_or_else(|| {
+                *self
+                    .vertices
+                    .iter()
+                    .max_by(|a, b| c.dot(a).total_cmp(&c.dot(b)))
+                    .expect("U has a vertex")
+            });
+        QpSolution { u, feasible: false }
+    }
+}

@@ -1,0 +1,96 @@
+//! Settings of the switching filter, with documented and validated defaults.
+
+use crate::alpha::{ExtendedClassK, LinearAlpha};
+use crate::error::FilterError;
+use crate::qp_exact::ExactQpSettings;
+
+/// How the active CBF index `j` is chosen at a switching instant.
+///
+/// Safety (Theorem 1) needs only that the *active* `h_j` stays `>= 0`
+/// between switches and that a switch moves to an index whose
+/// `h_i(x) >= 0`: then `h(x) = max_q h_q(x) >= h_j(x) >= 0` throughout. Every
+/// rule here switches only to such an index (the best index has
+/// `h_best = h(x) >= h_j(x) >= 0`), so each keeps `x` in `C`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Selection {
+    /// The paper's (10): `j = S(argmax_q h_q(x))` (ties: smallest grid index).
+    MaxH,
+    /// Keep the active `j` while `h_j(x) >= 0` and the best index beats it by
+    /// less than `eta >= 0`; otherwise switch to the best. Fewer switches
+    /// (less chattering), same guarantee.
+    Hysteresis {
+        /// The switching threshold `eta >= 0`.
+        eta: f64,
+    },
+    /// Among the indices with `h_i(x) >= 0` in a `(2 window + 1)^2` block of
+    /// grid points around the best one (and the active one), the one whose
+    /// QP solution is closest to `u_ref`.
+    LeastIntervention {
+        /// Half-width of the candidate block, in grid points. Default `2`.
+        window: usize,
+    },
+}
+
+/// Which QP solver the filter uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum QpBackend {
+    /// The exact allocation-free solver ([`crate::ExactQp`], `m <= 3`).
+    Exact,
+    /// clarabel (any `m`; allocates every step).
+    Clarabel,
+}
+
+/// Settings of [`crate::SwitchingFilter`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
+    /// The class-`K_inf` function of `hdot + alpha(h) >= 0` (7). Default
+    /// `LinearAlpha { gamma: 1 }`; the paper's `gamma` per scenario is 10
+    /// (multirotor), 2 (cart-pole), 1.5 (rover), 1 (rover hardware).
+    pub alpha: A,
+    /// The CBF switching interval `delta_t >= 0` \[s\] (10): `j` is re-chosen
+    /// at `t = k delta_t`; `0` re-chooses at every call (the naive (14)).
+    /// Default `0`.
+    pub delta_t: f64,
+    /// The selection rule. Default [`Selection::MaxH`].
+    pub selection: Selection,
+    /// The QP solver. Default [`QpBackend::Exact`].
+    pub backend: QpBackend,
+    /// Tolerances of the exact solver.
+    pub qp: ExactQpSettings,
+}
+
+impl Default for FilterSettings<LinearAlpha> {
+    fn default() -> Self {
+        Self {
+            alpha: LinearAlpha { gamma: 1.0 },
+            delta_t: 0.0,
+            selection: Selection::MaxH,
+            backend: QpBackend::Exact,
+            qp: ExactQpSettings::default(),
+        }
+    }
+}
+
+impl<A: ExtendedClassK> FilterSettings<A> {
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), FilterError> {
+        self.alpha.validate()?;
+        if !(self.delta_t >= 0.0 && self.delta_t.is_finite()) {
+            return Err(FilterError::InvalidSetting {
+                name: "delta_t",
+                value: self.delta_t,
+                expected: "delta_t >= 0, finite",
+            });
+        }
+        if let Selection::Hysteresis { eta } = self.selection
+            && !(eta >= 0.0 && eta.is_finite())
+        {
+            return Err(FilterError::InvalidSetting {
+                name: "eta",
+                value: eta,
+                expected: "eta >= 0, finite",
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,329 @@
+//! The multi-CBF switching safety filter of the paper's (9)–(14).
+
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_grid::MarginMap;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
+
+use crate::alpha::{ExtendedClassK, LinearAlpha};
+use crate::error::{FilterError, check_finite};
+use crate::output::{FilterOutput, FilterStatus};
+use crate::qp_clarabel::solve_cbf_clarabel;
+use crate::qp_exact::{ExactQp, QpSolution};
+use crate::settings::{FilterSettings, QpBackend, Selection};
+
+/// The CBF row `c . u >= d` of `h_j` at `x`: `c = Lg h_j`,
+/// `d = -(Lf h_j + alpha(h_j))`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct CbfRow<const M: usize> {
+    h: f64,
+    c: SVector<f64, M>,
+    d: f64,
+}
+
+/// The switching safety filter (paper (9)–(14), Theorem 1).
+///
+/// It keeps an active index `j` into the margin map's grid. At every
+/// switching instant `t = k delta_t` (every call when `delta_t = 0`) it sets
+/// `j` by the [`Selection`] rule from the exact `argmax_q h_q(x)`; then it
+/// solves the CBF-QP of `h_j(x) = W(q_j) - V(x - E q_j)`:
+///
+/// ```text
+/// u = argmin ||u - u_ref||^2   s.t.   dh_j/dx (f(x) + g(x) u) + alpha(h_j(x)) >= 0,   u in U
+/// ```
+///
+/// By Theorem 2 the QP is feasible whenever `h_j(x) >= 0` (a CLF input
+/// lowers `V(x - E q_j)`); when rounding makes it infeasible the input that
+/// maximises `hdot_j` is returned with [`FilterStatus::Fallback`].
+///
+/// **Allocation:** the constructor allocates the QP cache (the half-spaces
+/// and vertices of `U`); [`SwitchingFilter::step`] allocates nothing with
+/// the exact backend.
+#[derive(Debug, Clone)]
+pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClassK = LinearAlpha> {
+    model: S,
+    clf: C,
+    map: MarginMap,
+    settings: FilterSettings<A>,
+    qp: ExactQp<M>,
+    active: Option<usize>,
+    last_t: Option<f64>,
+    next_switch: f64,
+}
+
+impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
+where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+    A: ExtendedClassK,
+{
+    /// A filter for `model`, its CLF `clf` and the margin map `map` built for
+    /// that CLF. Validates the settings; the exact backend needs `M <= 3`.
+    pub fn new(
+        model: S,
+        clf: C,
+        map: MarginMap,
+        settings: FilterSettings<A>,
+    ) -> Result<Self, FilterError> {
+        settings.validate()?;
+        if clf.embedding().n_q() != map.grid().n_q() {
+            return Err(FilterError::Grid(
+                lbcbf_grid::GridError::EmbeddingMismatch {
+                    grid: map.grid().n_q(),
+                    clf: clf.embedding().n_q(),
+                },
+            ));
+        }
+        let qp = ExactQp::new(model.input_set(), settings.qp)?;
+        Ok(Self {
+            model,
+            clf,
+            map,
+            settings,
+            qp,
+            active: None,
+            last_t: None,
+            next_switch: 0.0,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &S {
+        &self.model
+    }
+
+    /// The CLF.
+    pub fn clf(&self) -> &C {
+        &self.clf
+    }
+
+    /// The margin map.
+    pub fn map(&self) -> &MarginMap {
+        &self.map
+    }
+
+    /// The margin map, for obstacle updates between steps. After an update
+    /// the active `h_j` may have changed: the next step re-selects `j`.
+    pub fn map_mut(&mut self) -> &mut MarginMap {
+        self.next_switch = f64::NEG_INFINITY;
+        &mut self.map
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &FilterSettings<A> {
+        &self.settings
+    }
+
+    /// The active grid index `j` (none before the first step).
+    pub fn active(&self) -> Option<usize> {
+        self.active
+    }
+
+    /// Forgets the active index and the clock (the next step is a first call).
+    pub fn reset(&mut self) {
+        self.active = None;
+        self.last_t = None;
+        self.next_switch = 0.0;
+    }
+
+    /// `h(x) = max_q h_q(x)` and its maximiser (exact).
+    pub fn h_max(&self, x: &SVector<f64, N>) -> Result<lbcbf_grid::Argmax, FilterError> {
+        Ok(self.map.argmax(&self.clf, x, self.active)?)
+    }
+
+    #[inline]
+    fn row(&self, x: &SVector<f64, N>, k: usize) -> CbfRow<M> {
+        let q = self.map.q(k);
+        let y = self.clf.embedding().translate(x, &q);
+        let h = self.map.w(k) - self.clf.value(&y);
+        // dh/dx = -dV/dx (x - E q)
+        let dv = self.clf.gradient(&y);
+        let f = self.model.drift(x);
+        let g = self.model.input_matrix(x);
+        let lf = -dv.dot(&f);
+        let c = -(g.transpose() * dv);
+        CbfRow {
+            h,
+            c,
+            d: -(lf + self.settings.alpha.alpha(h)),
+        }
+    }
+
+    #[inline]
+    fn solve(&self, u_ref: &SVector<f64, M>, row: &CbfRow<M>) -> QpSolution<M> {
+        match self.settings.backend {
+            QpBackend::Exact => self.qp.solve_cbf(u_ref, &row.c, row.d),
+            QpBackend::Clarabel => {
+                let u_set = self.model.input_set();
+                if u_set.contains(u_ref, 0.0) && row.c.dot(u_ref) >= row.d {
+                    QpSolution {
+                        u: *u_ref,
+                        feasible: true,
+                    }
+                } else {
+                    solve_cbf_clarabel(u_set, u_ref, &row.c, row.d)
+                }
+            }
+        }
+    }
+
+    fn least_intervention(
+        &self,
+        x: &SVector<f64, N>,
+        u_ref: &SVector<f64, M>,
+        best: usize,
+        window: usize,
+    ) -> usize {
+        let grid = self.map.grid();
+        let (nx, ny) = (grid.nx(), grid.ny());
+        let (bi, bj) = (best % nx, best / nx);
+        let mut choice = (f64::INFINITY, best);
+        let mut consider = |k: usize| {
+            if !self.map.is_kept(k) {
+                return;
+            }
+            let row = self.row(x, k);
+            if row.h < 0.0 {
+                return;
+            }
+            let sol = self.solve(u_ref, &row);
+            let dist = (sol.u - u_ref).norm_squared();
+            if sol.feasible && (dist < choice.0 || (dist == choice.0 && k < choice.1)) {
+                choice = (dist, k);
+            }
+        };
+        for j in bj.saturating_sub(window)..(bj + window + 1).min(ny) {
+            for i in bi.saturating_sub(window)..(bi + window + 1).min(nx) {
+                consider(j * nx + i);
+            }
+        }
+        if let Some(a) = self.active {
+            consider(a);
+        }
+        choice.1
+    }
+
+    /// [`SwitchingFilter::step`] for state and reference given as slices
+    /// (e.g. from a message): wrong lengths are a
+    /// [`FilterError::DimensionMismatch`].
+    pub fn step_slice(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        u_ref: &[f64],
+    ) -> Result<FilterOutput<M>, FilterError> {
+        if x.len() != N {
+            return Err(FilterError::DimensionMismatch {
+                what: "state",
+                expected: N,
+                got: x.len(),
+            });
+        }
+        if u_ref.len() != M {
+            return Err(FilterError::DimensionMismatch {
+                what: "reference",
+                expected: M,
+                got: u_ref.len(),
+            });
+        }
+        self.step(
+            t,
+            &SVector::from_column_slice(x),
+            &SVector::from_column_slice(u_ref),
+        )
+    }
+
+    /// One filter step at time `t` for the state `x` and the reference
+    /// `u_ref`. Errors (state unchanged): non-finite input, `t` earlier than
+    /// the previous call, a first call outside `C`.
+    ///
+    /// ```
+    /// use lbcbf_dynamics::{Rover, RoverParams};
+    /// use lbcbf_filter::{FilterSettings, LinearAlpha, SwitchingFilter};
+    /// use lbcbf_geometry::{Boundary, Obstacle, World};
+    /// use lbcbf_grid::{MarginMap, MarginSettings};
+    /// use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+    /// use nalgebra::{Vector2, Vector4};
+    /// let world = World::new([0.0, 0.0], [3.0, 3.0], vec![Obstacle::ball([1.5, 1.5], 0.25)],
+    ///                        0.25, None, None, Boundary::Walls).unwrap();
+    /// let clf = RoverClf::new(RoverClfParams { a_m: 0.18, ..Default::default() }).unwrap();
+    /// let map = MarginMap::build(&world, &clf, 0.05, MarginSettings { b: 0.1, ..Default::default() }).unwrap();
+    /// let rover = Rover::new(RoverParams::HARDWARE).unwrap();
+    /// let settings = FilterSettings { alpha: LinearAlpha { gamma: 1.0 }, delta_t: 0.01, ..Default::default() };
+    /// let mut filter = SwitchingFilter::new(rover, clf, map, settings).unwrap();
+    /// // heading straight at the obstacle at full speed: the filter brakes
+    /// let x = Vector4::new(0.7, 1.5, 0.15, 0.0);
+    /// let out = filter.step(0.0, &x, &Vector2::new(0.18, 0.0)).unwrap();
+    /// assert!(out.u[0] < 0.18);
+    /// assert!(out.h_active >= 0.0);
+    /// ```
+    pub fn step(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        u_ref: &SVector<f64, M>,
+    ) -> Result<FilterOutput<M>, FilterError> {
+        check_finite("time", &[t])?;
+        check_finite("state", x.as_slice())?;
+        check_finite("reference", u_ref.as_slice())?;
+        if let Some(prev) = self.last_t
+            && t < prev
+        {
+            return Err(FilterError::TimeWentBackwards { t, previous: prev });
+        }
+        // the clock: t = k delta_t up to rounding of k delta_t
+        let reselect = self.active.is_none()
+            || self.settings.delta_t == 0.0
+            || t + 1e-9 * self.settings.delta_t >= self.next_switch;
+        let mut h_max = None;
+        let j = if reselect {
+            let best = self.map.argmax(&self.clf, x, self.active)?;
+            if self.active.is_none() && best.h < 0.0 {
+                return Err(FilterError::StartOutsideSafeSet { h: best.h });
+            }
+            h_max = Some(best.h);
+            match (self.settings.selection, self.active) {
+                (Selection::Hysteresis { eta }, Some(a)) => {
+                    let ha = self.map.h(&self.clf, x, a);
+                    if ha >= 0.0 && best.h - ha < eta {
+                        a
+                    } else {
+                        best.index
+                    }
+                }
+                (Selection::LeastIntervention { window }, _) => {
+                    self.least_intervention(x, u_ref, best.index, window)
+                }
+                _ => best.index,
+            }
+        } else {
+            self.active.unwrap_or_default()
+        };
+        let row = self.row(x, j);
+        let sol = self.solve(u_ref, &row);
+        let status = if !sol.feasible {
+            FilterStatus::Fallback
+        } else if sol.u == *u_ref {
+            FilterStatus::Nominal
+        } else {
+            FilterStatus::Modified
+        };
+        let switched = self.active.is_some_and(|a| a != j);
+        // commit
+        self.active = Some(j);
+        self.last_t = Some(t);
+        if reselect && self.settings.delta_t > 0.0 {
+            let k = (t / self.settings.delta_t + 1e-9).floor();
+            self.next_switch = (k + 1.0) * self.settings.delta_t;
+        }
+        Ok(FilterOutput {
+            u: sol.u,
+            index: j,
+            q: self.map.q(j),
+            h_active: row.h,
+            h_max,
+            status,
+            switched,
+        })
+    }
+}
