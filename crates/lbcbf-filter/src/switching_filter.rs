@@ -275,30 +275,66 @@ where
         let reselect = self.active.is_none()
             || self.settings.delta_t == 0.0
             || t + 1e-9 * self.settings.delta_t >= self.next_switch;
-        let mut h_max = None;
-        let j = if reselect {
-            let best = self.map.argmax(&self.clf, x, self.active)?;
-            if self.active.is_none() && best.h < 0.0 {
-                return Err(FilterError::StartOutsideSafeSet { h: best.h });
-            }
-            h_max = Some(best.h);
-            match (self.settings.selection, self.active) {
-                (Selection::Hysteresis { eta }, Some(a)) => {
-                    let ha = self.map.h(&self.clf, x, a);
-                    if ha >= 0.0 && best.h - ha < eta {
-                        a
-                    } else {
-                        best.index
-                    }
-                }
-                (Selection::LeastIntervention { window }, _) => {
-                    self.least_intervention(x, u_ref, best.index, window)
-                }
-                _ => best.index,
-            }
+        let (j, h_max) = if reselect {
+            let (j, h) = self.select(x, u_ref)?;
+            (j, Some(h))
         } else {
-            self.active.unwrap_or_default()
+            (self.active.unwrap_or_default(), None)
         };
+        let mut out = self.solve_for(x, u_ref, j);
+        out.h_max = h_max;
+        let switched = self.active.is_some_and(|a| a != j);
+        // commit
+        self.active = Some(j);
+        self.last_t = Some(t);
+        if reselect && self.settings.delta_t > 0.0 {
+            let k = (t / self.settings.delta_t + 1e-9).floor();
+            self.next_switch = (k + 1.0) * self.settings.delta_t;
+        }
+        out.switched = switched;
+        Ok(out)
+    }
+
+    /// The selection at `x` without changing the filter (pure): the index
+    /// the [`Selection`] rule picks, given the current active index, and
+    /// `h(x) = max_q h_q(x)`. A first selection (no active index) outside
+    /// `C` is [`FilterError::StartOutsideSafeSet`].
+    pub fn select(
+        &self,
+        x: &SVector<f64, N>,
+        u_ref: &SVector<f64, M>,
+    ) -> Result<(usize, f64), FilterError> {
+        let best = self.map.argmax(&self.clf, x, self.active)?;
+        if self.active.is_none() && best.h < 0.0 {
+            return Err(FilterError::StartOutsideSafeSet { h: best.h });
+        }
+        let j = match (self.settings.selection, self.active) {
+            (Selection::Hysteresis { eta }, Some(a)) => {
+                let ha = self.map.h(&self.clf, x, a);
+                if ha >= 0.0 && best.h - ha < eta {
+                    a
+                } else {
+                    best.index
+                }
+            }
+            (Selection::LeastIntervention { window }, _) => {
+                self.least_intervention(x, u_ref, best.index, window)
+            }
+            _ => best.index,
+        };
+        Ok((j, best.h))
+    }
+
+    /// The CBF-QP of index `j` at `x` without changing the filter (pure;
+    /// `h_max` is `None`, `switched` is `false`). Used inside ODE
+    /// right-hand sides, where stage times are not monotone. `x` and
+    /// `u_ref` must be finite and `j` a kept grid index.
+    pub fn solve_for(
+        &self,
+        x: &SVector<f64, N>,
+        u_ref: &SVector<f64, M>,
+        j: usize,
+    ) -> FilterOutput<M> {
         let row = self.row(x, j);
         let sol = self.solve(u_ref, &row);
         let status = if !sol.feasible {
@@ -308,22 +344,20 @@ where
         } else {
             FilterStatus::Modified
         };
-        let switched = self.active.is_some_and(|a| a != j);
-        // commit
-        self.active = Some(j);
-        self.last_t = Some(t);
-        if reselect && self.settings.delta_t > 0.0 {
-            let k = (t / self.settings.delta_t + 1e-9).floor();
-            self.next_switch = (k + 1.0) * self.settings.delta_t;
-        }
-        Ok(FilterOutput {
+        FilterOutput {
             u: sol.u,
             index: j,
             q: self.map.q(j),
             h_active: row.h,
-            h_max,
+            h_max: None,
             status,
-            switched,
-        })
+            switched: false,
+        }
+    }
+
+    /// Sets the active index (a simulator restarting integration at a
+    /// switching instant, or a user restoring state). `None` forgets it.
+    pub fn set_active(&mut self, j: Option<usize>) {
+        self.active = j.filter(|&k| self.map.is_kept(k));
     }
 }
