@@ -1,0 +1,47 @@
+//! Recorded closed-loop trajectories.
+
+use serde::Serialize;
+
+/// One recorded instant of a closed loop.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sample {
+    /// Time \[s\].
+    pub t: f64,
+    /// The state `x`.
+    pub x: Vec<f64>,
+    /// The reference input `u_ref`.
+    pub u_ref: Vec<f64>,
+    /// The applied input `u`.
+    pub u: Vec<f64>,
+    /// `h_j(x)` of the active index (`NaN` for unfiltered runs).
+    pub h_active: f64,
+    /// `h(x) = max_q h_q(x)` (exact argmax; `NaN` for unfiltered runs).
+    pub h_max: f64,
+    /// The active grid point `q_j` (`NaN` for unfiltered runs).
+    pub q_active: [f64; 2],
+    /// Clearance of the robot disk (parry ground truth; `<= 0`: collision).
+    pub clearance: f64,
+}
+
+/// A recorded run and its counters.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct Trajectory {
+    /// The samples, in time order.
+    pub samples: Vec<Sample>,
+    /// Wall-clock time of every filter evaluation \[ns\].
+    pub filter_times_ns: Vec<f64>,
+    /// Wall-clock time of every margin-map update \[ns\] (moving obstacles).
+    pub map_update_times_ns: Vec<f64>,
+    /// Number of switches of the active index.
+    pub switches: usize,
+    /// Filter evaluations that used the infeasible-QP fallback.
+    pub fallbacks: usize,
+    /// Filter evaluations whose input was outside `U` (must be zero).
+    pub input_violations: usize,
+    /// Time of the first collision, if any.
+    pub collision_time: Option<f64>,
+    /// Time the goal was reached, if it was.
+    pub goal_time: Option<f64>,
+    /// Integrator steps accepted.
+    pub steps: usize,
+}
