@@ -82,7 +82,9 @@ impl Default for LoopSettings {
 /// A hook called every `hook_period` (moving obstacles): it may change the
 /// world and the filter's margin map; returns the time it spent updating
 /// the map \[ns\], if it did.
-pub type Hook<'a, F> = dyn FnMut(f64, &mut World, Option<&mut F>) -> Result<Option<f64>, SimError> + 'a;
+/// Its arguments: the time, the robot position, the world, the filter.
+pub type Hook<'a, F> =
+    dyn FnMut(f64, &Vector2<f64>, &mut World, Option<&mut F>) -> Result<Option<f64>, SimError> + 'a;
 
 fn saturate<const M: usize>(u_set: &InputPolytope<M>, u: &SVector<f64, M>) -> SVector<f64, M> {
     match u_set.bounds() {
@@ -128,7 +130,10 @@ where
     let mut x = *x0;
     let mut t = 0.0;
     let (tick, delta_t) = match settings.mode {
-        LoopMode::Continuous { reference_hold } => (reference_hold, filter.as_ref().map_or(0.0, |f| f.settings().delta_t)),
+        LoopMode::Continuous { reference_hold } => (
+            reference_hold,
+            filter.as_ref().map_or(0.0, |f| f.settings().delta_t),
+        ),
         LoopMode::SampledData { rate_hz } => (1.0 / rate_hz, 0.0),
     };
     if !(tick > 0.0 && tick.is_finite()) {
@@ -180,7 +185,8 @@ where
         if let (Some(period), Some(h)) = (settings.hook_period, hook.as_deref_mut())
             && t + 1e-12 >= next_hook
         {
-            if let Some(ns) = h(t, world, filter.as_deref_mut())? {
+            let p = emb.position_f64(&x);
+            if let Some(ns) = h(t, &p, world, filter.as_deref_mut())? {
                 traj.map_update_times_ns.push(ns);
             }
             next_hook += period;
@@ -222,7 +228,9 @@ where
                 index: usize::MAX,
                 fallback: false,
             });
-            let h0 = frozen.and_then(|f| f.h_max(&x).ok()).map_or(f64::NAN, |a| a.h);
+            let h0 = frozen
+                .and_then(|f| f.h_max(&x).ok())
+                .map_or(f64::NAN, |a| a.h);
             record(&mut traj, world, t, &x, &u_ref, &e0, h0);
         }
         // the input at state y inside the segment
@@ -232,7 +240,9 @@ where
                 Some(f) => {
                     let t0 = Instant::now();
                     let j = if delta_t == 0.0 && !sampled {
-                        f.select(y, &u_ref).map(|(j, _)| j).unwrap_or(fixed_j.unwrap_or(0))
+                        f.select(y, &u_ref)
+                            .map(|(j, _)| j)
+                            .unwrap_or(fixed_j.unwrap_or(0))
                     } else {
                         fixed_j.unwrap_or(0)
                     };
@@ -289,7 +299,16 @@ where
                     seg_t,
                     seg_end,
                     &x,
-                    |tt, y| recorded.push((tt, *y, Eval { u: applied(tt), ..e0 })),
+                    |tt, y| {
+                        recorded.push((
+                            tt,
+                            *y,
+                            Eval {
+                                u: applied(tt),
+                                ..e0
+                            },
+                        ))
+                    },
                 )?;
                 u_applied = applied(seg_end);
                 seg_t = seg_end;
@@ -304,7 +323,19 @@ where
                 t,
                 t_end,
                 &x,
-                |tt, y| recorded.push((tt, *y, Eval { u: SVector::zeros(), h_active: 0.0, q: Vector2::zeros(), index: 0, fallback: false })),
+                |tt, y| {
+                    recorded.push((
+                        tt,
+                        *y,
+                        Eval {
+                            u: SVector::zeros(),
+                            h_active: 0.0,
+                            q: Vector2::zeros(),
+                            index: 0,
+                            fallback: false,
+                        },
+                    ))
+                },
             )?;
             for r in recorded.iter_mut() {
                 r.2 = eval_at(&r.1, false);
@@ -329,7 +360,8 @@ where
             if !u_set.contains(&e.u, 1e-12) {
                 traj.input_violations += 1;
             }
-            if !sampled && let Some(prev) = last_index
+            if !sampled
+                && let Some(prev) = last_index
                 && e.index != prev
                 && delta_t == 0.0
             {
@@ -337,7 +369,9 @@ where
             }
             last_index = Some(e.index);
             if tt - last_record >= settings.record_dt - 1e-12 || i + 1 == n_rec {
-                let h_max = frozen.and_then(|f| f.h_max(&y).ok()).map_or(f64::NAN, |a| a.h);
+                let h_max = frozen
+                    .and_then(|f| f.h_max(&y).ok())
+                    .map_or(f64::NAN, |a| a.h);
                 record(&mut traj, world, tt, &y, &u_ref, &e, h_max);
                 last_record = tt;
             }

@@ -46,10 +46,25 @@ impl Dopri5Settings {
                 })
             }
         };
-        check("rtol", self.rtol, self.rtol > 0.0 && self.rtol < 1.0, "0 < rtol < 1")?;
-        check("atol", self.atol, self.atol > 0.0 && self.atol.is_finite(), "atol > 0")?;
+        check(
+            "rtol",
+            self.rtol,
+            self.rtol > 0.0 && self.rtol < 1.0,
+            "0 < rtol < 1",
+        )?;
+        check(
+            "atol",
+            self.atol,
+            self.atol > 0.0 && self.atol.is_finite(),
+            "atol > 0",
+        )?;
         check("h_max", self.h_max, self.h_max > 0.0, "h_max > 0")?;
-        check("h_min", self.h_min, self.h_min > 0.0 && self.h_min < self.h_max, "0 < h_min < h_max")
+        check(
+            "h_min",
+            self.h_min,
+            self.h_min > 0.0 && self.h_min < self.h_max,
+            "0 < h_min < h_max",
+        )
     }
 }
 
@@ -79,9 +94,30 @@ const A: [[f64; 6]; 7] = [
     [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// `b - b*`: fifth-order minus embedded fourth-order weights.
 const E: [f64; 7] = [
@@ -175,9 +211,19 @@ impl Dopri5 {
         let mut h = if self.h > 0.0 {
             self.h
         } else {
-            let d0 = (0..D).map(|i| (y[i] / scale(&y, &y, i)).powi(2)).sum::<f64>().sqrt();
-            let d1 = (0..D).map(|i| (k1[i] / scale(&y, &y, i)).powi(2)).sum::<f64>().sqrt();
-            if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 }
+            let d0 = (0..D)
+                .map(|i| (y[i] / scale(&y, &y, i)).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let d1 = (0..D)
+                .map(|i| (k1[i] / scale(&y, &y, i)).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if d0 < 1e-5 || d1 < 1e-5 {
+                1e-6
+            } else {
+                0.01 * d0 / d1
+            }
         };
         h = h.clamp(s.h_min, s.h_max);
         let mut err_old: f64 = 1e-4;
@@ -195,7 +241,11 @@ impl Dopri5 {
             let hh = if last { t1 - t } else { h };
             let (yn, k7, e) = Self::step(&mut f, t, &y, &k1, hh);
             self.stats.evaluations += 6;
-            let err = ((0..D).map(|i| (e[i] / scale(&y, &yn, i)).powi(2)).sum::<f64>() / D as f64).sqrt();
+            let err = ((0..D)
+                .map(|i| (e[i] / scale(&y, &yn, i)).powi(2))
+                .sum::<f64>()
+                / D as f64)
+                .sqrt();
             if !err.is_finite() {
                 // shrink hard; a non-finite state is an error only at h_min
                 h = hh * 0.2;

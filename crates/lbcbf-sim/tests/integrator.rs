@@ -14,7 +14,13 @@ fn harmonic_oscillator_matches_closed_form() {
     .unwrap();
     let w = 3.0;
     let y = ode
-        .integrate(|_, y: &Vector2<f64>| Vector2::new(y[1], -w * w * y[0]), 0.0, 10.0, &Vector2::new(1.0, 0.0), |_, _| {})
+        .integrate(
+            |_, y: &Vector2<f64>| Vector2::new(y[1], -w * w * y[0]),
+            0.0,
+            10.0,
+            &Vector2::new(1.0, 0.0),
+            |_, _| {},
+        )
         .unwrap();
     let exact = Vector2::new((w * 10.0).cos(), -w * (w * 10.0).sin());
     assert!((y - exact).norm() < 1e-8, "{y:?} vs {exact:?}");
@@ -23,10 +29,20 @@ fn harmonic_oscillator_matches_closed_form() {
 
 #[test]
 fn exponential_decay_matches_closed_form() {
-    let mut ode = Dopri5::new(Dopri5Settings { h_max: 1.0, ..Default::default() }).unwrap();
+    let mut ode = Dopri5::new(Dopri5Settings {
+        h_max: 1.0,
+        ..Default::default()
+    })
+    .unwrap();
     let mut samples = Vec::new();
     let y = ode
-        .integrate(|_, y: &Vector1<f64>| -2.0 * y, 0.0, 3.0, &Vector1::new(5.0), |t, y| samples.push((t, y[0])))
+        .integrate(
+            |_, y: &Vector1<f64>| -2.0 * y,
+            0.0,
+            3.0,
+            &Vector1::new(5.0),
+            |t, y| samples.push((t, y[0])),
+        )
         .unwrap();
     assert!((y[0] - 5.0 * (-6.0f64).exp()).abs() < 1e-9);
     for (t, v) in samples {
@@ -42,11 +58,27 @@ fn convergence_order_is_five() {
     let e1 = (Dopri5::integrate_fixed(f, 0.0, 2.0, &Vector2::new(1.0, 0.0), 16) - reference).norm();
     let e2 = (Dopri5::integrate_fixed(f, 0.0, 2.0, &Vector2::new(1.0, 0.0), 32) - reference).norm();
     let order = (e1 / e2).log2();
-    assert!((4.6..5.6).contains(&order), "observed order {order} (errors {e1:e}, {e2:e})");
+    assert!(
+        (4.6..5.6).contains(&order),
+        "observed order {order} (errors {e1:e}, {e2:e})"
+    );
 }
 
 #[test]
 fn bad_settings_are_rejected() {
-    assert!(Dopri5::new(Dopri5Settings { rtol: 0.0, ..Default::default() }).is_err());
-    assert!(Dopri5::new(Dopri5Settings { h_min: 1.0, h_max: 0.1, ..Default::default() }).is_err());
+    assert!(
+        Dopri5::new(Dopri5Settings {
+            rtol: 0.0,
+            ..Default::default()
+        })
+        .is_err()
+    );
+    assert!(
+        Dopri5::new(Dopri5Settings {
+            h_min: 1.0,
+            h_max: 0.1,
+            ..Default::default()
+        })
+        .is_err()
+    );
 }

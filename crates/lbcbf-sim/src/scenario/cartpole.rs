@@ -1,0 +1,92 @@
+//! The cart-pole (paper V-B, Fig. 6).
+
+use lbcbf_dynamics::CartPole;
+use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
+use lbcbf_geometry::{Boundary, Inflation, World};
+use lbcbf_grid::MarginSettings;
+use lbcbf_lyapunov::{CareSettings, QuadraticClf};
+use nalgebra::{SMatrix, SVector};
+
+use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
+use crate::closed_loop::{LoopMode, LoopSettings};
+use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
+use crate::references::CartPoleOperator;
+
+/// The cart-pole on the track `[-3, 3]` (walls are the half-lines `p < -3`,
+/// `p > 3`), CLF level `b` (paper: 0.5): LQR `Q = I4`, `R = 1`,
+/// `gamma = 2`, 1-D grid `d = 0.01` (601 points), `delta_t = 0.01 s`, an
+/// aggressive seeded operator `±2 N`.
+pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
+    let model = CartPole::new(Default::default())?;
+    let (clf, care) = QuadraticClf::from_lqr(
+        &model,
+        &SMatrix::<f64, 4, 4>::identity(),
+        &SMatrix::<f64, 1, 1>::identity(),
+        &CareSettings::default(),
+    )?;
+    let world = World::new(
+        [-3.0, -1.0],
+        [3.0, 1.0],
+        vec![],
+        0.0,
+        None,
+        None,
+        Boundary::WallsX,
+    )?;
+    let reference = CartPoleOperator::new(model.params().f_m, opts.seed.wrapping_add(17));
+    let margin = MarginSettings {
+        b,
+        epsilon: 1e-6,
+        inflation: Inflation::Exact,
+        ..Default::default()
+    };
+    let filter = FilterSettings {
+        alpha: LinearAlpha { gamma: 2.0 },
+        delta_t: 0.01,
+        selection: Selection::MaxH,
+        ..Default::default()
+    };
+    let loop_settings = LoopSettings {
+        mode: LoopMode::Continuous {
+            reference_hold: 0.05,
+        },
+        horizon: if opts.quick { 5.0 } else { 30.0 },
+        integrator: Dopri5Settings {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h_max: 0.01,
+            ..Default::default()
+        },
+        goal_radius: None,
+        ..Default::default()
+    };
+    let settings = serde_json::json!({
+        "model": "cart-pole (24)", "m1": 0.3, "m2": 0.1, "l": 0.5, "g": 9.81, "f_m": 2.0,
+        "lqr_q": 1.0, "lqr_r": 1.0, "b": b, "care_residual": care.residual, "gamma": 2.0,
+        "epsilon": 1e-6, "grid": 0.01, "delta_t": 0.01, "reference_hold": 0.05,
+        "horizon": loop_settings.horizon, "operator_seed": opts.seed.wrapping_add(17),
+        "mode": "continuous",
+    });
+    run_parts(
+        Parts {
+            name: "cartpole".to_string(),
+            scenario: "cartpole",
+            model,
+            clf,
+            world,
+            d: 0.01,
+            margin,
+            filter,
+            reference: reference.clone(),
+            unfiltered_reference: Some(reference),
+            x0: SVector::<f64, 4>::zeros(),
+            loop_settings,
+            state_names: ["p", "theta", "v", "omega"],
+            input_names: ["u"],
+            speed: |x| x[2].abs(),
+            settings,
+        },
+        None,
+    )
+}

@@ -1,0 +1,13 @@
+//! The paper's four scenarios (Section V, Table I parameters).
+
+mod cartpole;
+mod multirotor;
+mod rover;
+mod rover_hw;
+mod run;
+
+pub use cartpole::cartpole;
+pub use multirotor::multirotor;
+pub use rover::rover;
+pub use rover_hw::rover_hw;
+pub use run::{RunOutput, ScenarioOptions, Snapshot};

@@ -1,0 +1,92 @@
+//! The planar multirotor (paper V-A, Fig. 4 and 5).
+
+use lbcbf_dynamics::{ControlAffine, PlanarMultirotor};
+use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
+use lbcbf_geometry::{Inflation, RandomGridWorld};
+use lbcbf_grid::MarginSettings;
+use lbcbf_lyapunov::{CareSettings, QuadraticClf};
+use nalgebra::{SMatrix, SVector};
+
+use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
+use crate::closed_loop::{LoopMode, LoopSettings};
+use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
+use crate::planner::{Connectivity, GridPlanner};
+use crate::references::MultirotorBangBang;
+
+/// The multirotor in random world `world_index` (1..=4) with CLF level `b`
+/// (certified; the paper's Table I has 6): LQR `Q = 10 I6`, `R = 10 I2`,
+/// `gamma = 10`, `epsilon = 1e-6`, grid `0.5`, squares `2.5` inflated by
+/// `r = 0.5` in the inf-norm (22), `delta_t = 0`, bang-bang reference (23)
+/// held `Delta_t = 0.1 s`.
+pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
+    let model = PlanarMultirotor::new(Default::default())?;
+    let (clf, care) = QuadraticClf::from_lqr(
+        &model,
+        &(SMatrix::<f64, 6, 6>::identity() * 10.0),
+        &(SMatrix::<f64, 2, 2>::identity() * 10.0),
+        &CareSettings::default(),
+    )?;
+    let world = RandomGridWorld::multirotor().generate(opts.seed * 1000 + world_index)?;
+    let start = world.start().unwrap_or_default();
+    let goal = world.goal().unwrap_or_default();
+    let planner = GridPlanner::new(&world, 0.5, 0.0, Connectivity::Four)?;
+    let reference = MultirotorBangBang::new(planner, goal, model.params().thrust_max);
+    let margin = MarginSettings {
+        b,
+        epsilon: 1e-6,
+        inflation: Inflation::InfNormBox,
+        ..Default::default()
+    };
+    let filter = FilterSettings {
+        alpha: LinearAlpha { gamma: 10.0 },
+        delta_t: 0.0,
+        selection: Selection::MaxH,
+        ..Default::default()
+    };
+    let loop_settings = LoopSettings {
+        mode: LoopMode::Continuous {
+            reference_hold: 0.1,
+        },
+        horizon: if opts.quick { 6.0 } else { 60.0 },
+        integrator: Dopri5Settings {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h_max: 0.01,
+            ..Default::default()
+        },
+        goal_radius: Some(0.5),
+        ..Default::default()
+    };
+    let settings = serde_json::json!({
+        "model": "planar multirotor (18)", "lqr_q": 10.0, "lqr_r": 10.0, "b": b,
+        "care_residual": care.residual, "gamma": 10.0, "epsilon": 1e-6, "grid": 0.5,
+        "obstacle_size": 2.5, "robot_radius": 0.5, "inflation": "inf_norm_box",
+        "delta_t": 0.0, "reference_hold": 0.1, "horizon": loop_settings.horizon,
+        "world_seed": opts.seed * 1000 + world_index, "rtol": 1e-8, "atol": 1e-10,
+        "mode": "continuous",
+    });
+    let x0 = SVector::<f64, 6>::from([start.x, 0.0, start.y, 0.0, 0.0, 0.0]);
+    let _ = model.name();
+    run_parts(
+        Parts {
+            name: format!("multirotor-{world_index}"),
+            scenario: "multirotor",
+            model,
+            clf,
+            world,
+            d: 0.5,
+            margin,
+            filter,
+            reference: reference.clone(),
+            unfiltered_reference: Some(reference),
+            x0,
+            loop_settings,
+            state_names: ["px", "vx", "py", "vy", "theta", "omega"],
+            input_names: ["f1", "f2"],
+            speed: |x| x[1].hypot(x[3]),
+            settings,
+        },
+        None,
+    )
+}

@@ -1,0 +1,89 @@
+//! The ground rover in simulation (paper V-C, Fig. 7 and 8).
+
+use lbcbf_dynamics::{Rover, RoverParams};
+use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
+use lbcbf_geometry::{Inflation, RandomGridWorld};
+use lbcbf_grid::MarginSettings;
+use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+use nalgebra::Vector4;
+
+use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
+use crate::closed_loop::{LoopMode, LoopSettings};
+use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
+use crate::planner::{Connectivity, GridPlanner};
+use crate::references::RoverPathTracker;
+
+/// The rover in random world `world_index` (1..=4): CLF (26) with
+/// `mu_v = 1`, `mu_theta = 1e-3`, `a_m = 1`, `b = ∞`, `gamma = 1.5`, grid
+/// `0.25`, squares `1 x 1` inflated by `r = 0.3` in the inf-norm,
+/// `delta_t = 0`, an aggressive P-tracker of the A* path held `0.05 s`.
+pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
+    let model = Rover::new(RoverParams::SIMULATION)?;
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: 1.0,
+        mu_v: 1.0,
+        mu_theta: 1e-3,
+    })?;
+    let world = RandomGridWorld::rover().generate(opts.seed * 1000 + 100 + world_index)?;
+    let start = world.start().unwrap_or_default();
+    let goal = world.goal().unwrap_or_default();
+    let planner = GridPlanner::new(&world, 0.25, 0.0, Connectivity::Eight)?;
+    let path = planner.plan(&start, &goal)?;
+    let reference = RoverPathTracker::new(path);
+    let margin = MarginSettings {
+        b: f64::INFINITY,
+        epsilon: 1e-6,
+        inflation: Inflation::InfNormBox,
+        ..Default::default()
+    };
+    let filter = FilterSettings {
+        alpha: LinearAlpha { gamma: 1.5 },
+        delta_t: 0.0,
+        selection: Selection::MaxH,
+        ..Default::default()
+    };
+    let loop_settings = LoopSettings {
+        mode: LoopMode::Continuous {
+            reference_hold: 0.05,
+        },
+        horizon: if opts.quick { 6.0 } else { 60.0 },
+        integrator: Dopri5Settings {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h_max: 0.01,
+            ..Default::default()
+        },
+        goal_radius: Some(0.3),
+        ..Default::default()
+    };
+    let settings = serde_json::json!({
+        "model": "ground rover (25)", "a_m": 1.0, "omega_m": 1.0, "clf": "(26)",
+        "mu_v": 1.0, "mu_theta": 1e-3, "b": "inf", "gamma": 1.5, "epsilon": 1e-6,
+        "grid": 0.25, "obstacle_size": 1.0, "robot_radius": 0.3, "inflation": "inf_norm_box",
+        "delta_t": 0.0, "reference_hold": 0.05, "horizon": loop_settings.horizon,
+        "world_seed": opts.seed * 1000 + 100 + world_index, "tracker_v_max": 2.0,
+        "mode": "continuous",
+    });
+    run_parts(
+        Parts {
+            name: format!("rover-{world_index}"),
+            scenario: "rover",
+            model,
+            clf,
+            world,
+            d: 0.25,
+            margin,
+            filter,
+            reference: reference.clone(),
+            unfiltered_reference: Some(reference),
+            x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),
+            loop_settings,
+            state_names: ["px", "py", "v", "theta"],
+            input_names: ["a", "omega"],
+            speed: |x| x[2].abs(),
+            settings,
+        },
+        None,
+    )
+}

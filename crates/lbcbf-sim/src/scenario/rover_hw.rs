@@ -1,0 +1,165 @@
+//! The rover hardware scenario in simulation (paper V-D, Fig. 9).
+
+use std::time::Instant;
+
+use lbcbf_dynamics::{Rover, RoverParams};
+use lbcbf_filter::{FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_geometry::{Inflation, Obstacle, RandomDiskWorld, World};
+use lbcbf_grid::MarginSettings;
+use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+use nalgebra::{Vector2, Vector4};
+
+use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
+use crate::closed_loop::{LoopMode, LoopSettings, Mismatch};
+use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
+use crate::references::RoverOperator;
+
+/// How the obstacles move (as if pushed around under motion capture).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObstacleMotion {
+    /// Radius of each obstacle's circular drift \[m\]. Default `0.15`.
+    pub amplitude: f64,
+    /// Period of the drift \[s\]. Default `20`.
+    pub period: f64,
+    /// Motion-capture update period \[s\]. Default `0.1` (10 Hz).
+    pub update_period: f64,
+    /// An obstacle is not moved while the robot is closer than this to its
+    /// new position \[m\] (people move obstacles away from the robot).
+    /// Default `0.8`.
+    pub keep_away: f64,
+}
+
+impl Default for ObstacleMotion {
+    fn default() -> Self {
+        Self {
+            amplitude: 0.15,
+            period: 20.0,
+            update_period: 0.1,
+            keep_away: 0.8,
+        }
+    }
+}
+
+/// The rover hardware scenario: a 3 m x 3 m arena with 5 disk obstacles of
+/// radius 0.25 that move (10 Hz updates, each an incremental `W(q)`
+/// update), `r = 0.25`, `a_m = 0.18`, `omega_m = 1.4`, `b = 0.1`,
+/// `gamma = 1`, grid 0.02 (about 22,000 points), `delta_t = 0.01 s`, a
+/// 100 Hz sampled-data controller with a 20 ms command delay and a 50 ms
+/// actuator lag, an aggressive operator driving at the obstacles.
+pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
+    let params = RoverParams::HARDWARE;
+    let model = Rover::new(params)?;
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: params.a_m,
+        mu_v: 1.0,
+        mu_theta: 1e-3,
+    })?;
+    let world = RandomDiskWorld::default().generate(opts.seed * 1000 + 200)?;
+    let start = world.start().unwrap_or_default();
+    let centers: Vec<Vector2<f64>> = world
+        .obstacles()
+        .iter()
+        .map(|o| Vector2::from(o.center))
+        .collect();
+    let reference = RoverOperator::new(
+        centers.clone(),
+        params.a_m,
+        params.omega_m,
+        opts.seed.wrapping_add(29),
+    );
+    let margin = MarginSettings {
+        b: 0.1,
+        epsilon: 1e-6,
+        inflation: Inflation::Exact,
+        ..Default::default()
+    };
+    let filter = FilterSettings {
+        alpha: LinearAlpha { gamma: 1.0 },
+        delta_t: 0.01,
+        selection: Selection::MaxH,
+        ..Default::default()
+    };
+    let mismatch = Mismatch {
+        actuator_lag: 0.05,
+        command_delay: 0.02,
+    };
+    let motion = ObstacleMotion::default();
+    let loop_settings = LoopSettings {
+        mode: LoopMode::SampledData { rate_hz: 100.0 },
+        horizon: if opts.quick { 5.0 } else { 60.0 },
+        integrator: Dopri5Settings {
+            rtol: 1e-8,
+            atol: 1e-10,
+            h_max: 0.01,
+            ..Default::default()
+        },
+        mismatch,
+        goal_radius: None,
+        hook_period: Some(motion.update_period),
+        ..Default::default()
+    };
+    let settings = serde_json::json!({
+        "model": "ground rover (25), hardware parameters", "a_m": params.a_m,
+        "omega_m": params.omega_m, "clf": "(26)", "mu_v": 1.0, "mu_theta": 1e-3, "b": 0.1,
+        "gamma": 1.0, "epsilon": 1e-6, "grid": 0.02, "obstacles": "5 disks r = 0.25, moving",
+        "robot_radius": 0.25, "inflation": "exact", "delta_t": 0.01, "rate_hz": 100.0,
+        "command_delay": mismatch.command_delay, "actuator_lag": mismatch.actuator_lag,
+        "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,
+        "mocap_rate_hz": 1.0 / motion.update_period, "keep_away": motion.keep_away,
+        "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 200,
+        "mode": "sampled_data",
+    });
+    let base: Vec<[f64; 2]> = world.obstacles().iter().map(|o| o.center).collect();
+    let radius = RandomDiskWorld::default().radius;
+    let (lo, hi) = world.bounds();
+    let mut hook = move |t: f64,
+                         p: &Vector2<f64>,
+                         w: &mut World,
+                         f: Option<&mut SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>>|
+          -> Result<Option<f64>, SimError> {
+        let Some(f) = f else { return Ok(None) };
+        let mut spent = 0.0;
+        let mut moved = false;
+        for (k, c) in base.iter().enumerate() {
+            let phase = std::f64::consts::TAU * (t / motion.period + k as f64 / base.len() as f64);
+            let nc = [
+                (c[0] + motion.amplitude * phase.cos())
+                    .clamp(lo.x + radius + 1e-6, hi.x - radius - 1e-6),
+                (c[1] + motion.amplitude * phase.sin())
+                    .clamp(lo.y + radius + 1e-6, hi.y - radius - 1e-6),
+            ];
+            if (Vector2::from(nc) - p).norm() < motion.keep_away {
+                continue;
+            }
+            let ob = Obstacle::ball(nc, radius);
+            let t0 = Instant::now();
+            f.map_mut().set_obstacle(k, &ob)?;
+            spent += t0.elapsed().as_nanos() as f64;
+            *w = w.with_obstacle(k, ob)?;
+            moved = true;
+        }
+        Ok(moved.then_some(spent))
+    };
+    run_parts(
+        Parts {
+            name: "rover-hw".to_string(),
+            scenario: "rover-hw",
+            model,
+            clf,
+            world,
+            d: 0.02,
+            margin,
+            filter,
+            reference,
+            unfiltered_reference: None,
+            x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),
+            loop_settings,
+            state_names: ["px", "py", "v", "theta"],
+            input_names: ["a", "omega"],
+            speed: |x| x[2].abs(),
+            settings,
+        },
+        Some(&mut hook),
+    )
+}

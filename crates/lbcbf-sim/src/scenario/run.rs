@@ -1,0 +1,289 @@
+//! What a scenario run returns, and the shared runner.
+
+use std::time::Instant;
+
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, SwitchingFilter};
+use lbcbf_geometry::World;
+use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_lyapunov::Clf;
+use nalgebra::{SVector, Vector2};
+use serde::Serialize;
+
+use crate::closed_loop::{Hook, LoopSettings, simulate};
+use crate::error::SimError;
+use crate::metrics::Metrics;
+use crate::trajectory::Trajectory;
+
+/// Options shared by every scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ScenarioOptions {
+    /// The seed (worlds, operators). Default `0`.
+    pub seed: u64,
+    /// Short horizons (CI). Default `false`.
+    pub quick: bool,
+}
+
+impl Default for ScenarioOptions {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            quick: false,
+        }
+    }
+}
+
+/// The sets `C_q` at one instant (paper Fig. 9, middle): `h_q(p, v, theta)`
+/// over a raster of positions `p` with the robot's `(v, theta)` (or, for
+/// the multirotor, its velocities and attitude).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Snapshot {
+    /// Time of the snapshot \[s\].
+    pub t: f64,
+    /// Robot position.
+    pub robot: [f64; 2],
+    /// The active grid point `q_j`.
+    pub q_active: [f64; 2],
+    /// Raster extent `[x_min, x_max, y_min, y_max]`.
+    pub extent: [f64; 4],
+    /// Raster size.
+    pub nx: usize,
+    /// Raster size.
+    pub ny: usize,
+    /// `h_{q_j}` at each raster point (row-major, `y` outer).
+    pub h_active: Vec<f64>,
+    /// `h = max_q h_q` at each raster point.
+    pub h_union: Vec<f64>,
+}
+
+/// One scenario run: the world, the filtered (and unfiltered) trajectories,
+/// the metrics, the settings.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunOutput {
+    /// Run name (`multirotor-1`, `cartpole`, ...).
+    pub name: String,
+    /// Scenario family (`multirotor`, `cartpole`, `rover`, `rover-hw`).
+    pub scenario: String,
+    /// The world at the start.
+    pub world: World,
+    /// The world at the end (obstacles may have moved).
+    pub final_world: World,
+    /// The filtered run.
+    pub filtered: Trajectory,
+    /// The same reference without the filter (saturated to `U`).
+    pub unfiltered: Option<Trajectory>,
+    /// Metrics of the filtered run.
+    pub metrics: Metrics,
+    /// Metrics of the unfiltered run.
+    pub unfiltered_metrics: Option<Metrics>,
+    /// State coordinate names.
+    pub state_names: Vec<String>,
+    /// Input names.
+    pub input_names: Vec<String>,
+    /// Input bounds (lower).
+    pub input_lower: Vec<f64>,
+    /// Input bounds (upper).
+    pub input_upper: Vec<f64>,
+    /// The position coordinates (`n_q` of them).
+    pub position_indices: Vec<usize>,
+    /// Speed at each filtered sample (for colouring).
+    pub speed: Vec<f64>,
+    /// Speed at each unfiltered sample.
+    pub unfiltered_speed: Vec<f64>,
+    /// Kept grid points.
+    pub kept_cells: usize,
+    /// Grid points.
+    pub grid_cells: usize,
+    /// The snapshot of the sets `C_q` (2-D scenarios).
+    pub snapshot: Option<Snapshot>,
+    /// Every parameter of the run.
+    pub settings: serde_json::Value,
+}
+
+/// Everything a scenario specifies.
+pub(crate) struct Parts<S, C, K, const N: usize, const M: usize> {
+    pub name: String,
+    pub scenario: &'static str,
+    pub model: S,
+    pub clf: C,
+    pub world: World,
+    pub d: f64,
+    pub margin: MarginSettings,
+    pub filter: FilterSettings<LinearAlpha>,
+    pub reference: K,
+    pub unfiltered_reference: Option<K>,
+    pub x0: SVector<f64, N>,
+    pub loop_settings: LoopSettings,
+    pub state_names: [&'static str; N],
+    pub input_names: [&'static str; M],
+    pub speed: fn(&[f64]) -> f64,
+    pub settings: serde_json::Value,
+}
+
+type Filter<S, C, const N: usize, const M: usize> = SwitchingFilter<S, C, N, M, LinearAlpha>;
+
+/// Builds the margin map (timed: the offline phase), runs the filtered and
+/// the unfiltered loops, and collects the metrics.
+pub(crate) fn run_parts<S, C, K, const N: usize, const M: usize>(
+    parts: Parts<S, C, K, N, M>,
+    hook: Option<&mut Hook<'_, Filter<S, C, N, M>>>,
+) -> Result<RunOutput, SimError>
+where
+    S: ControlAffine<N, M> + Clone,
+    C: Clf<N> + Clone,
+    K: Controller<N, M>,
+{
+    let Parts {
+        name,
+        scenario,
+        model,
+        clf,
+        world,
+        d,
+        margin,
+        filter,
+        mut reference,
+        unfiltered_reference,
+        x0,
+        loop_settings,
+        state_names,
+        input_names,
+        speed,
+        settings,
+    } = parts;
+    let t0 = Instant::now();
+    let map = MarginMap::build(&world, &clf, d, margin)?;
+    let offline_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let kept_cells = map.kept();
+    let grid_cells = map.grid().len();
+    // start on the grid point with the largest margin near the nominal start
+    // (x0 = E q: h_q(x0) = W(q) - V(0) = W(q) > 0, so x0 is in C)
+    let emb = *model.embedding();
+    let mut x0 = x0;
+    let p0 = emb.position_f64(&x0);
+    if let Some(k) = (0..grid_cells)
+        .filter(|&k| map.is_kept(k) && (map.q(k) - p0).norm() <= 2.0 * d)
+        .max_by(|&a, &b| map.w(a).total_cmp(&map.w(b)))
+    {
+        let q = map.q(k);
+        for (i, &idx) in emb.indices().iter().enumerate() {
+            x0[idx] = q[i];
+        }
+    }
+    let mut filt = SwitchingFilter::new(model.clone(), clf.clone(), map, filter)?;
+    let mut final_world = world.clone();
+    let traj = simulate(
+        &model,
+        Some(&mut filt),
+        &mut reference,
+        &mut final_world,
+        &x0,
+        &loop_settings,
+        hook,
+    )?;
+    let unfiltered = match unfiltered_reference {
+        Some(mut r) => {
+            let mut w = world.clone();
+            Some(simulate::<S, C, LinearAlpha, K, N, M>(
+                &model,
+                None,
+                &mut r,
+                &mut w,
+                &x0,
+                &loop_settings,
+                None,
+            )?)
+        }
+        None => None,
+    };
+    let metrics = Metrics::of(&traj, offline_ms);
+    let unfiltered_metrics = unfiltered.as_ref().map(|t| Metrics::of(t, 0.0));
+    let snapshot = (emb.n_q() == 2)
+        .then(|| {
+            traj.samples
+                .last()
+                .map(|s| snapshot_of(&filt, &final_world, s))
+        })
+        .flatten();
+    let (lo, hi) = model
+        .input_set()
+        .bounds()
+        .map(|(l, h)| (l.iter().copied().collect(), h.iter().copied().collect()))
+        .unwrap_or_default();
+    Ok(RunOutput {
+        name,
+        scenario: scenario.to_string(),
+        world,
+        final_world,
+        speed: traj.samples.iter().map(|s| speed(&s.x)).collect(),
+        unfiltered_speed: unfiltered
+            .as_ref()
+            .map(|t| t.samples.iter().map(|s| speed(&s.x)).collect())
+            .unwrap_or_default(),
+        filtered: traj,
+        unfiltered,
+        metrics,
+        unfiltered_metrics,
+        state_names: state_names.iter().map(|s| s.to_string()).collect(),
+        input_names: input_names.iter().map(|s| s.to_string()).collect(),
+        input_lower: lo,
+        input_upper: hi,
+        position_indices: emb.indices().to_vec(),
+        kept_cells,
+        grid_cells,
+        snapshot,
+        settings,
+    })
+}
+
+fn snapshot_of<S, C, const N: usize, const M: usize>(
+    filter: &Filter<S, C, N, M>,
+    world: &World,
+    sample: &crate::Sample,
+) -> Snapshot
+where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+{
+    let emb = *filter.clf().embedding();
+    let x = SVector::<f64, N>::from_column_slice(&sample.x);
+    let p = emb.position_f64(&x);
+    let (lo, hi) = world.bounds();
+    let n = 120usize;
+    let (nx, ny) = (n, n);
+    let mut h_active = Vec::with_capacity(nx * ny);
+    let mut h_union = Vec::with_capacity(nx * ny);
+    let q = Vector2::new(sample.q_active[0], sample.q_active[1]);
+    let w_active = filter
+        .map()
+        .argmax(filter.clf(), &x, None)
+        .ok()
+        .and_then(|_| {
+            (0..filter.map().grid().len())
+                .find(|&k| (filter.map().q(k) - q).norm() < 1e-9)
+                .map(|k| filter.map().w(k))
+        })
+        .unwrap_or(f64::NAN);
+    for j in 0..ny {
+        for i in 0..nx {
+            let px = lo.x + (i as f64 + 0.5) * (hi.x - lo.x) / nx as f64;
+            let py = lo.y + (j as f64 + 0.5) * (hi.y - lo.y) / ny as f64;
+            let mut y = x;
+            let idx = emb.indices();
+            y[idx[0]] = px;
+            y[idx[1]] = py;
+            h_active.push(w_active - filter.clf().value_at(&y, &q));
+            h_union.push(filter.h_max(&y).map_or(f64::NAN, |a| a.h));
+        }
+    }
+    Snapshot {
+        t: sample.t,
+        robot: [p.x, p.y],
+        q_active: sample.q_active,
+        extent: [lo.x, hi.x, lo.y, hi.y],
+        nx,
+        ny,
+        h_active,
+        h_union,
+    }
+}

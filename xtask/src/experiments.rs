@@ -1,0 +1,283 @@
+//! `cargo xtask experiments`: the paper's Section V.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use lbcbf::sim::scenario::{self, RunOutput, ScenarioOptions};
+use rayon::prelude::*;
+
+use crate::{figures, output};
+
+/// Options of `cargo xtask experiments`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Run only this scenario (`multirotor`, `cartpole`, `rover`, `rover-hw`).
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "target/experiments")]
+    pub out: PathBuf,
+    /// Seed of the worlds and operators.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Short horizons (CI).
+    #[arg(long)]
+    pub quick: bool,
+    /// Skip the figures.
+    #[arg(long)]
+    pub no_figures: bool,
+}
+
+/// The CLF levels used: multirotor `b` (Table I: 6; certified by `cargo
+/// xtask certify`), cart-pole `b = 0.5`.
+pub const MULTIROTOR_B: f64 = 6.0;
+/// The cart-pole's `b`.
+pub const CARTPOLE_B: f64 = 0.5;
+
+#[derive(Debug, Clone, Copy)]
+enum Job {
+    Multirotor(u64),
+    CartPole,
+    Rover(u64),
+    RoverHw,
+}
+
+impl Job {
+    fn family(&self) -> &'static str {
+        match self {
+            Job::Multirotor(_) => "multirotor",
+            Job::CartPole => "cartpole",
+            Job::Rover(_) => "rover",
+            Job::RoverHw => "rover-hw",
+        }
+    }
+    fn label(&self) -> String {
+        match self {
+            Job::Multirotor(k) => format!("multirotor-{k}"),
+            Job::Rover(k) => format!("rover-{k}"),
+            j => j.family().to_string(),
+        }
+    }
+    fn run(&self, opts: &ScenarioOptions) -> Result<RunOutput, String> {
+        match *self {
+            Job::Multirotor(k) => scenario::multirotor(k, MULTIROTOR_B, opts),
+            Job::CartPole => scenario::cartpole(CARTPOLE_B, opts),
+            Job::Rover(k) => scenario::rover(k, opts),
+            Job::RoverHw => scenario::rover_hw(opts),
+        }
+        .map_err(|e| format!("{}: {e}", self.label()))
+    }
+}
+
+/// Runs the experiments and writes everything under `args.out`.
+pub fn run(args: &Args) -> Result<(), String> {
+    let started = Instant::now();
+    let mut jobs: Vec<Job> = (1..=4).map(Job::Multirotor).collect();
+    jobs.push(Job::CartPole);
+    jobs.extend((1..=4).map(Job::Rover));
+    jobs.push(Job::RoverHw);
+    if let Some(only) = &args.only {
+        jobs.retain(|j| j.family() == only);
+        if jobs.is_empty() {
+            return Err(format!(
+                "unknown scenario `{only}` (multirotor, cartpole, rover, rover-hw)"
+            ));
+        }
+    }
+    let out = if args.out.is_absolute() {
+        args.out.clone()
+    } else {
+        crate::workspace_root().join(&args.out)
+    };
+    fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let opts = ScenarioOptions {
+        seed: args.seed,
+        quick: args.quick,
+    };
+    let revision = output::git_revision();
+    let multi = MultiProgress::new();
+    let style = ProgressStyle::with_template("{spinner} {prefix:>14} {msg} [{elapsed}]")
+        .map_err(|e| e.to_string())?;
+    let results: Vec<Result<(RunOutput, f64), String>> = jobs
+        .par_iter()
+        .map(|job| {
+            let bar = multi.add(ProgressBar::new_spinner());
+            bar.set_style(style.clone());
+            bar.set_prefix(job.label());
+            bar.set_message("running");
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            let t0 = Instant::now();
+            let run = job.run(&opts)?;
+            let secs = t0.elapsed().as_secs_f64();
+            bar.set_message("writing");
+            output::write_run(&out, &run, &revision)?;
+            if !args.no_figures {
+                figures::draw_all(&out, &run)?;
+            }
+            let m = &run.metrics;
+            bar.finish_with_message(format!(
+                "min h {:.2e}, collided {}, goal {}, {:.1}s",
+                m.min_h, m.collided, m.goal_reached, secs
+            ));
+            Ok((run, secs))
+        })
+        .collect();
+    let mut runs = Vec::new();
+    for r in results {
+        runs.push(r?);
+    }
+    let total = started.elapsed().as_secs_f64();
+    let md = results_markdown(&runs, args, total, &revision);
+    fs::write(out.join("results.md"), &md).map_err(|e| e.to_string())?;
+    println!("{md}");
+    println!(
+        "wrote {} runs to {} in {:.1} s",
+        runs.len(),
+        out.display(),
+        total
+    );
+    Ok(())
+}
+
+fn machine() -> String {
+    let cpu = fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!(
+        "{cpu}, {cores} cores, {} {}",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    )
+}
+
+/// Paper Table II (ms): offline, online.
+fn paper_table(family: &str) -> (f64, f64) {
+    match family {
+        "multirotor" => (520.0, 2.3),
+        "cartpole" => (10.0, 0.5),
+        "rover" => (310.0, 7.0),
+        _ => (820.0, 3.1),
+    }
+}
+
+fn fmt_opt(v: Option<f64>) -> String {
+    v.map_or("—".to_string(), |t| format!("{t:.2}"))
+}
+
+fn results_markdown(runs: &[(RunOutput, f64)], args: &Args, total: f64, revision: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Results: the paper's Section V reproduced\n");
+    let _ = writeln!(
+        s,
+        "Command: `cargo xtask experiments{}{}` (seed {}), git `{revision}`, total {total:.1} s.  \nMachine: {}.\n",
+        if args.quick { " --quick" } else { "" },
+        args.only
+            .as_ref()
+            .map_or(String::new(), |o| format!(" --only {o}")),
+        args.seed,
+        machine()
+    );
+    for family in ["multirotor", "cartpole", "rover", "rover-hw"] {
+        let rs: Vec<&(RunOutput, f64)> =
+            runs.iter().filter(|(r, _)| r.scenario == family).collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let _ = writeln!(s, "## {family}\n");
+        let _ = writeln!(
+            s,
+            "| run | min h | time h<0 [s] | collided | min clearance [m] | inputs outside U | goal [s] | intervention | switches | fallbacks | filter median / p99 / max [µs] | unfiltered: collided at [s] | wall [s] |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for (r, secs) in &rs {
+            let m = &r.metrics;
+            let unf = r.unfiltered_metrics.as_ref().map_or("—".to_string(), |u| {
+                if u.collided {
+                    fmt_opt(u.collision_time)
+                } else {
+                    "no collision".to_string()
+                }
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {:.3e} | {:.3} | {} | {:.3} | {} | {} | {:.2} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} |",
+                r.name,
+                m.min_h,
+                m.time_h_negative,
+                m.collided,
+                m.min_clearance,
+                m.input_violations,
+                fmt_opt(m.goal_time),
+                m.intervention,
+                m.switches,
+                m.fallbacks,
+                m.filter_time_us.median,
+                m.filter_time_us.p99,
+                m.filter_time_us.max,
+                unf,
+                secs
+            );
+        }
+        if let Some(u) = rs.iter().find_map(|(r, _)| {
+            (r.metrics.map_update_ms.count > 0).then_some(r.metrics.map_update_ms)
+        }) {
+            let _ = writeln!(
+                s,
+                "\nW(q) incremental updates (moving obstacles, 10 Hz): {} updates, median {:.3} ms, p99 {:.3} ms, max {:.3} ms (paper: within 1 s).",
+                u.count, u.median, u.p99, u.max
+            );
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(s, "## Table II side by side\n");
+    let _ = writeln!(
+        s,
+        "Paper: MATLAB on a 4 GHz desktop (rover-hw: 1.7 GHz onboard CPU). Ours: this machine, release build; offline = `MarginMap::build`, online = one filter evaluation (argmax + QP), mean over the runs.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scenario | paper offline [ms] | ours offline [ms] | ratio | paper online [ms] | ours online mean [ms] | ours online median [ms] | ratio (paper / ours mean) |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for family in ["multirotor", "cartpole", "rover", "rover-hw"] {
+        let rs: Vec<&RunOutput> = runs
+            .iter()
+            .filter(|(r, _)| r.scenario == family)
+            .map(|(r, _)| r)
+            .collect();
+        if rs.is_empty() {
+            continue;
+        }
+        let n = rs.len() as f64;
+        let off = rs.iter().map(|r| r.metrics.offline_ms).sum::<f64>() / n;
+        let on_mean = rs
+            .iter()
+            .map(|r| r.metrics.filter_time_us.mean)
+            .sum::<f64>()
+            / n
+            * 1e-3;
+        let on_med = rs
+            .iter()
+            .map(|r| r.metrics.filter_time_us.median)
+            .sum::<f64>()
+            / n
+            * 1e-3;
+        let (po, pn) = paper_table(family);
+        let _ = writeln!(
+            s,
+            "| {family} | {po} | {off:.3} | {:.0}x | {pn} | {on_mean:.4} | {on_med:.4} | {:.0}x |",
+            po / off.max(1e-9),
+            pn / on_mean.max(1e-9)
+        );
+    }
+    s
+}
