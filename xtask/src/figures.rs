@@ -415,10 +415,13 @@ fn snapshot_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOu
     root.present().map_err(err)
 }
 
+/// A figure kind: its name, whether a run has it, its size in pixels.
+type FigureKind = (&'static str, fn(&RunOutput) -> bool, (u32, u32));
+
 /// Draws every figure of a run into `dir` as SVG and PNG.
 pub fn draw_all(dir: &Path, run: &RunOutput) -> Res {
     ensure_font()?;
-    let figs: [(&str, fn(&RunOutput) -> bool, (u32, u32)); 3] = [
+    let figs: [FigureKind; 3] = [
         ("world", |r| r.position_indices.len() == 2, (800, 800)),
         ("timeseries", |_| true, (1000, 900)),
         ("snapshot", |r| r.snapshot.is_some(), (800, 800)),

@@ -68,7 +68,12 @@ pub fn solve_cbf_clarabel<const M: usize>(
     let cmax = clarabel_solve(u_set, u_ref, None, Some(c))
         .map(|(_, obj)| -obj)
         .unwrap_or(f64::NEG_INFINITY);
-    let relax = cmax - 1e-9 * (1.0 + cmax.abs());
+    let cmin = clarabel_solve(u_set, u_ref, None, Some(&-c))
+        .map(|(_, obj)| obj)
+        .unwrap_or(f64::INFINITY);
+    // the same near-maximiser face as the exact solver (a relative width of
+    // 1e-9 of the spread), widened by clarabel's accuracy
+    let relax = cmax - 1e-9 * (cmax - cmin) - 1e-10 * (1.0 + cmax.abs());
     let u = clarabel_solve(u_set, u_ref, Some((-c, -relax)), None)
         .or_else(|| clarabel_solve(u_set, u_ref, None, None))
         .map(|(u, _)| u)

@@ -267,8 +267,10 @@ impl<const M: usize> ExactQp<M> {
     ///
     /// When the constraint cannot be met in `U` (only possible, numerically,
     /// when `h < 0`), returns the input in `U` that maximises `c . u`
-    /// (maximises `hdot`), closest to `u_ref` among ties, with
-    /// `feasible = false`.
+    /// (maximises `hdot`) up to `1e-9` of the range of `c . u` over `U`,
+    /// closest to `u_ref` among these near-ties, with `feasible = false`
+    /// (so a vanishing row leaves `u` near `u_ref` instead of at a corner
+    /// picked by rounding).
     pub fn solve_cbf(&self, u_ref: &SVector<f64, M>, c: &SVector<f64, M>, d: f64) -> QpSolution<M> {
         let zero_row = c.norm() <= self.settings.zero_row_tolerance;
         if zero_row {
@@ -285,10 +287,13 @@ impl<const M: usize> ExactQp<M> {
         }
         // fallback: the face of U that maximises c . u, closest to u_ref
         let cmax = self.maximize(c);
-        let relax = cmax - 1e-12 * (1.0 + cmax.abs());
+        // near-maximisers: within a tiny fraction of the spread of c . u
+        // over U (a vanishing row makes every input nearly optimal)
+        let cmin = -self.maximize(&-c);
+        let relax = cmax - 1e-9 * (cmax - cmin) - 1e-15 * (1.0 + cmax.abs());
         let u = self
-            .project(u_ref, Some((-c, -cmax)))
-            .or_else(|| self.project(u_ref, Some((-c, -relax))))
+            .project(u_ref, Some((-c, -relax)))
+            .or_else(|| self.project(u_ref, Some((-c, -cmax))))
             .unwrap_or_else(|| {
                 *self
                     .vertices

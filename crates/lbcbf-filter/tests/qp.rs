@@ -38,8 +38,10 @@ fn check<const M: usize>(
         );
     } else {
         // both maximise c . u over U; the tie-break (closest to u_ref) agrees
+        // the near-maximiser face: within 1e-9 of the range of c . u over U
         let cmax = qp.maximize(c);
-        prop_assert!((c.dot(&ours.u) - cmax).abs() <= 1e-9 * (1.0 + cmax.abs()));
+        let cmin = -qp.maximize(&-c);
+        prop_assert!(cmax - c.dot(&ours.u) <= 1e-9 * (cmax - cmin) + 1e-12 * (1.0 + cmax.abs()));
         prop_assert!(
             (ours.u - oracle.u).norm() <= 1e-5,
             "fallback ours {:?} clarabel {:?}",
@@ -139,7 +141,11 @@ fn zero_row_and_unit_cases() {
     // infeasible: u1 + u2 >= 5 over [0, 2]^2 -> the maximiser (2, 2)
     let s = qp.solve_cbf(&Vector2::new(0.0, 0.0), &Vector2::new(1.0, 1.0), 5.0);
     assert!(!s.feasible);
-    assert_eq!(s.u, Vector2::new(2.0, 2.0));
+    assert!((s.u - Vector2::new(2.0, 2.0)).norm() < 1e-8, "{:?}", s.u);
+    // a vanishing row: every input is (nearly) a maximiser, so u stays near u_ref
+    let s = qp.solve_cbf(&Vector2::new(0.5, 1.5), &Vector2::new(1e-13, 0.0), 1.0);
+    assert!(!s.feasible);
+    assert!((s.u - Vector2::new(0.5, 1.5)).norm() < 1e-6, "{:?}", s.u);
     assert_eq!(qp.vertices().len(), 4);
     let q1 = ExactQp::new(&boxed::<1>(-2.0, 2.0), ExactQpSettings::default()).unwrap();
     assert_eq!(

@@ -5,6 +5,19 @@ use nalgebra::Vector2;
 
 use crate::error::GridError;
 
+/// Where the points of a two-dimensional grid sit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GridAlignment {
+    /// The centres of the `d x d` cells tiling the bounds (the paper's
+    /// "centers of collision-free cells"). The default.
+    #[default]
+    CellCenters,
+    /// The nodes `min + (i d, j d)`, bounds included (the same lattice shifted
+    /// by half a cell: with 1 m obstacles and `d = 0.25` it puts points on
+    /// the centre lines of 1 m gaps).
+    Nodes,
+}
+
 /// A regular grid of points `q_{ij} = origin + (i d, j d)`, `i < nx`,
 /// `j < ny`, linear index `k = j nx + i`.
 ///
@@ -24,11 +37,13 @@ pub struct Grid {
 impl Grid {
     /// The grid of spacing `d` over the bounds of `world` for an embedding
     /// of dimension `n_q` (1 or 2). Rejects `d <= 0` and grids over `max_cells`.
+    /// One-dimensional grids always use nodes (the cart-pole's 601 points).
     pub fn for_world(
         world: &World,
         d: f64,
         n_q: usize,
         max_cells: usize,
+        alignment: GridAlignment,
     ) -> Result<Self, GridError> {
         if !(d > 0.0 && d.is_finite()) {
             return Err(GridError::NonPositiveSpacing { d });
@@ -38,6 +53,10 @@ impl Grid {
         let (origin, nx, ny) = if n_q == 1 {
             let nx = (span.x / d + 1e-9).floor() + 1.0;
             (Vector2::new(lo.x, 0.0), nx, 1.0)
+        } else if alignment == GridAlignment::Nodes {
+            let nx = (span.x / d + 1e-9).floor() + 1.0;
+            let ny = (span.y / d + 1e-9).floor() + 1.0;
+            (lo, nx, ny)
         } else {
             let nx = (span.x / d + 1e-9).floor();
             let ny = (span.y / d + 1e-9).floor();

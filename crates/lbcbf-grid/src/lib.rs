@@ -33,6 +33,6 @@ mod settings;
 
 pub use argmax::Argmax;
 pub use error::GridError;
-pub use grid::Grid;
+pub use grid::{Grid, GridAlignment};
 pub use margin_map::MarginMap;
 pub use settings::MarginSettings;

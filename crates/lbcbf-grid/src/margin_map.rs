@@ -113,7 +113,7 @@ impl MarginMap {
     ) -> Result<Self, GridError> {
         settings.validate()?;
         let n_q = clf.embedding().n_q();
-        let grid = Grid::for_world(world, d, n_q, settings.max_cells)?;
+        let grid = Grid::for_world(world, d, n_q, settings.max_cells, settings.alignment)?;
         let bound = *clf.position_bound();
         let metric = Metric::new(bound.t)?;
         let mut p_form = clf.translation_form();

@@ -2,6 +2,8 @@
 
 use lbcbf_geometry::Inflation;
 
+use crate::grid::GridAlignment;
+
 use crate::error::GridError;
 
 /// Settings of [`crate::MarginMap`].
@@ -24,6 +26,8 @@ pub struct MarginSettings {
     pub max_cells: usize,
     /// Build in parallel (rayon) from this many cells on. Default `50_000`.
     pub parallel_threshold: usize,
+    /// Where the grid points sit (2-D). Default [`GridAlignment::CellCenters`].
+    pub alignment: GridAlignment,
 }
 
 impl Default for MarginSettings {
@@ -34,6 +38,7 @@ impl Default for MarginSettings {
             inflation: Inflation::Exact,
             max_cells: 4_000_000,
             parallel_threshold: 50_000,
+            alignment: GridAlignment::CellCenters,
         }
     }
 }

@@ -18,8 +18,11 @@ pub enum LoopMode {
     /// The filter is evaluated inside every right-hand-side call (the paper's
     /// simulations). The reference is sampled and held for `reference_hold`
     /// seconds (`Delta_t`); integration restarts at every hold instant and
-    /// every switching instant `k delta_t`. With `delta_t = 0` the active
-    /// index is re-chosen at every evaluation (the naive (14)).
+    /// every switching instant `k delta_t`. With `delta_t = 0` (the naive
+    /// (14)) the active index is re-chosen after every accepted integration
+    /// step (at most `h_max` apart): the right-hand side stays smooth within
+    /// a step, so the solver does not stall in Zeno chattering, and
+    /// Theorem 1 holds for these switching instants.
     Continuous {
         /// The reference hold `Delta_t` \[s\].
         reference_hold: f64,
@@ -233,22 +236,22 @@ where
                 .map_or(f64::NAN, |a| a.h);
             record(&mut traj, world, t, &x, &u_ref, &e0, h0);
         }
-        // the input at state y inside the segment
-        let mut times: Vec<f64> = Vec::new();
-        let mut eval_at = |y: &SVector<f64, N>, timed: bool| -> Eval<M> {
+        // The active index inside the segment: fixed for delta_t > 0; for
+        // delta_t = 0 (the naive (14)) re-selected after every accepted
+        // integration step, so the right-hand side is smooth within a step
+        // (no Zeno chattering in the solver) and Theorem 1 still applies
+        // with these (variable, at most h_max apart) switching instants.
+        let naive = delta_t == 0.0 && !sampled;
+        let active = std::cell::Cell::new(fixed_j.unwrap_or(0));
+        let times = std::cell::RefCell::new(Vec::<f64>::new());
+        let eval_at = |y: &SVector<f64, N>, timed: bool| -> Eval<M> {
             match frozen {
                 Some(f) => {
                     let t0 = Instant::now();
-                    let j = if delta_t == 0.0 && !sampled {
-                        f.select(y, &u_ref)
-                            .map(|(j, _)| j)
-                            .unwrap_or(fixed_j.unwrap_or(0))
-                    } else {
-                        fixed_j.unwrap_or(0)
-                    };
+                    let j = active.get();
                     let out = f.solve_for(y, &u_ref, j);
                     if timed {
-                        times.push(t0.elapsed().as_nanos() as f64);
+                        times.borrow_mut().push(t0.elapsed().as_nanos() as f64);
                     }
                     Eval {
                         u: out.u,
@@ -265,6 +268,24 @@ where
                     index: usize::MAX,
                     fallback: false,
                 },
+            }
+        };
+        // re-selection after an accepted step (naive mode): returns whether j changed
+        let reselect = |y: &SVector<f64, N>| -> bool {
+            match frozen {
+                Some(f) if naive => {
+                    let t0 = Instant::now();
+                    let changed = match f.select(y, &u_ref) {
+                        Ok((j, _)) if j != active.get() => {
+                            active.set(j);
+                            true
+                        }
+                        _ => false,
+                    };
+                    times.borrow_mut().push(t0.elapsed().as_nanos() as f64);
+                    changed
+                }
+                _ => false,
             }
         };
         let mut recorded: Vec<(f64, SVector<f64, N>, Eval<M>)> = Vec::new();
@@ -307,7 +328,8 @@ where
                                 u: applied(tt),
                                 ..e0
                             },
-                        ))
+                        ));
+                        false
                     },
                 )?;
                 u_applied = applied(seg_end);
@@ -324,24 +346,13 @@ where
                 t_end,
                 &x,
                 |tt, y| {
-                    recorded.push((
-                        tt,
-                        *y,
-                        Eval {
-                            u: SVector::zeros(),
-                            h_active: 0.0,
-                            q: Vector2::zeros(),
-                            index: 0,
-                            fallback: false,
-                        },
-                    ))
+                    // recorded with the index active during the step
+                    recorded.push((tt, *y, eval_at(y, false)));
+                    reselect(y)
                 },
             )?;
-            for r in recorded.iter_mut() {
-                r.2 = eval_at(&r.1, false);
-            }
         }
-        traj.filter_times_ns.extend(times);
+        traj.filter_times_ns.extend(times.into_inner());
         // the segment start itself
         if let Some(e) = start_eval {
             if e.fallback {
@@ -384,5 +395,6 @@ where
             break;
         }
     }
+    traj.forced_steps = ode.stats().forced;
     Ok(traj)
 }

@@ -18,6 +18,13 @@ pub struct Dopri5Settings {
     pub h_min: f64,
     /// Step limit per [`Dopri5::integrate`] call. Default `1_000_000`.
     pub max_steps: usize,
+    /// Forced acceptance: a step that would have to shrink below `h_floor`
+    /// is taken at `h_floor` whatever its error estimate (counted in
+    /// [`Dopri5Stats::forced`]). This carries the integration through
+    /// sliding modes of a discontinuous right-hand side (a filter pushed
+    /// against the boundary of `C`) at a bounded local error. `0` disables
+    /// it. Default `0`.
+    pub h_floor: f64,
 }
 
 impl Default for Dopri5Settings {
@@ -28,6 +35,7 @@ impl Default for Dopri5Settings {
             h_max: 0.01,
             h_min: 1e-14,
             max_steps: 1_000_000,
+            h_floor: 0.0,
         }
     }
 }
@@ -77,6 +85,8 @@ pub struct Dopri5Stats {
     pub rejected: usize,
     /// Right-hand-side evaluations.
     pub evaluations: usize,
+    /// Steps accepted by force (see [`Dopri5Settings::h_floor`]).
+    pub forced: usize,
 }
 
 /// The Dormand–Prince 5(4) integrator (FSAL, PI control after Hairer &
@@ -185,6 +195,9 @@ impl Dopri5 {
 
     /// Integrates `ydot = f(t, y)` from `(t0, y0)` to `t1` adaptively;
     /// `observer(t, y)` is called after every accepted step (not at `t0`).
+    /// When it returns `true` the right-hand side has changed (a switch of
+    /// a discrete state between steps) and `f(t, y)` is evaluated afresh
+    /// instead of reusing the last stage (FSAL).
     pub fn integrate<F, O, const D: usize>(
         &mut self,
         mut f: F,
@@ -195,7 +208,7 @@ impl Dopri5 {
     ) -> Result<SVector<f64, D>, SimError>
     where
         F: FnMut(f64, &SVector<f64, D>) -> SVector<f64, D>,
-        O: FnMut(f64, &SVector<f64, D>),
+        O: FnMut(f64, &SVector<f64, D>) -> bool,
     {
         let s = self.settings;
         let (mut t, mut y) = (t0, *y0);
@@ -228,6 +241,7 @@ impl Dopri5 {
         h = h.clamp(s.h_min, s.h_max);
         let mut err_old: f64 = 1e-4;
         let mut steps = 0usize;
+        let mut force = false;
         while t < t1 {
             steps += 1;
             if steps > s.max_steps {
@@ -259,13 +273,20 @@ impl Dopri5 {
             let beta = 0.04;
             let fac11 = err.powf(0.2 - 0.75 * beta);
             let fac = (fac11 / err_old.powf(beta) / 0.9).clamp(0.1, 5.0);
-            if err <= 1.0 {
+            if err <= 1.0 || force {
+                if force && err > 1.0 {
+                    self.stats.forced += 1;
+                }
+                force = false;
                 err_old = err.max(1e-4);
                 t = if last { t1 } else { t + hh };
                 y = yn;
                 k1 = k7;
                 self.stats.accepted += 1;
-                observer(t, &y);
+                if observer(t, &y) {
+                    k1 = f(t, &y);
+                    self.stats.evaluations += 1;
+                }
                 h = (hh / fac).min(s.h_max);
                 if !last {
                     self.h = h;
@@ -273,6 +294,10 @@ impl Dopri5 {
             } else {
                 self.stats.rejected += 1;
                 h = hh / (fac11 / 0.9).clamp(1.0, 5.0);
+                if h < s.h_floor {
+                    h = s.h_floor;
+                    force = true;
+                }
                 if h < s.h_min {
                     return Err(SimError::StepTooSmall {
                         t,

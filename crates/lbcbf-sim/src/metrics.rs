@@ -79,6 +79,8 @@ pub struct Metrics {
     pub samples: usize,
     /// Accepted integrator steps.
     pub steps: usize,
+    /// Of which accepted by force (sliding modes, see `Dopri5Settings::h_floor`).
+    pub forced_steps: usize,
 }
 
 impl Metrics {
@@ -128,6 +130,7 @@ impl Metrics {
             duration: s.last().map_or(0.0, |x| x.t),
             samples: s.len(),
             steps: traj.steps,
+            forced_steps: traj.forced_steps,
         }
     }
 }

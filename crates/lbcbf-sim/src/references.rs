@@ -90,7 +90,7 @@ pub struct RoverPathTracker {
     progress: usize,
     /// Lookahead distance \[m\]. Default `0.5`.
     pub lookahead: f64,
-    /// Desired cruise speed \[m/s\]. Default `2.0`.
+    /// Desired cruise speed \[m/s\]. Default `1.5`.
     pub v_max: f64,
     /// Speed gain \[1/s\]. Default `2.0`.
     pub k_v: f64,
@@ -101,13 +101,24 @@ pub struct RoverPathTracker {
 }
 
 impl RoverPathTracker {
-    /// Tracks `path` (from the start to the goal).
+    /// Tracks `path` (from the start to the goal), densified to points
+    /// `0.05 m` apart.
     pub fn new(path: Vec<Vector2<f64>>) -> Self {
+        let mut dense = Vec::new();
+        for w in path.windows(2) {
+            let n = ((w[1] - w[0]).norm() / 0.05).ceil().max(1.0) as usize;
+            for k in 0..n {
+                dense.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
+            }
+        }
+        if let Some(last) = path.last() {
+            dense.push(*last);
+        }
         Self {
-            path,
+            path: dense,
             progress: 0,
             lookahead: 0.5,
-            v_max: 2.0,
+            v_max: 1.5,
             k_v: 2.0,
             k_theta: 3.0,
             goal_radius: 0.3,
@@ -122,28 +133,22 @@ impl Controller<4, 2> for RoverPathTracker {
         let Some(goal) = self.path.last().copied() else {
             return Vector2::new(-self.k_v * v, 0.0);
         };
-        // advance along the path (monotone progress)
-        let window = (self.progress + 20).min(self.path.len());
-        if let Some((k, _)) = self.path[self.progress..window]
-            .iter()
-            .enumerate()
-            .map(|(k, c)| (k + self.progress, (c - p).norm()))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+        // pure pursuit with monotone progress: the first path point at least
+        // `lookahead` ahead of the last target
+        while self.progress + 1 < self.path.len()
+            && (self.path[self.progress] - p).norm() < self.lookahead
         {
-            self.progress = k;
+            self.progress += 1;
         }
-        let target = self.path[self.progress..]
-            .iter()
-            .find(|c| (*c - p).norm() >= self.lookahead)
-            .copied()
-            .unwrap_or(goal);
+        let target = self.path[self.progress];
         let d = target - p;
         let e = wrap(d.y.atan2(d.x) - th);
         let to_goal = (goal - p).norm();
+        // slow down to turn (in place beyond 60 degrees of heading error)
         let v_d = if to_goal <= self.goal_radius {
             0.0
         } else {
-            self.v_max * e.cos().max(0.0) * (to_goal / 1.0).min(1.0)
+            self.v_max * (1.0 - e.abs() / std::f64::consts::FRAC_PI_3).max(0.0) * to_goal.min(1.0)
         };
         Vector2::new(self.k_v * (v_d - v), self.k_theta * e)
     }

@@ -44,4 +44,6 @@ pub struct Trajectory {
     pub goal_time: Option<f64>,
     /// Integrator steps accepted.
     pub steps: usize,
+    /// Integrator steps accepted by force (sliding modes).
+    pub forced_steps: usize,
 }

@@ -56,6 +56,7 @@ pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
             rtol: 1e-8,
             atol: 1e-10,
             h_max: 0.01,
+            h_floor: super::run::H_FLOOR,
             ..Default::default()
         },
         goal_radius: None,

@@ -53,6 +53,7 @@ pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<Ru
             rtol: 1e-8,
             atol: 1e-10,
             h_max: 0.01,
+            h_floor: super::run::H_FLOOR,
             ..Default::default()
         },
         goal_radius: Some(0.5),

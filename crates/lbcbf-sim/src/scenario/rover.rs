@@ -3,7 +3,7 @@
 use lbcbf_dynamics::{Rover, RoverParams};
 use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
 use lbcbf_geometry::{Inflation, RandomGridWorld};
-use lbcbf_grid::MarginSettings;
+use lbcbf_grid::{GridAlignment, MarginSettings};
 use lbcbf_lyapunov::{RoverClf, RoverClfParams};
 use nalgebra::Vector4;
 
@@ -28,13 +28,19 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let world = RandomGridWorld::rover().generate(opts.seed * 1000 + 100 + world_index)?;
     let start = world.start().unwrap_or_default();
     let goal = world.goal().unwrap_or_default();
-    let planner = GridPlanner::new(&world, 0.25, 0.0, Connectivity::Eight)?;
+    // plan on the 1 m obstacle grid: the path runs down the middle of the
+    // gaps, inside C (a path hugging the obstacles deadlocks the filter)
+    let planner = GridPlanner::new(&world, 1.0, 0.1, Connectivity::Eight)?;
     let path = planner.plan(&start, &goal)?;
     let reference = RoverPathTracker::new(path);
     let margin = MarginSettings {
         b: f64::INFINITY,
         epsilon: 1e-6,
         inflation: Inflation::InfNormBox,
+        // grid nodes: points on the centre lines of the 1 m gaps, where the
+        // margin is largest; with cell centres (0.125 off the centre line)
+        // the sets C_q along a 1 m corridor do not overlap (see docs)
+        alignment: GridAlignment::Nodes,
         ..Default::default()
     };
     let filter = FilterSettings {
@@ -52,6 +58,7 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             rtol: 1e-8,
             atol: 1e-10,
             h_max: 0.01,
+            h_floor: super::run::H_FLOOR,
             ..Default::default()
         },
         goal_radius: Some(0.3),
@@ -60,9 +67,9 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let settings = serde_json::json!({
         "model": "ground rover (25)", "a_m": 1.0, "omega_m": 1.0, "clf": "(26)",
         "mu_v": 1.0, "mu_theta": 1e-3, "b": "inf", "gamma": 1.5, "epsilon": 1e-6,
-        "grid": 0.25, "obstacle_size": 1.0, "robot_radius": 0.3, "inflation": "inf_norm_box",
+        "grid": 0.25, "grid_alignment": "nodes", "obstacle_size": 1.0, "robot_radius": 0.3, "inflation": "inf_norm_box",
         "delta_t": 0.0, "reference_hold": 0.05, "horizon": loop_settings.horizon,
-        "world_seed": opts.seed * 1000 + 100 + world_index, "tracker_v_max": 2.0,
+        "world_seed": opts.seed * 1000 + 100 + world_index, "tracker_v_max": 1.5,
         "mode": "continuous",
     });
     run_parts(

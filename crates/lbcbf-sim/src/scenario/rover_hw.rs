@@ -15,6 +15,11 @@ use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::references::RoverOperator;
 
+/// The margin `epsilon` of `W(q)` in the rover hardware scenario: larger
+/// than the paper's `1e-6` so that the sampled-data dips of `h` (a few
+/// `1e-4` at 100 Hz with a 20 ms delay) stay inside the margin.
+pub const SAMPLED_DATA_EPSILON: f64 = 2e-3;
+
 /// How the obstacles move (as if pushed around under motion capture).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ObstacleMotion {
@@ -48,6 +53,22 @@ impl Default for ObstacleMotion {
 /// 100 Hz sampled-data controller with a 20 ms command delay and a 50 ms
 /// actuator lag, an aggressive operator driving at the obstacles.
 pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
+    rover_hw_with(
+        opts,
+        ObstacleMotion::default(),
+        Mismatch {
+            actuator_lag: 0.05,
+            command_delay: 0.02,
+        },
+    )
+}
+
+/// [`rover_hw`] with the obstacle motion and the model mismatch given.
+pub fn rover_hw_with(
+    opts: &ScenarioOptions,
+    motion: ObstacleMotion,
+    mismatch: Mismatch,
+) -> Result<RunOutput, SimError> {
     let params = RoverParams::HARDWARE;
     let model = Rover::new(params)?;
     let clf = RoverClf::new(RoverClfParams {
@@ -68,9 +89,12 @@ pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
         params.omega_m,
         opts.seed.wrapping_add(29),
     );
+    // epsilon is the sampled-data margin: h >= -epsilon still implies no
+    // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
+    // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md)
     let margin = MarginSettings {
         b: 0.1,
-        epsilon: 1e-6,
+        epsilon: SAMPLED_DATA_EPSILON,
         inflation: Inflation::Exact,
         ..Default::default()
     };
@@ -80,11 +104,6 @@ pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
         selection: Selection::MaxH,
         ..Default::default()
     };
-    let mismatch = Mismatch {
-        actuator_lag: 0.05,
-        command_delay: 0.02,
-    };
-    let motion = ObstacleMotion::default();
     let loop_settings = LoopSettings {
         mode: LoopMode::SampledData { rate_hz: 100.0 },
         horizon: if opts.quick { 5.0 } else { 60.0 },
@@ -102,7 +121,7 @@ pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
     let settings = serde_json::json!({
         "model": "ground rover (25), hardware parameters", "a_m": params.a_m,
         "omega_m": params.omega_m, "clf": "(26)", "mu_v": 1.0, "mu_theta": 1e-3, "b": 0.1,
-        "gamma": 1.0, "epsilon": 1e-6, "grid": 0.02, "obstacles": "5 disks r = 0.25, moving",
+        "gamma": 1.0, "epsilon": SAMPLED_DATA_EPSILON, "grid": 0.02, "obstacles": "5 disks r = 0.25, moving",
         "robot_radius": 0.25, "inflation": "exact", "delta_t": 0.01, "rate_hz": 100.0,
         "command_delay": mismatch.command_delay, "actuator_lag": mismatch.actuator_lag,
         "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,

@@ -15,22 +15,18 @@ use crate::error::SimError;
 use crate::metrics::Metrics;
 use crate::trajectory::Trajectory;
 
+/// The integrator's forced-acceptance floor in the continuous scenarios
+/// \[s\] (sliding modes against the boundary of `C`, see
+/// `Dopri5Settings::h_floor`).
+pub const H_FLOOR: f64 = 1e-4;
+
 /// Options shared by every scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ScenarioOptions {
     /// The seed (worlds, operators). Default `0`.
     pub seed: u64,
     /// Short horizons (CI). Default `false`.
     pub quick: bool,
-}
-
-impl Default for ScenarioOptions {
-    fn default() -> Self {
-        Self {
-            seed: 0,
-            quick: false,
-        }
-    }
 }
 
 /// The sets `C_q` at one instant (paper Fig. 9, middle): `h_q(p, v, theta)`
