@@ -152,14 +152,21 @@ where
     let offline_ms = t0.elapsed().as_secs_f64() * 1e3;
     let kept_cells = map.kept();
     let grid_cells = map.grid().len();
-    // start on the grid point with the largest margin near the nominal start
-    // (x0 = E q: h_q(x0) = W(q) - V(0) = W(q) > 0, so x0 is in C)
+    // start on the kept grid point nearest to the nominal start (ties: the
+    // larger margin): x0 = E q gives h_q(x0) = W(q) - V(0) > 0, so x0 is in C
     let emb = *model.embedding();
     let mut x0 = x0;
     let p0 = emb.position_f64(&x0);
     if let Some(k) = (0..grid_cells)
         .filter(|&k| map.is_kept(k) && (map.q(k) - p0).norm() <= 2.0 * d)
-        .max_by(|&a, &b| map.w(a).total_cmp(&map.w(b)))
+        .min_by(|&a, &b| {
+            let (da, db) = ((map.q(a) - p0).norm(), (map.q(b) - p0).norm());
+            (da - db)
+                .abs()
+                .lt(&1e-12)
+                .then(|| map.w(b).total_cmp(&map.w(a)))
+                .unwrap_or_else(|| da.total_cmp(&db))
+        })
     {
         let q = map.q(k);
         for (i, &idx) in emb.indices().iter().enumerate() {
