@@ -9,5 +9,5 @@ mod run;
 pub use cartpole::cartpole;
 pub use multirotor::multirotor;
 pub use rover::rover;
-pub use rover_hw::{ObstacleMotion, rover_hw, rover_hw_with};
+pub use rover_hw::{ObstacleMotion, SAMPLED_DATA_EPSILON, rover_hw, rover_hw_with};
 pub use run::{RunOutput, ScenarioOptions, Snapshot};

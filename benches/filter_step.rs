@@ -1,0 +1,77 @@
+//! The whole filter step (argmax + QP) on states along closed-loop
+//! trajectories, exact solver vs the clarabel path.
+
+mod common;
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lbcbf::dynamics::ControlAffine;
+use lbcbf::filter::{QpBackend, SwitchingFilter};
+use lbcbf::lyapunov::Clf;
+use nalgebra::SVector;
+
+fn bench_step<S, C, const N: usize, const M: usize>(
+    c: &mut Criterion,
+    name: &str,
+    make: impl Fn(QpBackend) -> SwitchingFilter<S, C, N, M>,
+    states: &[SVector<f64, N>],
+    u_ref: SVector<f64, M>,
+) where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+{
+    let mut g = c.benchmark_group(format!("filter_step/{name}"));
+    for (label, backend) in [
+        ("exact", QpBackend::Exact),
+        ("clarabel", QpBackend::Clarabel),
+    ] {
+        let mut f = make(backend);
+        let mut t = 0.0;
+        let mut k = 0;
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                t += 1e-3;
+                k += 1;
+                f.step(t, black_box(&states[k % states.len()]), black_box(&u_ref))
+                    .map(|o| o.u[0])
+                    .unwrap_or(f64::NAN)
+            })
+        });
+    }
+    g.finish();
+}
+
+fn filter_step(c: &mut Criterion) {
+    bench_step(
+        c,
+        "multirotor",
+        common::multirotor_filter,
+        &common::trajectory_states::<6>("multirotor"),
+        SVector::<f64, 2>::new(2.0, 0.0),
+    );
+    bench_step(
+        c,
+        "cartpole",
+        common::cartpole_filter,
+        &common::trajectory_states::<4>("cartpole"),
+        SVector::<f64, 1>::new(2.0),
+    );
+    bench_step(
+        c,
+        "rover",
+        common::rover_filter,
+        &common::trajectory_states::<4>("rover"),
+        SVector::<f64, 2>::new(1.0, 0.5),
+    );
+    bench_step(
+        c,
+        "rover_hw",
+        common::rover_hw_filter,
+        &common::trajectory_states::<4>("rover-hw"),
+        SVector::<f64, 2>::new(0.18, 1.4),
+    );
+}
+
+criterion_group!(benches, filter_step);
+criterion_main!(benches);

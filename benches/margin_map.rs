@@ -1,0 +1,134 @@
+//! Margin-map build, incremental update and argmax (fast vs brute force) on
+//! the four scenario worlds of design.md.
+
+mod common;
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use lbcbf::geometry::Obstacle;
+use lbcbf::grid::MarginMap;
+use lbcbf::lyapunov::Clf;
+use nalgebra::SVector;
+
+fn bench_argmax<C: Clf<N>, const N: usize>(
+    c: &mut Criterion,
+    name: &str,
+    map: &MarginMap,
+    clf: &C,
+    states: &[SVector<f64, N>],
+) {
+    let mut g = c.benchmark_group(format!("argmax/{name}"));
+    g.bench_function("fast", |b| {
+        let mut k = 0;
+        let mut hint = None;
+        b.iter(|| {
+            let a = map
+                .argmax(clf, black_box(&states[k % states.len()]), hint)
+                .unwrap();
+            hint = Some(a.index);
+            k += 1;
+            a.h
+        })
+    });
+    g.bench_function("brute_force", |b| {
+        let mut k = 0;
+        b.iter(|| {
+            k += 1;
+            map.argmax_brute(clf, black_box(&states[k % states.len()]))
+                .unwrap()
+                .h
+        })
+    });
+    g.finish();
+}
+
+fn margin_map(c: &mut Criterion) {
+    let mr = common::multirotor();
+    let (cp_world, cp_clf, cp_margin) = common::cartpole_parts();
+    let (rv_world, rv_clf, rv_margin) = common::rover_parts();
+    let (hw_world, hw_clf, hw_margin) = common::rover_hw_parts();
+    {
+        let mut g = c.benchmark_group("margin_build");
+        g.bench_function("multirotor", |b| {
+            b.iter(|| {
+                MarginMap::build(black_box(&mr.world), &mr.clf, 0.5, mr.margin)
+                    .unwrap()
+                    .kept()
+            })
+        });
+        g.bench_function("cartpole", |b| {
+            b.iter(|| {
+                MarginMap::build(black_box(&cp_world), &cp_clf, 0.01, cp_margin)
+                    .unwrap()
+                    .kept()
+            })
+        });
+        g.bench_function("rover", |b| {
+            b.iter(|| {
+                MarginMap::build(black_box(&rv_world), &rv_clf, 0.25, rv_margin)
+                    .unwrap()
+                    .kept()
+            })
+        });
+        g.bench_function("rover_hw", |b| {
+            b.iter(|| {
+                MarginMap::build(black_box(&hw_world), &hw_clf, 0.02, hw_margin)
+                    .unwrap()
+                    .kept()
+            })
+        });
+        g.finish();
+    }
+    let mut hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, hw_margin).unwrap();
+    {
+        let c0 = hw_world.obstacles()[0].center;
+        let mut g = c.benchmark_group("margin_update");
+        g.bench_function("rover_hw_move_one_obstacle", |b| {
+            let mut k = 0u64;
+            b.iter(|| {
+                k += 1;
+                let dx = 0.01 * ((k % 10) as f64 - 4.5);
+                hw_map
+                    .set_obstacle(0, black_box(&Obstacle::ball([c0[0] + dx, c0[1]], 0.25)))
+                    .unwrap()
+            })
+        });
+        g.finish();
+    }
+    let mr_map = MarginMap::build(&mr.world, &mr.clf, 0.5, mr.margin).unwrap();
+    bench_argmax(
+        c,
+        "multirotor",
+        &mr_map,
+        &mr.clf,
+        &common::trajectory_states::<6>("multirotor"),
+    );
+    let cp_map = MarginMap::build(&cp_world, &cp_clf, 0.01, cp_margin).unwrap();
+    bench_argmax(
+        c,
+        "cartpole",
+        &cp_map,
+        &cp_clf,
+        &common::trajectory_states::<4>("cartpole"),
+    );
+    let rv_map = MarginMap::build(&rv_world, &rv_clf, 0.25, rv_margin).unwrap();
+    bench_argmax(
+        c,
+        "rover",
+        &rv_map,
+        &rv_clf,
+        &common::trajectory_states::<4>("rover"),
+    );
+    let hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, hw_margin).unwrap();
+    bench_argmax(
+        c,
+        "rover_hw",
+        &hw_map,
+        &hw_clf,
+        &common::trajectory_states::<4>("rover-hw"),
+    );
+}
+
+criterion_group!(benches, margin_map);
+criterion_main!(benches);
