@@ -35,6 +35,7 @@
 mod care;
 mod clf;
 mod error;
+mod interval;
 mod position_bound;
 mod quadratic;
 mod rover_clf;
@@ -42,6 +43,7 @@ mod rover_clf;
 pub use care::{CareSettings, CareSolution, solve_care};
 pub use clf::Clf;
 pub use error::LyapunovError;
+pub use interval::Interval;
 pub use position_bound::{Phi, PositionBound};
 pub use quadratic::QuadraticClf;
 pub use rover_clf::{RoverClf, RoverClfParams};

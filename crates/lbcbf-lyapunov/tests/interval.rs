@@ -1,0 +1,102 @@
+//! Interval enclosures by containment: for random boxes and random points
+//! inside them, the point value lies in the interval value (elementary
+//! functions, the models' f and g, the CLFs' V and dV/dx).
+
+use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Real, Rover, RoverParams};
+use lbcbf_lyapunov::{CareSettings, Clf, Interval, QuadraticClf, RoverClf};
+use nalgebra::{SMatrix, SVector};
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+/// A box (per coordinate: centre, half-width) and a point in it (fractions).
+fn boxed<const N: usize>(scale: f64) -> impl Strategy<Value = (SVector<Interval, N>, SVector<f64, N>)> {
+    (
+        proptest::collection::vec((-scale..scale, 0.0f64..1.0, 0.0f64..1.0), N),
+        any::<bool>(),
+    )
+        .prop_map(move |(v, degenerate)| {
+            let b = SVector::<Interval, N>::from_fn(|i, _| {
+                let (c, w, _) = v[i];
+                let w = if degenerate { 0.0 } else { w * scale * 0.5 };
+                Interval::new(c - w, c + w)
+            });
+            let p = SVector::<f64, N>::from_fn(|i, _| {
+                let (_, _, f) = v[i];
+                b[i].lo() + f * (b[i].hi() - b[i].lo())
+            });
+            (b, p)
+        })
+}
+
+fn assert_in(i: Interval, v: f64, what: &str) -> Result<(), TestCaseError> {
+    prop_assert!(i.contains(v), "{what}: {v} not in [{}, {}]", i.lo(), i.hi());
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: RngSeed::Fixed(0x0006_0001),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn elementary_functions_enclose_point_values((b, p) in boxed::<2>(20.0)) {
+        let (x, y) = (b[0], b[1]);
+        let (px, py) = (p[0], p[1]);
+        assert_in(x + y, px + py, "add")?;
+        assert_in(x - y, px - py, "sub")?;
+        assert_in(x * y, px * py, "mul")?;
+        if !y.contains(0.0) {
+            assert_in(x / y, px / py, "div")?;
+        }
+        assert_in(-x, -px, "neg")?;
+        assert_in(Real::sin(x), px.sin(), "sin")?;
+        assert_in(Real::cos(x), px.cos(), "cos")?;
+        assert_in(Real::abs(x), px.abs(), "abs")?;
+        assert_in(x.sqr(), px * px, "sqr")?;
+        assert_in(Real::sqrt(Real::abs(x)), px.abs().sqrt(), "sqrt")?;
+        assert_in(Real::sin(x) * Real::cos(y) + x.sqr() / (Real::abs(y) + Interval::point(1.0)), px.sin() * py.cos() + px * px / (py.abs() + 1.0), "composite")?;
+    }
+
+    #[test]
+    fn models_enclose_point_values((b6, p6) in boxed::<6>(4.0), (b4, p4) in boxed::<4>(4.0), (bu, pu) in boxed::<2>(2.0)) {
+        let mr = PlanarMultirotor::new(Default::default()).unwrap();
+        let (fi, fp) = (mr.dynamics(&b6, &bu), mr.dynamics(&p6, &pu));
+        for i in 0..6 { assert_in(fi[i], fp[i], "multirotor xdot")?; }
+        let cp = CartPole::new(Default::default()).unwrap();
+        let (fi, fp) = (cp.drift(&b4), cp.drift(&p4));
+        let (gi, gp) = (cp.input_matrix(&b4), cp.input_matrix(&p4));
+        for i in 0..4 { assert_in(fi[i], fp[i], "cartpole f")?; assert_in(gi[i], gp[i], "cartpole g")?; }
+        let rv = Rover::new(RoverParams::SIMULATION).unwrap();
+        let (fi, fp) = (rv.dynamics(&b4, &bu), rv.dynamics(&p4, &pu));
+        for i in 0..4 { assert_in(fi[i], fp[i], "rover xdot")?; }
+    }
+
+    #[test]
+    fn clfs_enclose_point_values((b6, p6) in boxed::<6>(3.0), (b4, p4) in boxed::<4>(3.0)) {
+        let m = PlanarMultirotor::new(Default::default()).unwrap();
+        let (clf, _) = QuadraticClf::from_lqr(&m, &SMatrix::identity(), &SMatrix::identity(), &CareSettings::default()).unwrap();
+        assert_in(clf.value(&b6), clf.value(&p6), "quadratic V")?;
+        let (gi, gp) = (clf.gradient(&b6), clf.gradient(&p6));
+        for i in 0..6 { assert_in(gi[i], gp[i], "quadratic dV")?; }
+        let rv = RoverClf::new(Default::default()).unwrap();
+        assert_in(rv.value(&b4), rv.value(&p4), "rover V")?;
+        let (gi, gp) = (rv.gradient(&b4), rv.gradient(&p4));
+        for i in 0..4 { assert_in(gi[i], gp[i], "rover dV")?; }
+    }
+}
+
+#[test]
+fn trig_extrema_and_degenerate_cases() {
+    let s = Real::sin(Interval::new(1.0, 2.0));
+    assert_eq!(s.hi(), 1.0);
+    let c = Real::cos(Interval::new(3.0, 3.3));
+    assert_eq!(c.lo(), -1.0);
+    let c = Real::cos(Interval::new(-0.1, 0.1));
+    assert_eq!(c.hi(), 1.0);
+    assert_eq!(Real::sin(Interval::new(0.0, 7.0)), Interval::new(-1.0, 1.0));
+    let d = Interval::point(1.0) / Interval::new(-1.0, 1.0);
+    assert!(d.lo().is_infinite() && d.hi().is_infinite());
+    assert_eq!(Interval::point(0.0) * Interval::new(-1e300, 1e300), Interval::point(0.0));
+}
