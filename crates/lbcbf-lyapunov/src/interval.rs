@@ -43,7 +43,11 @@ fn up(x: f64) -> f64 {
 impl Interval {
     /// `[lo, hi]` (swapped if given in the wrong order).
     pub fn new(lo: f64, hi: f64) -> Self {
-        if lo <= hi { Self { lo, hi } } else { Self { lo: hi, hi: lo } }
+        if lo <= hi {
+            Self { lo, hi }
+        } else {
+            Self { lo: hi, hi: lo }
+        }
     }
 
     /// The degenerate interval `[v, v]`.
@@ -170,7 +174,12 @@ impl Mul for Interval {
         if (self.lo == 0.0 && self.hi == 0.0) || (o.lo == 0.0 && o.hi == 0.0) {
             return Self::point(0.0);
         }
-        let p = [self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi];
+        let p = [
+            self.lo * o.lo,
+            self.lo * o.hi,
+            self.hi * o.lo,
+            self.hi * o.hi,
+        ];
         let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         Self {
@@ -202,7 +211,11 @@ impl Real for Interval {
         Self::point(v)
     }
     fn sin(self) -> Self {
-        self.trig(f64::sin, std::f64::consts::FRAC_PI_2, -std::f64::consts::FRAC_PI_2)
+        self.trig(
+            f64::sin,
+            std::f64::consts::FRAC_PI_2,
+            -std::f64::consts::FRAC_PI_2,
+        )
     }
     fn cos(self) -> Self {
         self.trig(f64::cos, 0.0, std::f64::consts::PI)

@@ -34,6 +34,7 @@
 
 mod care;
 mod clf;
+mod dual;
 mod error;
 mod interval;
 mod position_bound;
@@ -42,6 +43,7 @@ mod rover_clf;
 
 pub use care::{CareSettings, CareSolution, solve_care};
 pub use clf::Clf;
+pub use dual::Dual;
 pub use error::LyapunovError;
 pub use interval::Interval;
 pub use position_bound::{Phi, PositionBound};

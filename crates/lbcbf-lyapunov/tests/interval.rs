@@ -9,7 +9,9 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
 /// A box (per coordinate: centre, half-width) and a point in it (fractions).
-fn boxed<const N: usize>(scale: f64) -> impl Strategy<Value = (SVector<Interval, N>, SVector<f64, N>)> {
+fn boxed<const N: usize>(
+    scale: f64,
+) -> impl Strategy<Value = (SVector<Interval, N>, SVector<f64, N>)> {
     (
         proptest::collection::vec((-scale..scale, 0.0f64..1.0, 0.0f64..1.0), N),
         any::<bool>(),
@@ -98,5 +100,8 @@ fn trig_extrema_and_degenerate_cases() {
     assert_eq!(Real::sin(Interval::new(0.0, 7.0)), Interval::new(-1.0, 1.0));
     let d = Interval::point(1.0) / Interval::new(-1.0, 1.0);
     assert!(d.lo().is_infinite() && d.hi().is_infinite());
-    assert_eq!(Interval::point(0.0) * Interval::new(-1e300, 1e300), Interval::point(0.0));
+    assert_eq!(
+        Interval::point(0.0) * Interval::new(-1e300, 1e300),
+        Interval::point(0.0)
+    );
 }

@@ -161,11 +161,11 @@ where
         .filter(|&k| map.is_kept(k) && (map.q(k) - p0).norm() <= 2.0 * d)
         .min_by(|&a, &b| {
             let (da, db) = ((map.q(a) - p0).norm(), (map.q(b) - p0).norm());
-            (da - db)
-                .abs()
-                .lt(&1e-12)
-                .then(|| map.w(b).total_cmp(&map.w(a)))
-                .unwrap_or_else(|| da.total_cmp(&db))
+            if (da - db).abs() < 1e-12 {
+                map.w(b).total_cmp(&map.w(a))
+            } else {
+                da.total_cmp(&db)
+            }
         })
     {
         let q = map.q(k);
