@@ -5,6 +5,7 @@
 //! - `certify`: the region-of-attraction certificate of a CLF;
 //! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes.
 
+mod certify;
 mod experiments;
 mod figures;
 mod output;
@@ -27,7 +28,7 @@ enum Command {
     /// rover (4 worlds), rover-hw; figures, CSV/JSON and results.md.
     Experiments(experiments::Args),
     /// Certify the region of attraction `{V <= b}` of a CLF (branch and bound).
-    Certify,
+    Certify(certify::Args),
     /// Run a seeded Monte Carlo campaign of closed-loop episodes.
     Campaign,
 }
@@ -70,9 +71,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Experiments(args) => experiments::run(&args),
-        Command::Certify | Command::Campaign => {
-            Err(format!("{:?}: not implemented yet", cli.command))
-        }
+        Command::Certify(args) => certify::run(&args),
+        Command::Campaign => Err("campaign: not implemented yet (issue 7)".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

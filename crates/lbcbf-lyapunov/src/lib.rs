@@ -33,6 +33,7 @@
 #![warn(missing_docs)]
 
 mod care;
+mod certificate;
 mod clf;
 mod dual;
 mod error;
@@ -42,6 +43,10 @@ mod quadratic;
 mod rover_clf;
 
 pub use care::{CareSettings, CareSolution, solve_care};
+pub use certificate::{
+    Certificate, RoaSettings, certify_quadratic, core_level, falsify_quadratic,
+    largest_certified_b, min_vdot,
+};
 pub use clf::Clf;
 pub use dual::Dual;
 pub use error::LyapunovError;
