@@ -25,6 +25,7 @@
 #![warn(missing_docs)]
 
 mod closed_loop;
+pub mod episode;
 mod error;
 mod integrator;
 mod metrics;

@@ -1,0 +1,289 @@
+//! Seeded random closed-loop episodes: random worlds of a scenario family,
+//! random starts in `C`, aggressive random references. The invariance
+//! property tests and `cargo xtask campaign` are built on these.
+
+use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Rover, RoverParams};
+use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_geometry::{Boundary, Inflation, RandomDiskWorld, RandomGridWorld, World};
+use lbcbf_grid::{GridAlignment, MarginMap, MarginSettings};
+use lbcbf_lyapunov::{Clf, QuadraticClf, RoverClf, RoverClfParams};
+use nalgebra::{SMatrix, SVector};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::closed_loop::{LoopMode, LoopSettings, simulate};
+use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
+use crate::metrics::Metrics;
+
+/// A scenario family of random episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Family {
+    /// Planar multirotor in random 20 m grid worlds.
+    Multirotor,
+    /// Cart-pole on the track.
+    CartPole,
+    /// Rover (simulation parameters) in random 10 m grid worlds.
+    Rover,
+    /// Rover (hardware parameters) among 5 random disks.
+    RoverHw,
+}
+
+impl Family {
+    /// Parses `multirotor`, `cartpole`, `rover`, `rover-hw`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "multirotor" => Some(Self::Multirotor),
+            "cartpole" => Some(Self::CartPole),
+            "rover" => Some(Self::Rover),
+            "rover-hw" => Some(Self::RoverHw),
+            _ => None,
+        }
+    }
+}
+
+/// Settings of one random episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeSettings {
+    /// Simulated horizon \[s\]. Default `3`.
+    pub horizon: f64,
+    /// The switching interval `delta_t` \[s\]. Default `0`.
+    pub delta_t: f64,
+    /// The selection rule. Default `MaxH`.
+    pub selection: Selection,
+    /// Integrator tolerances (tight). Default `rtol = 1e-9`, `atol = 1e-11`.
+    pub integrator: Dopri5Settings,
+}
+
+impl Default for EpisodeSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 3.0,
+            delta_t: 0.0,
+            selection: Selection::MaxH,
+            integrator: Dopri5Settings {
+                rtol: 1e-9,
+                atol: 1e-11,
+                h_max: 0.01,
+                h_floor: 1e-5,
+                ..Default::default()
+            },
+        }
+    }
+}
+
+/// What one episode did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeResult {
+    /// The family.
+    pub family: Family,
+    /// The seed.
+    pub seed: u64,
+    /// `h(x0)`.
+    pub h0: f64,
+    /// The metrics of the filtered run.
+    pub metrics: Metrics,
+}
+
+/// A seeded aggressive reference: full-bound inputs in random directions,
+/// re-drawn at random times.
+#[derive(Debug, Clone)]
+pub struct RandomBangBang<const M: usize> {
+    rng: ChaCha8Rng,
+    lo: SVector<f64, M>,
+    hi: SVector<f64, M>,
+    next: f64,
+    current: SVector<f64, M>,
+}
+
+impl<const M: usize> RandomBangBang<M> {
+    /// Inputs at the corners (and beyond, by 20 %) of `[lo, hi]`.
+    pub fn new(lo: SVector<f64, M>, hi: SVector<f64, M>, seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            lo,
+            hi,
+            next: 0.0,
+            current: lo,
+        }
+    }
+}
+
+impl<const N: usize, const M: usize> Controller<N, M> for RandomBangBang<M> {
+    fn control(&mut self, t: f64, _x: &SVector<f64, N>) -> SVector<f64, M> {
+        if t >= self.next {
+            let (lo, hi) = (self.lo, self.hi);
+            self.current = SVector::from_fn(|i, _| {
+                let span = hi[i] - lo[i];
+                if self.rng.random::<bool>() {
+                    hi[i] + 0.2 * span
+                } else {
+                    lo[i] - 0.2 * span
+                }
+            });
+            self.next = t + self.rng.random_range(0.1..0.8);
+        }
+        self.current
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run<S, C, const N: usize, const M: usize>(
+    family: Family,
+    seed: u64,
+    model: S,
+    clf: C,
+    world: World,
+    d: f64,
+    margin: MarginSettings,
+    gamma: f64,
+    settings: &EpisodeSettings,
+) -> Result<EpisodeResult, SimError>
+where
+    S: ControlAffine<N, M> + Clone,
+    C: Clf<N> + Clone,
+{
+    let map = MarginMap::build(&world, &clf, d, margin)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    // a random start in C: a random kept point, perturbed, with h(x0) >= 0
+    let kept = map.kept_indices();
+    let emb = *model.embedding();
+    let mut x0 = SVector::<f64, N>::zeros();
+    let mut h0 = f64::NEG_INFINITY;
+    for _ in 0..100 {
+        let k = kept[rng.random_range(0..kept.len())];
+        let q = map.q(k);
+        let mut x = emb.embed::<N>(&q);
+        for i in 0..N {
+            if !emb.indices().contains(&i) {
+                x[i] += rng.random_range(-0.3..0.3);
+            } else {
+                x[i] += rng.random_range(-0.5 * d..0.5 * d);
+            }
+        }
+        let h = map.argmax(&clf, &x, None)?.h;
+        if h >= 0.0 {
+            x0 = x;
+            h0 = h;
+            break;
+        }
+    }
+    if h0 < 0.0 {
+        x0 = emb.embed::<N>(&map.q(kept[0]));
+        h0 = map.argmax(&clf, &x0, None)?.h;
+    }
+    let (lo, hi) = model
+        .input_set()
+        .bounds()
+        .map(|(l, h)| (*l, *h))
+        .unwrap_or((SVector::repeat(-1.0), SVector::repeat(1.0)));
+    let mut reference = RandomBangBang::new(lo, hi, seed.wrapping_mul(31).wrapping_add(7));
+    let fs = FilterSettings {
+        alpha: LinearAlpha { gamma },
+        delta_t: settings.delta_t,
+        selection: settings.selection,
+        ..Default::default()
+    };
+    let mut filter = SwitchingFilter::new(model.clone(), clf, map, fs)?;
+    let mut w = world;
+    let ls = LoopSettings {
+        mode: LoopMode::Continuous {
+            reference_hold: 0.05,
+        },
+        horizon: settings.horizon,
+        integrator: settings.integrator,
+        record_dt: 0.0,
+        stop_on_collision: true,
+        ..Default::default()
+    };
+    let traj = simulate(
+        &model,
+        Some(&mut filter),
+        &mut reference,
+        &mut w,
+        &x0,
+        &ls,
+        None,
+    )?;
+    Ok(EpisodeResult {
+        family,
+        seed,
+        h0,
+        metrics: Metrics::of(&traj, 0.0),
+    })
+}
+
+/// Runs the random episode `seed` of `family`.
+pub fn random_episode(
+    family: Family,
+    seed: u64,
+    settings: &EpisodeSettings,
+) -> Result<EpisodeResult, SimError> {
+    match family {
+        Family::Multirotor => {
+            let m = PlanarMultirotor::new(Default::default())?;
+            let (clf, _) = QuadraticClf::from_lqr(
+                &m,
+                &(SMatrix::identity() * 10.0),
+                &(SMatrix::identity() * 10.0),
+                &Default::default(),
+            )?;
+            let world = RandomGridWorld::multirotor().generate(seed)?;
+            let margin = MarginSettings {
+                b: 6.0,
+                inflation: Inflation::InfNormBox,
+                ..Default::default()
+            };
+            run(family, seed, m, clf, world, 0.5, margin, 10.0, settings)
+        }
+        Family::CartPole => {
+            let m = CartPole::new(Default::default())?;
+            let (clf, _) = QuadraticClf::from_lqr(
+                &m,
+                &SMatrix::identity(),
+                &SMatrix::identity(),
+                &Default::default(),
+            )?;
+            let world = World::new(
+                [-3.0, -1.0],
+                [3.0, 1.0],
+                vec![],
+                0.0,
+                None,
+                None,
+                Boundary::WallsX,
+            )?;
+            let margin = MarginSettings {
+                b: 0.5,
+                ..Default::default()
+            };
+            run(family, seed, m, clf, world, 0.01, margin, 2.0, settings)
+        }
+        Family::Rover => {
+            let m = Rover::new(RoverParams::SIMULATION)?;
+            let clf = RoverClf::new(RoverClfParams::default())?;
+            let world = RandomGridWorld::rover().generate(seed)?;
+            let margin = MarginSettings {
+                b: f64::INFINITY,
+                inflation: Inflation::InfNormBox,
+                alignment: GridAlignment::Nodes,
+                ..Default::default()
+            };
+            run(family, seed, m, clf, world, 0.25, margin, 1.5, settings)
+        }
+        Family::RoverHw => {
+            let m = Rover::new(RoverParams::HARDWARE)?;
+            let clf = RoverClf::new(RoverClfParams {
+                a_m: 0.18,
+                ..Default::default()
+            })?;
+            let world = RandomDiskWorld::default().generate(seed)?;
+            let margin = MarginSettings {
+                b: 0.1,
+                ..Default::default()
+            };
+            run(family, seed, m, clf, world, 0.05, margin, 1.0, settings)
+        }
+    }
+}
