@@ -5,6 +5,7 @@
 //! - `certify`: the region-of-attraction certificate of a CLF;
 //! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes.
 
+mod campaign;
 mod certify;
 mod experiments;
 mod figures;
@@ -30,7 +31,7 @@ enum Command {
     /// Certify the region of attraction `{V <= b}` of a CLF (branch and bound).
     Certify(certify::Args),
     /// Run a seeded Monte Carlo campaign of closed-loop episodes.
-    Campaign,
+    Campaign(campaign::Args),
 }
 
 /// The workspace root (the xtask's parent directory).
@@ -72,7 +73,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Experiments(args) => experiments::run(&args),
         Command::Certify(args) => certify::run(&args),
-        Command::Campaign => Err("campaign: not implemented yet (issue 7)".to_string()),
+        Command::Campaign(args) => campaign::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
