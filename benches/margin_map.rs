@@ -44,7 +44,7 @@ fn bench_argmax<C: Clf<N>, const N: usize>(
 }
 
 fn margin_map(c: &mut Criterion) {
-    let mr = common::multirotor();
+    let (mr_world, mr_clf, mr_margin) = common::multirotor_parts();
     let (cp_world, cp_clf, cp_margin) = common::cartpole_parts();
     let (rv_world, rv_clf, rv_margin) = common::rover_parts();
     let (hw_world, hw_clf, hw_margin) = common::rover_hw_parts();
@@ -52,7 +52,7 @@ fn margin_map(c: &mut Criterion) {
         let mut g = c.benchmark_group("margin_build");
         g.bench_function("multirotor", |b| {
             b.iter(|| {
-                MarginMap::build(black_box(&mr.world), &mr.clf, 0.5, mr.margin)
+                MarginMap::build(black_box(&mr_world), &mr_clf, 0.5, mr_margin)
                     .unwrap()
                     .kept()
             })
@@ -96,12 +96,12 @@ fn margin_map(c: &mut Criterion) {
         });
         g.finish();
     }
-    let mr_map = MarginMap::build(&mr.world, &mr.clf, 0.5, mr.margin).unwrap();
+    let mr_map = MarginMap::build(&mr_world, &mr_clf, 0.5, mr_margin).unwrap();
     bench_argmax(
         c,
         "multirotor",
         &mr_map,
-        &mr.clf,
+        &mr_clf,
         &common::trajectory_states::<6>("multirotor"),
     );
     let cp_map = MarginMap::build(&cp_world, &cp_clf, 0.01, cp_margin).unwrap();

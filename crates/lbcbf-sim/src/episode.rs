@@ -2,12 +2,12 @@
 //! random starts in `C`, aggressive random references. The invariance
 //! property tests and `cargo xtask campaign` are built on these.
 
-use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Rover, RoverParams};
+use lbcbf_dynamics::ControlAffine;
 use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
-use lbcbf_geometry::{Boundary, Inflation, RandomDiskWorld, RandomGridWorld, World};
-use lbcbf_grid::{GridAlignment, MarginMap, MarginSettings};
-use lbcbf_lyapunov::{Clf, QuadraticClf, RoverClf, RoverClfParams};
-use nalgebra::{SMatrix, SVector};
+use lbcbf_geometry::{RandomDiskWorld, RandomGridWorld, World};
+use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -220,70 +220,66 @@ pub fn random_episode(
     seed: u64,
     settings: &EpisodeSettings,
 ) -> Result<EpisodeResult, SimError> {
+    use crate::scenario as sc;
     match family {
         Family::Multirotor => {
-            let m = PlanarMultirotor::new(Default::default())?;
-            let (clf, _) = QuadraticClf::from_lqr(
-                &m,
-                &(SMatrix::identity() * 10.0),
-                &(SMatrix::identity() * 10.0),
-                &Default::default(),
-            )?;
+            let (m, clf, _) = sc::multirotor_model()?;
             let world = RandomGridWorld::multirotor().generate(seed)?;
-            let margin = MarginSettings {
-                b: 6.0,
-                inflation: Inflation::InfNormBox,
-                ..Default::default()
-            };
-            run(family, seed, m, clf, world, 0.5, margin, 10.0, settings)
+            run(
+                family,
+                seed,
+                m,
+                clf,
+                world,
+                0.5,
+                sc::multirotor_margin(6.0),
+                10.0,
+                settings,
+            )
         }
         Family::CartPole => {
-            let m = CartPole::new(Default::default())?;
-            let (clf, _) = QuadraticClf::from_lqr(
-                &m,
-                &SMatrix::identity(),
-                &SMatrix::identity(),
-                &Default::default(),
-            )?;
-            let world = World::new(
-                [-3.0, -1.0],
-                [3.0, 1.0],
-                vec![],
-                0.0,
-                None,
-                None,
-                Boundary::WallsX,
-            )?;
-            let margin = MarginSettings {
-                b: 0.5,
-                ..Default::default()
-            };
-            run(family, seed, m, clf, world, 0.01, margin, 2.0, settings)
+            let (m, clf, _) = sc::cartpole_model()?;
+            run(
+                family,
+                seed,
+                m,
+                clf,
+                sc::cartpole_track()?,
+                0.01,
+                sc::cartpole_margin(0.5),
+                2.0,
+                settings,
+            )
         }
         Family::Rover => {
-            let m = Rover::new(RoverParams::SIMULATION)?;
-            let clf = RoverClf::new(RoverClfParams::default())?;
+            let (m, clf) = sc::rover_model()?;
             let world = RandomGridWorld::rover().generate(seed)?;
-            let margin = MarginSettings {
-                b: f64::INFINITY,
-                inflation: Inflation::InfNormBox,
-                alignment: GridAlignment::Nodes,
-                ..Default::default()
-            };
-            run(family, seed, m, clf, world, 0.25, margin, 1.5, settings)
+            run(
+                family,
+                seed,
+                m,
+                clf,
+                world,
+                0.25,
+                sc::rover_margin(),
+                1.5,
+                settings,
+            )
         }
         Family::RoverHw => {
-            let m = Rover::new(RoverParams::HARDWARE)?;
-            let clf = RoverClf::new(RoverClfParams {
-                a_m: 0.18,
-                ..Default::default()
-            })?;
+            let (m, clf) = sc::rover_hw_model()?;
             let world = RandomDiskWorld::default().generate(seed)?;
-            let margin = MarginSettings {
-                b: 0.1,
-                ..Default::default()
-            };
-            run(family, seed, m, clf, world, 0.05, margin, 1.0, settings)
+            run(
+                family,
+                seed,
+                m,
+                clf,
+                world,
+                0.05,
+                sc::rover_hw_margin(),
+                1.0,
+                settings,
+            )
         }
     }
 }

@@ -1,11 +1,7 @@
 //! The cart-pole (paper V-B, Fig. 6).
 
-use lbcbf_dynamics::CartPole;
 use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
-use lbcbf_geometry::{Boundary, Inflation, World};
-use lbcbf_grid::MarginSettings;
-use lbcbf_lyapunov::{CareSettings, QuadraticClf};
-use nalgebra::{SMatrix, SVector};
+use nalgebra::SVector;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::closed_loop::{LoopMode, LoopSettings};
@@ -18,29 +14,10 @@ use crate::references::CartPoleOperator;
 /// `gamma = 2`, 1-D grid `d = 0.01` (601 points), `delta_t = 0.01 s`, an
 /// aggressive seeded operator `±2 N`.
 pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
-    let model = CartPole::new(Default::default())?;
-    let (clf, care) = QuadraticClf::from_lqr(
-        &model,
-        &SMatrix::<f64, 4, 4>::identity(),
-        &SMatrix::<f64, 1, 1>::identity(),
-        &CareSettings::default(),
-    )?;
-    let world = World::new(
-        [-3.0, -1.0],
-        [3.0, 1.0],
-        vec![],
-        0.0,
-        None,
-        None,
-        Boundary::WallsX,
-    )?;
+    let (model, clf, care) = super::families::cartpole_model()?;
+    let world = super::families::cartpole_track()?;
     let reference = CartPoleOperator::new(model.params().f_m, opts.seed.wrapping_add(17));
-    let margin = MarginSettings {
-        b,
-        epsilon: 1e-6,
-        inflation: Inflation::Exact,
-        ..Default::default()
-    };
+    let margin = super::families::cartpole_margin(b);
     let filter = FilterSettings {
         alpha: LinearAlpha { gamma: 2.0 },
         delta_t: 0.01,

@@ -1,11 +1,9 @@
 //! The planar multirotor (paper V-A, Fig. 4 and 5).
 
-use lbcbf_dynamics::{ControlAffine, PlanarMultirotor};
+use lbcbf_dynamics::ControlAffine;
 use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
-use lbcbf_geometry::{Inflation, RandomGridWorld};
-use lbcbf_grid::MarginSettings;
-use lbcbf_lyapunov::{CareSettings, QuadraticClf};
-use nalgebra::{SMatrix, SVector};
+use lbcbf_geometry::RandomGridWorld;
+use nalgebra::SVector;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::closed_loop::{LoopMode, LoopSettings};
@@ -20,24 +18,13 @@ use crate::references::MultirotorBangBang;
 /// `r = 0.5` in the inf-norm (22), `delta_t = 0`, bang-bang reference (23)
 /// held `Delta_t = 0.1 s`.
 pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
-    let model = PlanarMultirotor::new(Default::default())?;
-    let (clf, care) = QuadraticClf::from_lqr(
-        &model,
-        &(SMatrix::<f64, 6, 6>::identity() * 10.0),
-        &(SMatrix::<f64, 2, 2>::identity() * 10.0),
-        &CareSettings::default(),
-    )?;
+    let (model, clf, care) = super::families::multirotor_model()?;
     let world = RandomGridWorld::multirotor().generate(opts.seed * 1000 + world_index)?;
     let start = world.start().unwrap_or_default();
     let goal = world.goal().unwrap_or_default();
     let planner = GridPlanner::new(&world, 0.5, 0.0, Connectivity::Four)?;
     let reference = MultirotorBangBang::new(planner, goal, model.params().thrust_max);
-    let margin = MarginSettings {
-        b,
-        epsilon: 1e-6,
-        inflation: Inflation::InfNormBox,
-        ..Default::default()
-    };
+    let margin = super::families::multirotor_margin(b);
     let filter = FilterSettings {
         alpha: LinearAlpha { gamma: 10.0 },
         delta_t: 0.0,

@@ -1,10 +1,7 @@
 //! The ground rover in simulation (paper V-C, Fig. 7 and 8).
 
-use lbcbf_dynamics::{Rover, RoverParams};
 use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
-use lbcbf_geometry::{Inflation, RandomGridWorld};
-use lbcbf_grid::{GridAlignment, MarginSettings};
-use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+use lbcbf_geometry::RandomGridWorld;
 use nalgebra::Vector4;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
@@ -19,12 +16,7 @@ use crate::references::RoverPathTracker;
 /// `0.25`, squares `1 x 1` inflated by `r = 0.3` in the inf-norm,
 /// `delta_t = 0`, an aggressive P-tracker of the A* path held `0.05 s`.
 pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
-    let model = Rover::new(RoverParams::SIMULATION)?;
-    let clf = RoverClf::new(RoverClfParams {
-        a_m: 1.0,
-        mu_v: 1.0,
-        mu_theta: 1e-3,
-    })?;
+    let (model, clf) = super::families::rover_model()?;
     let world = RandomGridWorld::rover().generate(opts.seed * 1000 + 100 + world_index)?;
     let start = world.start().unwrap_or_default();
     let goal = world.goal().unwrap_or_default();
@@ -33,16 +25,7 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let planner = GridPlanner::new(&world, 1.0, 0.1, Connectivity::Eight)?;
     let path = planner.plan(&start, &goal)?;
     let reference = RoverPathTracker::new(path);
-    let margin = MarginSettings {
-        b: f64::INFINITY,
-        epsilon: 1e-6,
-        inflation: Inflation::InfNormBox,
-        // grid nodes: points on the centre lines of the 1 m gaps, where the
-        // margin is largest; with cell centres (0.125 off the centre line)
-        // the sets C_q along a 1 m corridor do not overlap (see docs)
-        alignment: GridAlignment::Nodes,
-        ..Default::default()
-    };
+    let margin = super::families::rover_margin();
     let filter = FilterSettings {
         alpha: LinearAlpha { gamma: 1.5 },
         delta_t: 0.0,

@@ -4,9 +4,8 @@ use std::time::Instant;
 
 use lbcbf_dynamics::{Rover, RoverParams};
 use lbcbf_filter::{FilterSettings, LinearAlpha, Selection, SwitchingFilter};
-use lbcbf_geometry::{Inflation, Obstacle, RandomDiskWorld, World};
-use lbcbf_grid::MarginSettings;
-use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
+use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
@@ -70,12 +69,7 @@ pub fn rover_hw_with(
     mismatch: Mismatch,
 ) -> Result<RunOutput, SimError> {
     let params = RoverParams::HARDWARE;
-    let model = Rover::new(params)?;
-    let clf = RoverClf::new(RoverClfParams {
-        a_m: params.a_m,
-        mu_v: 1.0,
-        mu_theta: 1e-3,
-    })?;
+    let (model, clf) = super::families::rover_hw_model()?;
     let world = RandomDiskWorld::default().generate(opts.seed * 1000 + 200)?;
     let start = world.start().unwrap_or_default();
     let centers: Vec<Vector2<f64>> = world
@@ -92,12 +86,7 @@ pub fn rover_hw_with(
     // epsilon is the sampled-data margin: h >= -epsilon still implies no
     // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
     // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md)
-    let margin = MarginSettings {
-        b: 0.1,
-        epsilon: SAMPLED_DATA_EPSILON,
-        inflation: Inflation::Exact,
-        ..Default::default()
-    };
+    let margin = super::families::rover_hw_margin();
     let filter = FilterSettings {
         alpha: LinearAlpha { gamma: 1.0 },
         delta_t: 0.01,
