@@ -59,14 +59,17 @@ pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
             actuator_lag: 0.05,
             command_delay: 0.02,
         },
+        100.0,
     )
 }
 
-/// [`rover_hw`] with the obstacle motion and the model mismatch given.
+/// [`rover_hw`] with the obstacle motion, the model mismatch and the
+/// controller rate \[Hz\] given.
 pub fn rover_hw_with(
     opts: &ScenarioOptions,
     motion: ObstacleMotion,
     mismatch: Mismatch,
+    rate_hz: f64,
 ) -> Result<RunOutput, SimError> {
     let params = RoverParams::HARDWARE;
     let (model, clf) = super::families::rover_hw_model()?;
@@ -94,7 +97,7 @@ pub fn rover_hw_with(
         ..Default::default()
     };
     let loop_settings = LoopSettings {
-        mode: LoopMode::SampledData { rate_hz: 100.0 },
+        mode: LoopMode::SampledData { rate_hz },
         horizon: if opts.quick { 5.0 } else { 60.0 },
         integrator: Dopri5Settings {
             rtol: 1e-8,
@@ -111,7 +114,7 @@ pub fn rover_hw_with(
         "model": "ground rover (25), hardware parameters", "a_m": params.a_m,
         "omega_m": params.omega_m, "clf": "(26)", "mu_v": 1.0, "mu_theta": 1e-3, "b": 0.1,
         "gamma": 1.0, "epsilon": SAMPLED_DATA_EPSILON, "grid": 0.02, "obstacles": "5 disks r = 0.25, moving",
-        "robot_radius": 0.25, "inflation": "exact", "delta_t": 0.01, "rate_hz": 100.0,
+        "robot_radius": 0.25, "inflation": "exact", "delta_t": 0.01, "rate_hz": rate_hz,
         "command_delay": mismatch.command_delay, "actuator_lag": mismatch.actuator_lag,
         "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,
         "mocap_rate_hz": 1.0 / motion.update_period, "keep_away": motion.keep_away,
