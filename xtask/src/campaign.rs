@@ -154,5 +154,14 @@ pub fn run(args: &Args) -> Result<(), String> {
     if !errors.is_empty() {
         return Err(format!("{} episodes failed", errors.len()));
     }
+    let unsafe_episodes = ok
+        .iter()
+        .filter(|e| e.metrics.collided || e.metrics.input_violations > 0 || e.metrics.min_h < -1e-6)
+        .count();
+    if unsafe_episodes > 0 {
+        return Err(format!(
+            "{unsafe_episodes} episodes collided, left U or had h < -1e-6"
+        ));
+    }
     Ok(())
 }
