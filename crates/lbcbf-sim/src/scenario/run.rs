@@ -257,16 +257,11 @@ where
     let mut h_active = Vec::with_capacity(nx * ny);
     let mut h_union = Vec::with_capacity(nx * ny);
     let q = Vector2::new(sample.q_active[0], sample.q_active[1]);
-    let w_active = filter
-        .map()
-        .argmax(filter.clf(), &x, None)
-        .ok()
-        .and_then(|_| {
-            (0..filter.map().grid().len())
-                .find(|&k| (filter.map().q(k) - q).norm() < 1e-9)
-                .map(|k| filter.map().w(k))
-        })
-        .unwrap_or(f64::NAN);
+    // W of the sample's active point (looked up by position: in naive mode
+    // the index is re-chosen inside the integrator, not stored in the filter)
+    let w_active = (0..filter.map().grid().len())
+        .find(|&k| (filter.map().q(k) - q).norm() < 1e-9)
+        .map_or(f64::NAN, |k| filter.map().w(k));
     for j in 0..ny {
         for i in 0..nx {
             let px = lo.x + (i as f64 + 0.5) * (hi.x - lo.x) / nx as f64;
