@@ -1,12 +1,9 @@
 //! The cart-pole (paper V-B, Fig. 6).
 
-use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
 use nalgebra::SVector;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
-use crate::closed_loop::{LoopMode, LoopSettings};
 use crate::error::SimError;
-use crate::integrator::Dopri5Settings;
 use crate::references::CartPoleOperator;
 
 /// The cart-pole on the track `[-3, 3]` (walls are the half-lines `p < -3`,
@@ -18,27 +15,9 @@ pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
     let world = super::families::cartpole_track()?;
     let reference = CartPoleOperator::new(model.params().f_m, opts.seed.wrapping_add(17));
     let margin = super::families::cartpole_margin(b);
-    let filter = FilterSettings {
-        alpha: LinearAlpha { gamma: 2.0 },
-        delta_t: 0.01,
-        selection: Selection::MaxH,
-        ..Default::default()
-    };
-    let loop_settings = LoopSettings {
-        mode: LoopMode::Continuous {
-            reference_hold: 0.05,
-        },
-        horizon: if opts.quick { 5.0 } else { 30.0 },
-        integrator: Dopri5Settings {
-            rtol: 1e-8,
-            atol: 1e-10,
-            h_max: 0.01,
-            h_floor: super::run::H_FLOOR,
-            ..Default::default()
-        },
-        goal_radius: None,
-        ..Default::default()
-    };
+    let filter = super::run::filter_settings(2.0, 0.01);
+    let loop_settings =
+        super::run::continuous_loop(0.05, if opts.quick { 5.0 } else { 30.0 }, None);
     let settings = serde_json::json!({
         "model": "cart-pole (24)", "m1": 0.3, "m2": 0.1, "l": 0.5, "g": 9.81, "f_m": 2.0,
         "lqr_q": 1.0, "lqr_r": 1.0, "b": b, "care_residual": care.residual, "gamma": 2.0,

@@ -1,14 +1,11 @@
 //! The planar multirotor (paper V-A, Fig. 4 and 5).
 
 use lbcbf_dynamics::ControlAffine;
-use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
 use lbcbf_geometry::RandomGridWorld;
 use nalgebra::SVector;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
-use crate::closed_loop::{LoopMode, LoopSettings};
 use crate::error::SimError;
-use crate::integrator::Dopri5Settings;
 use crate::planner::{Connectivity, GridPlanner};
 use crate::references::MultirotorBangBang;
 
@@ -25,27 +22,9 @@ pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<Ru
     let planner = GridPlanner::new(&world, 0.5, 0.0, Connectivity::Four)?;
     let reference = MultirotorBangBang::new(planner, goal, model.params().thrust_max);
     let margin = super::families::multirotor_margin(b);
-    let filter = FilterSettings {
-        alpha: LinearAlpha { gamma: 10.0 },
-        delta_t: 0.0,
-        selection: Selection::MaxH,
-        ..Default::default()
-    };
-    let loop_settings = LoopSettings {
-        mode: LoopMode::Continuous {
-            reference_hold: 0.1,
-        },
-        horizon: if opts.quick { 6.0 } else { 60.0 },
-        integrator: Dopri5Settings {
-            rtol: 1e-8,
-            atol: 1e-10,
-            h_max: 0.01,
-            h_floor: super::run::H_FLOOR,
-            ..Default::default()
-        },
-        goal_radius: Some(0.5),
-        ..Default::default()
-    };
+    let filter = super::run::filter_settings(10.0, 0.0);
+    let loop_settings =
+        super::run::continuous_loop(0.1, if opts.quick { 6.0 } else { 60.0 }, Some(0.5));
     let settings = serde_json::json!({
         "model": "planar multirotor (18)", "lqr_q": 10.0, "lqr_r": 10.0, "b": b,
         "care_residual": care.residual, "gamma": 10.0, "epsilon": 1e-6, "grid": 0.5,

@@ -1,13 +1,10 @@
 //! The ground rover in simulation (paper V-C, Fig. 7 and 8).
 
-use lbcbf_filter::{FilterSettings, LinearAlpha, Selection};
 use lbcbf_geometry::RandomGridWorld;
 use nalgebra::Vector4;
 
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
-use crate::closed_loop::{LoopMode, LoopSettings};
 use crate::error::SimError;
-use crate::integrator::Dopri5Settings;
 use crate::planner::{Connectivity, GridPlanner};
 use crate::references::RoverPathTracker;
 
@@ -26,27 +23,9 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let path = planner.plan(&start, &goal)?;
     let reference = RoverPathTracker::new(path);
     let margin = super::families::rover_margin();
-    let filter = FilterSettings {
-        alpha: LinearAlpha { gamma: 1.5 },
-        delta_t: 0.0,
-        selection: Selection::MaxH,
-        ..Default::default()
-    };
-    let loop_settings = LoopSettings {
-        mode: LoopMode::Continuous {
-            reference_hold: 0.05,
-        },
-        horizon: if opts.quick { 6.0 } else { 60.0 },
-        integrator: Dopri5Settings {
-            rtol: 1e-8,
-            atol: 1e-10,
-            h_max: 0.01,
-            h_floor: super::run::H_FLOOR,
-            ..Default::default()
-        },
-        goal_radius: Some(0.3),
-        ..Default::default()
-    };
+    let filter = super::run::filter_settings(1.5, 0.0);
+    let loop_settings =
+        super::run::continuous_loop(0.05, if opts.quick { 6.0 } else { 60.0 }, Some(0.3));
     let settings = serde_json::json!({
         "model": "ground rover (25)", "a_m": 1.0, "omega_m": 1.0, "clf": "(26)",
         "mu_v": 1.0, "mu_theta": 1e-3, "b": "inf", "gamma": 1.5, "epsilon": 1e-6,

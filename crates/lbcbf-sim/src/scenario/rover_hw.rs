@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use lbcbf_dynamics::{Rover, RoverParams};
-use lbcbf_filter::{FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_filter::{LinearAlpha, SwitchingFilter};
 use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
 use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
@@ -90,20 +90,14 @@ pub fn rover_hw_with(
     // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
     // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md)
     let margin = super::families::rover_hw_margin();
-    let filter = FilterSettings {
-        alpha: LinearAlpha { gamma: 1.0 },
-        delta_t: 0.01,
-        selection: Selection::MaxH,
-        ..Default::default()
-    };
+    let filter = super::run::filter_settings(1.0, 0.01);
     let loop_settings = LoopSettings {
         mode: LoopMode::SampledData { rate_hz },
         horizon: if opts.quick { 5.0 } else { 60.0 },
+        // sampled data: no forced acceptance (the right-hand side is smooth between ticks)
         integrator: Dopri5Settings {
-            rtol: 1e-8,
-            atol: 1e-10,
-            h_max: 0.01,
-            ..Default::default()
+            h_floor: 0.0,
+            ..super::run::scenario_integrator()
         },
         mismatch,
         goal_radius: None,

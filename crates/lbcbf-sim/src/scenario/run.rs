@@ -3,15 +3,16 @@
 use std::time::Instant;
 
 use lbcbf_dynamics::ControlAffine;
-use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, SwitchingFilter};
+use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
 use lbcbf_geometry::World;
 use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 use nalgebra::{SVector, Vector2};
 use serde::Serialize;
 
-use crate::closed_loop::{Hook, LoopSettings, simulate};
+use crate::closed_loop::{Hook, LoopMode, LoopSettings, simulate};
 use crate::error::SimError;
+use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
 use crate::trajectory::Trajectory;
 
@@ -19,6 +20,44 @@ use crate::trajectory::Trajectory;
 /// \[s\] (sliding modes against the boundary of `C`, see
 /// `Dopri5Settings::h_floor`).
 pub const H_FLOOR: f64 = 1e-4;
+
+/// The scenarios' integrator: `rtol = 1e-8`, `atol = 1e-10`, `h_max = 0.01 s`,
+/// the forced-acceptance floor [`H_FLOOR`].
+pub(crate) fn scenario_integrator() -> Dopri5Settings {
+    Dopri5Settings {
+        rtol: 1e-8,
+        atol: 1e-10,
+        h_max: 0.01,
+        h_floor: H_FLOOR,
+        ..Default::default()
+    }
+}
+
+/// `alpha(h) = gamma h`, the switching interval `delta_t`, the paper's `MaxH`.
+pub(crate) fn filter_settings(gamma: f64, delta_t: f64) -> FilterSettings<LinearAlpha> {
+    FilterSettings {
+        alpha: LinearAlpha { gamma },
+        delta_t,
+        selection: Selection::MaxH,
+        ..Default::default()
+    }
+}
+
+/// A continuous-mode loop with reference hold `Delta_t`, a horizon and an
+/// optional goal radius.
+pub(crate) fn continuous_loop(
+    reference_hold: f64,
+    horizon: f64,
+    goal_radius: Option<f64>,
+) -> LoopSettings {
+    LoopSettings {
+        mode: LoopMode::Continuous { reference_hold },
+        horizon,
+        integrator: scenario_integrator(),
+        goal_radius,
+        ..Default::default()
+    }
+}
 
 /// Options shared by every scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
