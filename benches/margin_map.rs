@@ -1,4 +1,5 @@
-//! Margin-map build, incremental update and argmax (fast vs brute force) on
+//! Margin-map build, incremental update and argmax (hull walk and branch
+//! and bound vs brute force) on
 //! the four scenario worlds of design.md.
 
 mod common;
@@ -7,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lbcbf::geometry::Obstacle;
-use lbcbf::grid::MarginMap;
+use lbcbf::grid::{Argmax, GridError, MarginMap};
 use lbcbf::lyapunov::Clf;
 use nalgebra::SVector;
 
@@ -18,19 +19,25 @@ fn bench_argmax<C: Clf<N>, const N: usize>(
     clf: &C,
     states: &[SVector<f64, N>],
 ) {
+    type Method<C, const N: usize> =
+        fn(&MarginMap, &C, &SVector<f64, N>, Option<usize>) -> Result<Argmax, GridError>;
+    let methods: [(&str, Method<C, N>); 2] = [
+        ("fast", MarginMap::argmax),
+        ("branch_and_bound", MarginMap::argmax_branch_and_bound),
+    ];
     let mut g = c.benchmark_group(format!("argmax/{name}"));
-    g.bench_function("fast", |b| {
-        let mut k = 0;
-        let mut hint = None;
-        b.iter(|| {
-            let a = map
-                .argmax(clf, black_box(&states[k % states.len()]), hint)
-                .unwrap();
-            hint = Some(a.index);
-            k += 1;
-            a.h
-        })
-    });
+    for (label, method) in methods {
+        g.bench_function(label, |b| {
+            let mut k = 0;
+            let mut hint = None;
+            b.iter(|| {
+                let a = method(map, clf, black_box(&states[k % states.len()]), hint).unwrap();
+                hint = Some(a.index);
+                k += 1;
+                a.h
+            })
+        });
+    }
     g.bench_function("brute_force", |b| {
         let mut k = 0;
         b.iter(|| {

@@ -9,10 +9,17 @@
 //!
 //! so over a block `B` of grid points
 //! `max_{q in B} h_q(x) <= max_B W - 1/2 min_{q in box(B)} |q - q*|_P^2 + K - V(x)`.
-//! A depth-first branch and bound over the max-pyramid of `W`, started from
-//! the last answer (`hint`), visits the blocks whose bound can still beat the
-//! best point found; leaves (`2 x 2` blocks) are scanned. It is exact and
-//! allocation-free.
+//! Two exact, allocation-free methods:
+//!
+//! - [`MarginMap::argmax`]: `max_q c_q + q . z` is a linear maximisation
+//!   over the lifted points `(q, c_q)`, attained on their upper convex hull;
+//!   a steepest-ascent walk on the hull from the last answer (`hint`) ends at
+//!   the global maximum (the hull is concave; see `hull.rs`). A few
+//!   neighbour evaluations per tick.
+//! - [`MarginMap::argmax_branch_and_bound`]: a depth-first branch and bound
+//!   over the max-pyramid of `W`, started from `hint`, visits the blocks whose
+//!   bound can still beat the best point found; leaves (`2 x 2` blocks) are
+//!   scanned.
 //!
 //! **Selection rule `S`** (paper footnote 2): among exact ties the smallest
 //! linear index `k = j nx + i` wins.
@@ -126,11 +133,71 @@ impl MarginMap {
         }
     }
 
-    /// The exact argmax `S(argmax_q h_q(x))` by branch and bound (see the
-    /// module docs), warm-started at `hint` (the previous answer). Equal to
+    /// The exact argmax `S(argmax_q h_q(x))`, warm-started at `hint` (the
+    /// previous answer): a steepest-ascent walk on the upper convex hull of
+    /// the lifted points `(q, c_q)` (see `hull.rs`), or the branch and bound
+    /// ([`MarginMap::argmax_branch_and_bound`]) when there is no hull. Equal to
     /// [`MarginMap::argmax_brute`] up to rounding in near-ties.
     /// Allocation-free.
+    ///
+    /// ```
+    /// use lbcbf_geometry::{Boundary, Obstacle, World};
+    /// use lbcbf_grid::{MarginMap, MarginSettings};
+    /// use lbcbf_lyapunov::RoverClf;
+    /// use nalgebra::SVector;
+    /// let world = World::new([0.0, 0.0], [3.0, 3.0], vec![Obstacle::ball([1.5, 1.5], 0.25)],
+    ///                        0.25, None, None, Boundary::Walls).unwrap();
+    /// let clf = RoverClf::new(Default::default()).unwrap();
+    /// let map = MarginMap::build(&world, &clf, 0.1, MarginSettings { b: 0.1, ..Default::default() }).unwrap();
+    /// let x = SVector::<f64, 4>::new(0.6, 0.7, 0.2, 0.5);
+    /// let fast = map.argmax(&clf, &x, None).unwrap();
+    /// assert_eq!(fast.index, map.argmax_brute(&clf, &x).unwrap().index);
+    /// // warm start from the last answer, as a filter does every tick
+    /// let next = map.argmax(&clf, &SVector::<f64, 4>::new(0.61, 0.7, 0.2, 0.5), Some(fast.index)).unwrap();
+    /// assert!(next.h >= map.argmax_brute(&clf, &SVector::<f64, 4>::new(0.61, 0.7, 0.2, 0.5)).unwrap().h - 1e-12);
+    /// ```
+    #[inline]
     pub fn argmax<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+        hint: Option<usize>,
+    ) -> Result<Argmax, GridError> {
+        let Some(hull) = &self.hull else {
+            return self.argmax_branch_and_bound(clf, x, hint);
+        };
+        check_state(x)?;
+        self.check_clf(clf)?;
+        let mut z = clf.lifted_point(x);
+        if self.grid.n_q() == 1 {
+            z.y = 0.0;
+        }
+        let d = self.grid.d();
+        let usable = hint.and_then(|k| hull.vertex_of(k)).is_some();
+        let guess = if usable {
+            None
+        } else {
+            self.nearest_index(&(self.p_inv * z))
+        };
+        let k = hull.walk(d * z.x, d * z.y, [hint, guess]);
+        Ok(self.result(clf, x, k))
+    }
+
+    /// The grid index nearest to the point `q` (clamped to the grid).
+    fn nearest_index(&self, q: &Vector2<f64>) -> Option<usize> {
+        let rel = (q - self.grid.origin()) / self.grid.d();
+        if !(rel.x.is_finite() && rel.y.is_finite()) {
+            return None;
+        }
+        let i = rel.x.round().clamp(0.0, (self.grid.nx() - 1) as f64) as usize;
+        let j = rel.y.round().clamp(0.0, (self.grid.ny() - 1) as f64) as usize;
+        Some(j * self.grid.nx() + i)
+    }
+
+    /// The exact argmax by branch and bound over the max-pyramid of `W`
+    /// (see the module docs), warm-started at `hint`; needs no hull, so it
+    /// stays cheap to keep current while obstacles move. Allocation-free.
+    pub fn argmax_branch_and_bound<C: Clf<N>, const N: usize>(
         &self,
         clf: &C,
         x: &SVector<f64, N>,

@@ -27,6 +27,7 @@
 mod argmax;
 mod error;
 mod grid;
+mod hull;
 mod margin_map;
 mod pyramid;
 mod settings;

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::error::GridError;
 use crate::grid::Grid;
+use crate::hull::UpperHull;
 use crate::pyramid::MaxPyramid;
 use crate::settings::MarginSettings;
 
@@ -72,6 +73,8 @@ pub struct MarginMap {
     pub(crate) w: Vec<f64>,
     pub(crate) c: Vec<f64>,
     pub(crate) pyramid: MaxPyramid,
+    /// The upper hull of the lifted points `(q, c_q)` (the argmax walk).
+    pub(crate) hull: Option<UpperHull>,
     pub(crate) kept: usize,
 }
 
@@ -156,6 +159,7 @@ impl MarginMap {
             w: vec![0.0; cells],
             c: vec![f64::NEG_INFINITY; cells],
             pyramid: MaxPyramid::build(&[], 0, 0),
+            hull: None,
             kept: 0,
         };
         map.compute_all();
@@ -231,6 +235,7 @@ impl MarginMap {
         }
         self.kept = self.w.iter().filter(|&&w| w > 0.0).count();
         self.pyramid = MaxPyramid::build(&self.w, self.grid.nx(), self.grid.ny());
+        self.hull = UpperHull::build(&self.c, self.grid.nx());
     }
 
     /// The index box of points within the pruning distance of a slot's AABB
@@ -312,6 +317,7 @@ impl MarginMap {
             }
             self.kept = kept.max(0) as usize;
             self.pyramid.update(&self.w, i0, i1, j0, j1);
+            self.hull = UpperHull::build(&self.c, self.grid.nx());
         }
         touched
     }
@@ -367,6 +373,13 @@ impl MarginMap {
     /// The settings.
     pub fn settings(&self) -> &MarginSettings {
         &self.settings
+    }
+
+    /// The number of vertices of the upper hull of the lifted points
+    /// `(q, c_q)` that [`MarginMap::argmax`] walks on (`None`: no hull, the
+    /// argmax uses the branch and bound).
+    pub fn hull_vertices(&self) -> Option<usize> {
+        self.hull.as_ref().map(|h| h.vertices())
     }
 
     /// Number of kept points (`W(q) > 0`).

@@ -1,0 +1,569 @@
+//! The upper convex hull of the lifted points `(i, j, c_k)`: the exact
+//! argmax by a walk on the hull.
+//!
+//! With `g_k(z) = c_k + q_k . z` (the part of `h_q(x)` that depends on `q`,
+//! see `argmax.rs`), `max_k g_k(z)` is the maximum of the linear function
+//! `(i, j, c) -> c + i zx + j zy` over the lifted points; it is attained at a
+//! vertex of their **upper** convex hull (the faces whose outward normal points
+//! up). The upper hull projects onto a triangulation of the grid points'
+//! convex hull on which `U(q) + q . z` (`U` the hull's height) is concave and
+//! piecewise linear, so a vertex that no neighbour beats is the global
+//! maximum: steepest ascent along hull edges, started from the previous
+//! answer, is exact. Points below the hull can never be the strict maximum.
+//!
+//! The hull is built by Quickhull with Shewchuk's adaptive exact predicates
+//! (`robust`), so it is the exact hull of the stored floating-point points:
+//! no tolerance, no missed vertex. Coordinates are the integer grid indices
+//! `(i, j)` (an affine image of `q`, which keeps the upper hull) and `c_k`.
+//! One-dimensional grids use the upper chain (monotone chain, `orient2d`).
+//!
+//! Ties (`S`, paper footnote 2): among equal values the smallest grid index
+//! wins; the walk moves to an equal neighbour with a smaller index, so it
+//! ends at the smallest index of the tied face.
+
+use robust::{Coord, Coord3D, orient2d, orient3d};
+
+const NONE: u32 = u32::MAX;
+
+/// The upper hull's vertex graph (CSR adjacency) over the kept grid points.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct UpperHull {
+    /// `(i, j, c)` per hull vertex.
+    pts: Vec<[f64; 3]>,
+    /// The grid index of each hull vertex.
+    key: Vec<u32>,
+    /// CSR offsets into `adj` (`len = vertices + 1`).
+    adj_start: Vec<u32>,
+    adj: Vec<u32>,
+    /// Grid index -> hull vertex (`NONE` below the hull or dropped).
+    vertex_of: Vec<u32>,
+    /// The vertex with the largest `c` (the start without a usable hint).
+    start: u32,
+}
+
+#[derive(Debug, Clone)]
+struct Face {
+    v: [u32; 3],
+    /// Neighbour across edge `(v[e], v[e + 1])`.
+    nb: [u32; 3],
+    alive: bool,
+    outside: Vec<u32>,
+    far: u32,
+    far_d: f64,
+}
+
+#[inline]
+fn c3(p: &[f64; 3]) -> Coord3D<f64> {
+    Coord3D {
+        x: p[0],
+        y: p[1],
+        z: p[2],
+    }
+}
+
+/// `> 0` when `p` is strictly outside the face `(a, b, c)` (counter-clockwise
+/// seen from outside); proportional to the distance from its plane.
+#[inline]
+fn height(pts: &[[f64; 3]], v: &[u32; 3], p: u32) -> f64 {
+    -orient3d(
+        c3(&pts[v[0] as usize]),
+        c3(&pts[v[1] as usize]),
+        c3(&pts[v[2] as usize]),
+        c3(&pts[p as usize]),
+    )
+}
+
+impl UpperHull {
+    /// The hull of the points `(i, j, c[j nx + i])` with finite `c` on an
+    /// grid of `nx` columns. `None` when there is no point.
+    pub(crate) fn build(c: &[f64], nx: usize) -> Option<Self> {
+        let mut key = Vec::new();
+        let mut pts = Vec::new();
+        for (k, &ck) in c.iter().enumerate() {
+            if ck > f64::NEG_INFINITY {
+                key.push(k as u32);
+                pts.push([(k % nx) as f64, (k / nx) as f64, ck]);
+            }
+        }
+        if pts.is_empty() {
+            return None;
+        }
+        let edges = match collinear_xy(&pts) {
+            Some(dir) => upper_chain(&pts, dir),
+            None => quickhull_upper_edges(&pts).unwrap_or_else(|| hull_cycle_xy(&pts)),
+        };
+        Some(Self::from_edges(pts, key, c.len(), edges))
+    }
+
+    fn from_edges(
+        pts: Vec<[f64; 3]>,
+        key: Vec<u32>,
+        cells: usize,
+        mut edges: Vec<(u32, u32)>,
+    ) -> Self {
+        for e in &mut edges {
+            if e.0 > e.1 {
+                *e = (e.1, e.0);
+            }
+        }
+        edges.sort_unstable();
+        edges.dedup();
+        // keep only points that are hull vertices (an endpoint of an edge),
+        // or the single point
+        let n = pts.len();
+        let mut deg = vec![0u32; n];
+        for &(a, b) in &edges {
+            deg[a as usize] += 1;
+            deg[b as usize] += 1;
+        }
+        let mut new_id = vec![NONE; n];
+        let mut vpts = Vec::new();
+        let mut vkey = Vec::new();
+        for v in 0..n {
+            if deg[v] > 0 || n == 1 {
+                new_id[v] = vpts.len() as u32;
+                vpts.push(pts[v]);
+                vkey.push(key[v]);
+            }
+        }
+        let m = vpts.len();
+        let mut adj_start = vec![0u32; m + 1];
+        for &(a, b) in &edges {
+            adj_start[new_id[a as usize] as usize + 1] += 1;
+            adj_start[new_id[b as usize] as usize + 1] += 1;
+        }
+        for v in 0..m {
+            adj_start[v + 1] += adj_start[v];
+        }
+        let mut fill = adj_start.clone();
+        let mut adj = vec![0u32; adj_start[m] as usize];
+        for &(a, b) in &edges {
+            let (a, b) = (new_id[a as usize], new_id[b as usize]);
+            adj[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+            adj[fill[b as usize] as usize] = a;
+            fill[b as usize] += 1;
+        }
+        let mut vertex_of = vec![NONE; cells];
+        for (v, &k) in vkey.iter().enumerate() {
+            vertex_of[k as usize] = v as u32;
+        }
+        let start = (0..m)
+            .max_by(|&a, &b| vpts[a][2].total_cmp(&vpts[b][2]))
+            .unwrap_or(0) as u32;
+        Self {
+            pts: vpts,
+            key: vkey,
+            adj_start,
+            adj,
+            vertex_of,
+            start,
+        }
+    }
+
+    /// The number of hull vertices.
+    pub(crate) fn vertices(&self) -> usize {
+        self.pts.len()
+    }
+
+    /// The hull vertex of grid point `k`, if it is one.
+    #[inline]
+    pub(crate) fn vertex_of(&self, k: usize) -> Option<u32> {
+        match self.vertex_of.get(k) {
+            Some(&v) if v != NONE => Some(v),
+            _ => None,
+        }
+    }
+
+    /// The grid index maximising `c + i zx + j zy` (ties: smallest index),
+    /// by steepest ascent from the vertex of grid point `hint` (or the
+    /// hull's highest vertex). Allocation-free.
+    #[inline]
+    pub(crate) fn walk(&self, zx: f64, zy: f64, hint: [Option<usize>; 2]) -> usize {
+        let g = |v: u32| {
+            let p = &self.pts[v as usize];
+            p[2] + p[0] * zx + p[1] * zy
+        };
+        let mut v = hint
+            .iter()
+            .flatten()
+            .find_map(|&k| self.vertex_of(k))
+            .unwrap_or(self.start);
+        let mut gv = g(v);
+        loop {
+            let (a, b) = (
+                self.adj_start[v as usize] as usize,
+                self.adj_start[v as usize + 1] as usize,
+            );
+            let mut best = v;
+            let mut gb = gv;
+            for &u in &self.adj[a..b] {
+                let gu = g(u);
+                if gu > gb || (gu == gb && self.key[u as usize] < self.key[best as usize]) {
+                    best = u;
+                    gb = gu;
+                }
+            }
+            if best == v {
+                return self.key[v as usize] as usize;
+            }
+            v = best;
+            gv = gb;
+        }
+    }
+}
+
+/// `Some(direction)` when all points lie on one line of the grid plane
+/// (the difference of two of them: exact for integer coordinates).
+fn collinear_xy(pts: &[[f64; 3]]) -> Option<[f64; 2]> {
+    let xy = |p: &[f64; 3]| Coord { x: p[0], y: p[1] };
+    let a = &pts[0];
+    let Some(b) = pts.iter().find(|p| p[0] != a[0] || p[1] != a[1]) else {
+        return Some([1.0, 0.0]);
+    };
+    pts.iter()
+        .all(|p| orient2d(xy(a), xy(b), xy(p)) == 0.0)
+        .then_some([b[0] - a[0], b[1] - a[1]])
+}
+
+/// The edges of the upper chain of points on one line of direction `dir`:
+/// the upper hull of `(t, c)` with `t = p . dir`.
+fn upper_chain(pts: &[[f64; 3]], dir: [f64; 2]) -> Vec<(u32, u32)> {
+    let t = |v: u32| pts[v as usize][0] * dir[0] + pts[v as usize][1] * dir[1];
+    let mut order: Vec<u32> = (0..pts.len() as u32).collect();
+    order.sort_by(|&a, &b| t(a).total_cmp(&t(b)));
+    let p2 = |v: u32| Coord {
+        x: t(v),
+        y: pts[v as usize][2],
+    };
+    let mut chain: Vec<u32> = Vec::with_capacity(pts.len());
+    for &v in &order {
+        // left to right, the upper chain turns clockwise: drop non-right turns
+        while chain.len() >= 2
+            && orient2d(
+                p2(chain[chain.len() - 2]),
+                p2(chain[chain.len() - 1]),
+                p2(v),
+            ) >= 0.0
+        {
+            chain.pop();
+        }
+        chain.push(v);
+    }
+    chain.windows(2).map(|w| (w[0], w[1])).collect()
+}
+
+/// All lifted points in one (non-vertical) plane: the maximiser is a vertex
+/// of the grid points' convex hull; its boundary cycle (monotone chain).
+fn hull_cycle_xy(pts: &[[f64; 3]]) -> Vec<(u32, u32)> {
+    let xy = |v: u32| Coord {
+        x: pts[v as usize][0],
+        y: pts[v as usize][1],
+    };
+    let mut order: Vec<u32> = (0..pts.len() as u32).collect();
+    order.sort_by(|&a, &b| {
+        let (p, q) = (&pts[a as usize], &pts[b as usize]);
+        p[0].total_cmp(&q[0]).then(p[1].total_cmp(&q[1]))
+    });
+    let mut hull: Vec<u32> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let base = hull.len();
+        let iter: Box<dyn Iterator<Item = &u32>> = if pass == 0 {
+            Box::new(order.iter())
+        } else {
+            Box::new(order.iter().rev())
+        };
+        for &v in iter {
+            while hull.len() >= base + 2
+                && orient2d(xy(hull[hull.len() - 2]), xy(hull[hull.len() - 1]), xy(v)) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(v);
+        }
+        hull.pop();
+    }
+    let m = hull.len();
+    (0..m).map(|k| (hull[k], hull[(k + 1) % m])).collect()
+}
+
+/// Quickhull of the 3-D points; returns the edges of the upper faces, or
+/// `None` when all points are coplanar.
+fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
+    let n = pts.len();
+    if n < 4 {
+        return None;
+    }
+    // initial simplex: extreme in i, farthest from it, farthest from that
+    // line, farthest from that plane (heuristics; exactness checked below)
+    let d2 = |a: usize, b: usize| {
+        let (p, q) = (&pts[a], &pts[b]);
+        (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
+    };
+    let p0 = (0..n)
+        .min_by(|&a, &b| pts[a][0].total_cmp(&pts[b][0]))
+        .unwrap_or(0);
+    let p1 = (0..n)
+        .max_by(|&a, &b| d2(p0, a).total_cmp(&d2(p0, b)))
+        .unwrap_or(0);
+    let cross_norm = |a: usize| {
+        let u = [
+            pts[p1][0] - pts[p0][0],
+            pts[p1][1] - pts[p0][1],
+            pts[p1][2] - pts[p0][2],
+        ];
+        let w = [
+            pts[a][0] - pts[p0][0],
+            pts[a][1] - pts[p0][1],
+            pts[a][2] - pts[p0][2],
+        ];
+        (u[1] * w[2] - u[2] * w[1]).powi(2)
+            + (u[2] * w[0] - u[0] * w[2]).powi(2)
+            + (u[0] * w[1] - u[1] * w[0]).powi(2)
+    };
+    let p2 = (0..n)
+        .max_by(|&a, &b| cross_norm(a).total_cmp(&cross_norm(b)))
+        .unwrap_or(0);
+    let vol = |a: usize| orient3d(c3(&pts[p0]), c3(&pts[p1]), c3(&pts[p2]), c3(&pts[a]));
+    let p3 = (0..n)
+        .max_by(|&a, &b| vol(a).abs().total_cmp(&vol(b).abs()))
+        .unwrap_or(0);
+    if vol(p3) == 0.0 {
+        return None;
+    }
+    let simplex = [p0 as u32, p1 as u32, p2 as u32, p3 as u32];
+    let mut faces: Vec<Face> = Vec::with_capacity(2 * n + 8);
+    // faces opposite each simplex vertex, oriented with it inside
+    for opp in 0..4 {
+        let mut v = [0u32; 3];
+        let mut t = 0;
+        for (s, &sv) in simplex.iter().enumerate() {
+            if s != opp {
+                v[t] = sv;
+                t += 1;
+            }
+        }
+        if height(pts, &v, simplex[opp]) > 0.0 {
+            v.swap(1, 2);
+        }
+        faces.push(Face {
+            v,
+            nb: [NONE; 3],
+            alive: true,
+            outside: Vec::new(),
+            far: NONE,
+            far_d: 0.0,
+        });
+    }
+    // neighbours of the simplex faces: the face sharing the reversed edge
+    for f in 0..4 {
+        for e in 0..3 {
+            let (a, b) = (faces[f].v[e], faces[f].v[(e + 1) % 3]);
+            for g in 0..4 {
+                if g != f && (0..3).any(|k| faces[g].v[k] == b && faces[g].v[(k + 1) % 3] == a) {
+                    faces[f].nb[e] = g as u32;
+                }
+            }
+        }
+    }
+    let mut candidates: Vec<u32> = (0..n as u32).filter(|&p| !simplex.contains(&p)).collect();
+    let first: Vec<u32> = (0..4).collect();
+    assign(pts, &mut faces, &first, &mut candidates);
+    let mut work: Vec<u32> = (0..4).filter(|&f| faces[f as usize].far != NONE).collect();
+    let mut stamp = vec![0u32; faces.capacity()];
+    let mut round = 0u32;
+    let mut visible: Vec<u32> = Vec::new();
+    let mut horizon: Vec<(u32, u32, u32)> = Vec::new();
+    let mut start_of = vec![NONE; n];
+    let mut end_of = vec![NONE; n];
+    let mut new_faces: Vec<u32> = Vec::new();
+    let mut pool: Vec<u32> = Vec::new();
+    while let Some(f0) = work.pop() {
+        let f0 = f0 as usize;
+        if !faces[f0].alive || faces[f0].far == NONE {
+            continue;
+        }
+        let p = faces[f0].far;
+        round += 1;
+        if stamp.len() < faces.len() {
+            stamp.resize(faces.len() * 2, 0);
+        }
+        // visible faces: a connected region around f0
+        visible.clear();
+        visible.push(f0 as u32);
+        stamp[f0] = round;
+        let mut head = 0;
+        while head < visible.len() {
+            let f = visible[head] as usize;
+            head += 1;
+            for e in 0..3 {
+                let g = faces[f].nb[e] as usize;
+                if stamp[g] != round && height(pts, &faces[g].v, p) > 0.0 {
+                    stamp[g] = round;
+                    visible.push(g as u32);
+                }
+            }
+        }
+        // horizon edges (a, b) of visible faces whose neighbour is not visible
+        horizon.clear();
+        for &f in &visible {
+            let f = f as usize;
+            for e in 0..3 {
+                let g = faces[f].nb[e];
+                if stamp[g as usize] != round {
+                    horizon.push((faces[f].v[e], faces[f].v[(e + 1) % 3], g));
+                }
+            }
+        }
+        new_faces.clear();
+        for &(a, b, _) in &horizon {
+            let id = faces.len() as u32;
+            faces.push(Face {
+                v: [a, b, p],
+                nb: [NONE; 3],
+                alive: true,
+                outside: Vec::new(),
+                far: NONE,
+                far_d: 0.0,
+            });
+            start_of[a as usize] = id;
+            end_of[b as usize] = id;
+            new_faces.push(id);
+        }
+        for (t, &(a, b, g)) in horizon.iter().enumerate() {
+            let id = new_faces[t] as usize;
+            faces[id].nb = [g, start_of[b as usize], end_of[a as usize]];
+            let gf = &mut faces[g as usize];
+            for e in 0..3 {
+                if gf.v[e] == b && gf.v[(e + 1) % 3] == a {
+                    gf.nb[e] = id as u32;
+                }
+            }
+        }
+        for &(a, b, _) in &horizon {
+            start_of[a as usize] = NONE;
+            end_of[b as usize] = NONE;
+        }
+        pool.clear();
+        for &f in &visible {
+            let face = &mut faces[f as usize];
+            face.alive = false;
+            pool.extend(face.outside.drain(..).filter(|&q| q != p));
+        }
+        assign(pts, &mut faces, &new_faces, &mut pool);
+        work.extend(new_faces.iter().filter(|&&f| faces[f as usize].far != NONE));
+    }
+    let mut edges = Vec::new();
+    for f in faces.iter().filter(|f| f.alive) {
+        let [a, b, c] = f.v.map(|v| Coord {
+            x: pts[v as usize][0],
+            y: pts[v as usize][1],
+        });
+        if orient2d(a, b, c) > 0.0 {
+            for e in 0..3 {
+                edges.push((f.v[e], f.v[(e + 1) % 3]));
+            }
+        }
+    }
+    Some(edges)
+}
+
+/// Gives each point of `pool` to the first face of `targets` it sees
+/// (points that see none are inside and dropped); tracks each face's
+/// farthest point.
+fn assign(pts: &[[f64; 3]], faces: &mut [Face], targets: &[u32], pool: &mut Vec<u32>) {
+    for &p in pool.iter() {
+        for &f in targets {
+            let face = &mut faces[f as usize];
+            let hgt = height(pts, &face.v, p);
+            if hgt > 0.0 {
+                face.outside.push(p);
+                if face.far == NONE || hgt > face.far_d {
+                    face.far = p;
+                    face.far_d = hgt;
+                }
+                break;
+            }
+        }
+    }
+    pool.clear();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute(c: &[f64], nx: usize, zx: f64, zy: f64) -> usize {
+        let mut best = (f64::NEG_INFINITY, usize::MAX);
+        for (k, &ck) in c.iter().enumerate() {
+            if ck == f64::NEG_INFINITY {
+                continue;
+            }
+            let g = ck + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
+            if g > best.0 {
+                best = (g, k);
+            }
+        }
+        best.1
+    }
+
+    fn lcg(s: &mut u64) -> f64 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*s >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn walk_equals_brute_force_on_random_heights() {
+        let mut s = 7u64;
+        for case in 0..40 {
+            let (nx, ny) = (3 + case % 17, 2 + (case * 7) % 13);
+            let ny = if case % 10 == 0 { 1 } else { ny };
+            let c: Vec<f64> = (0..nx * ny)
+                .map(|k| {
+                    let (i, j) = ((k % nx) as f64, (k / nx) as f64);
+                    if lcg(&mut s) < 0.2 {
+                        f64::NEG_INFINITY
+                    } else if case % 3 == 0 {
+                        // paraboloid: every point a vertex, cocircular quads
+                        -(i * i + j * j)
+                    } else {
+                        -0.3 * (i * i + j * j) + 5.0 * lcg(&mut s)
+                    }
+                })
+                .collect();
+            let Some(h) = UpperHull::build(&c, nx) else {
+                assert!(c.iter().all(|&v| v == f64::NEG_INFINITY));
+                continue;
+            };
+            let mut hint = None;
+            for _ in 0..50 {
+                let (zx, zy) = (40.0 * lcg(&mut s) - 10.0, 40.0 * lcg(&mut s) - 10.0);
+                let k = h.walk(zx, zy, [hint, None]);
+                let b = brute(&c, nx, zx, zy);
+                let g = |k: usize| c[k] + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
+                assert!(
+                    (g(k) - g(b)).abs() <= 1e-12 * (1.0 + g(b).abs()),
+                    "case {case}: walk {k} ({}) brute {b} ({})",
+                    g(k),
+                    g(b)
+                );
+                hint = Some(k);
+            }
+        }
+    }
+
+    #[test]
+    fn flat_plane_and_single_point() {
+        let c = vec![1.0; 12];
+        let h = UpperHull::build(&c, 4).unwrap();
+        assert_eq!(h.walk(1.0, 0.0, [None, None]) % 4, 3);
+        let mut c = vec![f64::NEG_INFINITY; 12];
+        c[5] = 2.0;
+        let h = UpperHull::build(&c, 4).unwrap();
+        assert_eq!(h.vertices(), 1);
+        assert_eq!(h.walk(-3.0, 7.0, [None, None]), 5);
+        assert!(UpperHull::build(&[f64::NEG_INFINITY; 4], 2).is_none());
+    }
+}
