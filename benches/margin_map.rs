@@ -8,7 +8,8 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lbcbf::geometry::Obstacle;
-use lbcbf::grid::{Argmax, GridError, MarginMap};
+use lbcbf::geometry::World;
+use lbcbf::grid::{Argmax, ArgmaxIndex, GridError, MarginMap, MarginSettings};
 use lbcbf::lyapunov::Clf;
 use nalgebra::SVector;
 
@@ -50,6 +51,13 @@ fn bench_argmax<C: Clf<N>, const N: usize>(
     g.finish();
 }
 
+/// Builds a map and returns its size (kept points).
+fn build<C: Clf<N>, const N: usize>(world: &World, clf: &C, d: f64, s: MarginSettings) -> usize {
+    MarginMap::build(black_box(world), clf, d, s)
+        .unwrap()
+        .kept()
+}
+
 fn margin_map(c: &mut Criterion) {
     let (mr_world, mr_clf, mr_margin) = common::multirotor_parts();
     let (cp_world, cp_clf, cp_margin) = common::cartpole_parts();
@@ -57,50 +65,48 @@ fn margin_map(c: &mut Criterion) {
     let (hw_world, hw_clf, hw_margin) = common::rover_hw_parts();
     {
         let mut g = c.benchmark_group("margin_build");
-        g.bench_function("multirotor", |b| {
-            b.iter(|| {
-                MarginMap::build(black_box(&mr_world), &mr_clf, 0.5, mr_margin)
-                    .unwrap()
-                    .kept()
-            })
-        });
-        g.bench_function("cartpole", |b| {
-            b.iter(|| {
-                MarginMap::build(black_box(&cp_world), &cp_clf, 0.01, cp_margin)
-                    .unwrap()
-                    .kept()
-            })
-        });
-        g.bench_function("rover", |b| {
-            b.iter(|| {
-                MarginMap::build(black_box(&rv_world), &rv_clf, 0.25, rv_margin)
-                    .unwrap()
-                    .kept()
-            })
-        });
-        g.bench_function("rover_hw", |b| {
-            b.iter(|| {
-                MarginMap::build(black_box(&hw_world), &hw_clf, 0.02, hw_margin)
-                    .unwrap()
-                    .kept()
-            })
-        });
+        let bb = MarginSettings {
+            argmax_index: ArgmaxIndex::BranchAndBound,
+            ..hw_margin
+        };
+        let builds: [(&str, &dyn Fn() -> usize); 5] = [
+            ("multirotor", &|| build(&mr_world, &mr_clf, 0.5, mr_margin)),
+            ("cartpole", &|| build(&cp_world, &cp_clf, 0.01, cp_margin)),
+            ("rover", &|| build(&rv_world, &rv_clf, 0.25, rv_margin)),
+            ("rover_hw", &|| build(&hw_world, &hw_clf, 0.02, hw_margin)),
+            ("rover_hw_no_hull", &|| build(&hw_world, &hw_clf, 0.02, bb)),
+        ];
+        for (name, f) in builds {
+            g.bench_function(name, |b| b.iter(f));
+        }
         g.finish();
     }
-    let mut hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, hw_margin).unwrap();
     {
         let c0 = hw_world.obstacles()[0].center;
         let mut g = c.benchmark_group("margin_update");
-        g.bench_function("rover_hw_move_one_obstacle", |b| {
-            let mut k = 0u64;
-            b.iter(|| {
-                k += 1;
-                let dx = 0.01 * ((k % 10) as f64 - 4.5);
-                hw_map
-                    .set_obstacle(0, black_box(&Obstacle::ball([c0[0] + dx, c0[1]], 0.25)))
-                    .unwrap()
-            })
-        });
+        for (name, index) in [
+            ("rover_hw_move_one_obstacle", ArgmaxIndex::Hull),
+            (
+                "rover_hw_move_one_obstacle_no_hull",
+                ArgmaxIndex::BranchAndBound,
+            ),
+        ] {
+            let settings = MarginSettings {
+                argmax_index: index,
+                ..hw_margin
+            };
+            let mut hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, settings).unwrap();
+            g.bench_function(name, |b| {
+                let mut k = 0u64;
+                b.iter(|| {
+                    k += 1;
+                    let dx = 0.01 * ((k % 10) as f64 - 4.5);
+                    hw_map
+                        .set_obstacle(0, black_box(&Obstacle::ball([c0[0] + dx, c0[1]], 0.25)))
+                        .unwrap()
+                })
+            });
+        }
         g.finish();
     }
     let mr_map = MarginMap::build(&mr_world, &mr_clf, 0.5, mr_margin).unwrap();

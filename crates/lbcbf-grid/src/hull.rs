@@ -50,6 +50,58 @@ struct Face {
     outside: Vec<u32>,
     far: u32,
     far_d: f64,
+    /// `(b - a) x (c - a)` in floating point and its magnitude bound.
+    n: [f64; 3],
+    nabs: [f64; 3],
+}
+
+impl Face {
+    fn new(pts: &[[f64; 3]], v: [u32; 3]) -> Self {
+        let [a, b, c] = v.map(|i| pts[i as usize]);
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let w = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [
+            u[1] * w[2] - u[2] * w[1],
+            u[2] * w[0] - u[0] * w[2],
+            u[0] * w[1] - u[1] * w[0],
+        ];
+        let nabs = [
+            (u[1] * w[2]).abs() + (u[2] * w[1]).abs(),
+            (u[2] * w[0]).abs() + (u[0] * w[2]).abs(),
+            (u[0] * w[1]).abs() + (u[1] * w[0]).abs(),
+        ];
+        Self {
+            v,
+            nb: [NONE; 3],
+            alive: true,
+            outside: Vec::new(),
+            far: NONE,
+            far_d: 0.0,
+            n,
+            nabs,
+        }
+    }
+
+    /// `> 0` exactly when `p` is strictly outside (sign exact): the
+    /// floating-point `n . (p - a)` when its error bound (`8 eps` of the
+    /// magnitudes, taken 4x) decides the sign, else the exact predicate.
+    #[inline]
+    fn height(&self, pts: &[[f64; 3]], p: u32) -> f64 {
+        let a = &pts[self.v[0] as usize];
+        let q = &pts[p as usize];
+        let dp = [q[0] - a[0], q[1] - a[1], q[2] - a[2]];
+        let d = self.n[0] * dp[0] + self.n[1] * dp[1] + self.n[2] * dp[2];
+        let err = 32.0
+            * f64::EPSILON
+            * (self.nabs[0] * dp[0].abs()
+                + self.nabs[1] * dp[1].abs()
+                + self.nabs[2] * dp[2].abs());
+        if d.abs() > err {
+            d
+        } else {
+            height(pts, &self.v, p)
+        }
+    }
 }
 
 #[inline]
@@ -95,19 +147,8 @@ impl UpperHull {
         Some(Self::from_edges(pts, key, c.len(), edges))
     }
 
-    fn from_edges(
-        pts: Vec<[f64; 3]>,
-        key: Vec<u32>,
-        cells: usize,
-        mut edges: Vec<(u32, u32)>,
-    ) -> Self {
-        for e in &mut edges {
-            if e.0 > e.1 {
-                *e = (e.1, e.0);
-            }
-        }
-        edges.sort_unstable();
-        edges.dedup();
+    fn from_edges(pts: Vec<[f64; 3]>, key: Vec<u32>, cells: usize, edges: Vec<(u32, u32)>) -> Self {
+        // `edges` has no duplicates (each builder emits an edge once)
         // keep only points that are hull vertices (an endpoint of an edge),
         // or the single point
         let n = pts.len();
@@ -346,14 +387,7 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
         if height(pts, &v, simplex[opp]) > 0.0 {
             v.swap(1, 2);
         }
-        faces.push(Face {
-            v,
-            nb: [NONE; 3],
-            alive: true,
-            outside: Vec::new(),
-            far: NONE,
-            far_d: 0.0,
-        });
+        faces.push(Face::new(pts, v));
     }
     // neighbours of the simplex faces: the face sharing the reversed edge
     for f in 0..4 {
@@ -398,7 +432,7 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
             head += 1;
             for e in 0..3 {
                 let g = faces[f].nb[e] as usize;
-                if stamp[g] != round && height(pts, &faces[g].v, p) > 0.0 {
+                if stamp[g] != round && faces[g].height(pts, p) > 0.0 {
                     stamp[g] = round;
                     visible.push(g as u32);
                 }
@@ -418,14 +452,7 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
         new_faces.clear();
         for &(a, b, _) in &horizon {
             let id = faces.len() as u32;
-            faces.push(Face {
-                v: [a, b, p],
-                nb: [NONE; 3],
-                alive: true,
-                outside: Vec::new(),
-                far: NONE,
-                far_d: 0.0,
-            });
+            faces.push(Face::new(pts, [a, b, p]));
             start_of[a as usize] = id;
             end_of[b as usize] = id;
             new_faces.push(id);
@@ -453,14 +480,26 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
         assign(pts, &mut faces, &new_faces, &mut pool);
         work.extend(new_faces.iter().filter(|&&f| faces[f as usize].far != NONE));
     }
+    let upper: Vec<bool> = faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.v.map(|v| Coord {
+                x: pts[v as usize][0],
+                y: pts[v as usize][1],
+            });
+            f.alive && orient2d(a, b, c) > 0.0
+        })
+        .collect();
+    // each edge of an upper face once: from the face with the smaller id
+    // when both sides are upper
     let mut edges = Vec::new();
-    for f in faces.iter().filter(|f| f.alive) {
-        let [a, b, c] = f.v.map(|v| Coord {
-            x: pts[v as usize][0],
-            y: pts[v as usize][1],
-        });
-        if orient2d(a, b, c) > 0.0 {
-            for e in 0..3 {
+    for (id, f) in faces.iter().enumerate() {
+        if !upper[id] {
+            continue;
+        }
+        for e in 0..3 {
+            let g = f.nb[e] as usize;
+            if !upper[g] || id < g {
                 edges.push((f.v[e], f.v[(e + 1) % 3]));
             }
         }
@@ -475,7 +514,7 @@ fn assign(pts: &[[f64; 3]], faces: &mut [Face], targets: &[u32], pool: &mut Vec<
     for &p in pool.iter() {
         for &f in targets {
             let face = &mut faces[f as usize];
-            let hgt = height(pts, &face.v, p);
+            let hgt = face.height(pts, p);
             if hgt > 0.0 {
                 face.outside.push(p);
                 if face.far == NONE || hgt > face.far_d {

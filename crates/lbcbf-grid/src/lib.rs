@@ -19,9 +19,12 @@
 //!   cart-pole's track).
 //! - [`MarginMap`]: build (pruned, parallel), incremental updates when
 //!   obstacles move, appear or disappear.
-//! - [`MarginMap::argmax`]: the exact argmax of `h_q(x)` by branch and bound
-//!   over a max-pyramid of `W` (allocation-free, warm-started), beside
-//!   [`MarginMap::argmax_brute`].
+//! - [`MarginMap::argmax`]: the exact argmax of `h_q(x)` (allocation-free,
+//!   warm-started from the last answer): a steepest-ascent walk on the upper
+//!   convex hull of the lifted points `(q, c_q)` ([`ArgmaxIndex::Hull`]), or a
+//!   branch and bound over a max-pyramid of `W`
+//!   ([`ArgmaxIndex::BranchAndBound`], cheap to keep current while obstacles
+//!   move); both beside [`MarginMap::argmax_brute`].
 #![warn(missing_docs)]
 
 mod argmax;
@@ -36,4 +39,4 @@ pub use argmax::Argmax;
 pub use error::GridError;
 pub use grid::{Grid, GridAlignment};
 pub use margin_map::MarginMap;
-pub use settings::MarginSettings;
+pub use settings::{ArgmaxIndex, MarginSettings};

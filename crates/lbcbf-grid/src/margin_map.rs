@@ -9,7 +9,7 @@ use crate::error::GridError;
 use crate::grid::Grid;
 use crate::hull::UpperHull;
 use crate::pyramid::MaxPyramid;
-use crate::settings::MarginSettings;
+use crate::settings::{ArgmaxIndex, MarginSettings};
 
 /// No obstacle within the pruning distance: `W(q) = b - epsilon`.
 pub(crate) const NO_OBSTACLE: u32 = u32::MAX;
@@ -50,8 +50,9 @@ pub(crate) struct Slot {
 ///
 /// `h_q(x) = W(q) - V(x - E q) = c_q + q . z(x) - V(x)` with
 /// `c_q = W(q) - 1/2 q^T P q` ([`Clf`]'s translation structure); the exact
-/// argmax ([`MarginMap::argmax`]) is a branch and bound over a max-pyramid
-/// of `W`, see `argmax.rs`.
+/// argmax ([`MarginMap::argmax`]) walks on the upper convex hull of the
+/// lifted points `(q, c_q)` or runs a branch and bound over a max-pyramid of
+/// `W` ([`crate::ArgmaxIndex`]), see `argmax.rs` and `hull.rs`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarginMap {
     pub(crate) grid: Grid,
@@ -78,6 +79,45 @@ pub struct MarginMap {
     pub(crate) kept: usize,
 }
 
+/// An index box `[i0, i1) x [j0, j1)` of grid points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct IndexBox {
+    i0: usize,
+    i1: usize,
+    j0: usize,
+    j1: usize,
+}
+
+impl IndexBox {
+    fn contains(&self, i: usize, j: usize) -> bool {
+        (self.i0..self.i1).contains(&i) && (self.j0..self.j1).contains(&j)
+    }
+
+    fn union(&self, o: &Self) -> Self {
+        Self {
+            i0: self.i0.min(o.i0),
+            i1: self.i1.max(o.i1),
+            j0: self.j0.min(o.j0),
+            j1: self.j1.max(o.j1),
+        }
+    }
+}
+
+/// A replaced obstacle slot and the influence box of its new shape.
+#[derive(Debug, Clone, Copy)]
+struct Change {
+    slot: u32,
+    new: Option<IndexBox>,
+}
+
+/// One row's per-point data.
+struct RowMut<'a> {
+    dist: &'a mut [f64],
+    nearest: &'a mut [u32],
+    w: &'a mut [f64],
+    c: &'a mut [f64],
+}
+
 fn slot(shape: &InflatedShape, metric: &Metric) -> Slot {
     let (lo, hi) = shape.aabb();
     Slot {
@@ -91,7 +131,7 @@ fn slot(shape: &InflatedShape, metric: &Metric) -> Slot {
 fn aabb_distance(q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64 {
     let dx = (lo.x - q.x).max(0.0).max(q.x - hi.x);
     let dy = (lo.y - q.y).max(0.0).max(q.y - hi.y);
-    dx.hypot(dy)
+    (dx * dx + dy * dy).sqrt()
 }
 
 impl MarginMap {
@@ -170,19 +210,28 @@ impl MarginMap {
     }
 
     /// The nearest obstacle of point `q` (metric distance, slot) among the
-    /// obstacles that can matter (closer than `limit`).
+    /// obstacles that can matter (closer than `limit`); exact ties go to the
+    /// smallest slot. Slot `first` (the neighbour's nearest, or the moved
+    /// obstacle) is measured first so the AABB bound prunes the rest.
     #[inline]
-    fn nearest_of(&self, q: &Vector2<f64>, limit: f64) -> (f64, u32) {
+    fn nearest_of(&self, q: &Vector2<f64>, limit: f64, first: u32) -> (f64, u32) {
         let y = self.metric.apply(q);
         let smin = self.metric.sigma_min();
         let (mut best, mut arg) = (limit, NO_OBSTACLE);
+        if let Some(Some(s)) = self.slots.get(first as usize) {
+            let d = s.metric.distance(&y);
+            if d < best {
+                best = d;
+                arg = first;
+            }
+        }
         for (k, s) in self.slots.iter().enumerate() {
             let Some(s) = s else { continue };
-            if smin * aabb_distance(q, &s.lo, &s.hi) >= best {
+            if k as u32 == first || smin * aabb_distance(q, &s.lo, &s.hi) > best {
                 continue;
             }
             let d = s.metric.distance(&y);
-            if d < best {
+            if d < best || (d == best && (k as u32) < arg) {
                 best = d;
                 arg = k as u32;
             }
@@ -190,135 +239,190 @@ impl MarginMap {
         (best, arg)
     }
 
-    /// `W` from the nearest metric distance.
+    /// `(W, c)` of point `k` from its nearest metric distance.
     #[inline]
-    fn w_of(&self, dist: f64, nearest: u32) -> f64 {
+    fn cell_values(&self, k: usize, dist: f64, nearest: u32) -> (f64, f64) {
         let b = self.settings.b;
         let phi = if nearest == NO_OBSTACLE {
             b
         } else {
             self.bound.phi.eval(dist).min(b)
         };
-        phi - self.settings.epsilon
-    }
-
-    #[inline]
-    fn finish_cell(&mut self, k: usize) {
-        let w = self.w_of(self.dist[k], self.nearest[k]);
-        self.w[k] = w;
-        self.c[k] = if w > 0.0 {
+        let w = phi - self.settings.epsilon;
+        let c = if w > 0.0 {
             let q = self.grid.point(k);
             w - 0.5 * q.dot(&(self.p_form * q))
         } else {
             f64::NEG_INFINITY
         };
+        (w, c)
+    }
+
+    /// Recomputes the points `i0..i1` of row `j` (`cells` holds that row's
+    /// `dist`, `nearest`, `w`, `c` from `i0` on). With `change = None`
+    /// every point is computed from scratch; with `Some(change)` only the
+    /// points the replaced slot can affect. Returns (recomputed, kept delta).
+    fn compute_row(
+        &self,
+        j: usize,
+        i0: usize,
+        cells: RowMut<'_>,
+        change: Option<&Change>,
+    ) -> (usize, isize) {
+        let RowMut {
+            dist,
+            nearest,
+            w,
+            c,
+        } = cells;
+        let nx = self.grid.nx();
+        let smin = self.metric.sigma_min();
+        let (mut touched, mut kept) = (0usize, 0isize);
+        let mut prev = NO_OBSTACLE;
+        for t in 0..dist.len() {
+            let (i, k) = (i0 + t, j * nx + i0 + t);
+            let q = self.grid.point(k);
+            let was = w[t] > 0.0;
+            match change {
+                None => {
+                    let (d, n) = self.nearest_of(&q, self.s_b, prev);
+                    (dist[t], nearest[t]) = (d, n);
+                    prev = n;
+                }
+                Some(ch) if nearest[t] == ch.slot => {
+                    // its nearest obstacle moved or vanished: from scratch
+                    let (d, n) = self.nearest_of(&q, self.s_b, ch.slot);
+                    (dist[t], nearest[t]) = (d, n);
+                }
+                Some(ch) => {
+                    let Some(s) = self.slots[ch.slot as usize].as_ref() else {
+                        continue;
+                    };
+                    if !ch.new.is_some_and(|b| b.contains(i, j))
+                        || smin * aabb_distance(&q, &s.lo, &s.hi) > dist[t]
+                    {
+                        continue;
+                    }
+                    let d = s.metric.distance(&self.metric.apply(&q));
+                    if !(d < dist[t] || (d == dist[t] && ch.slot < nearest[t])) {
+                        continue;
+                    }
+                    (dist[t], nearest[t]) = (d, ch.slot);
+                }
+            }
+            (w[t], c[t]) = self.cell_values(k, dist[t], nearest[t]);
+            touched += 1;
+            kept += isize::from(w[t] > 0.0) - isize::from(was);
+        }
+        (touched, kept)
+    }
+
+    /// Runs [`Self::compute_row`] over the index box `[i0, i1) x [j0, j1)`,
+    /// in parallel (rayon) from `parallel_threshold` points on.
+    fn compute_box(&mut self, bx: IndexBox, change: Option<&Change>) -> usize {
+        let IndexBox { i0, i1, j0, j1 } = bx;
+        if i0 >= i1 || j0 >= j1 {
+            return 0;
+        }
+        let nx = self.grid.nx();
+        let mut dist = std::mem::take(&mut self.dist);
+        let mut nearest = std::mem::take(&mut self.nearest);
+        let mut w = std::mem::take(&mut self.w);
+        let mut c = std::mem::take(&mut self.c);
+        let rows = dist
+            .chunks_mut(nx)
+            .zip(nearest.chunks_mut(nx))
+            .zip(w.chunks_mut(nx).zip(c.chunks_mut(nx)))
+            .enumerate()
+            .skip(j0)
+            .take(j1 - j0)
+            .map(|(j, ((d, n), (w, c)))| {
+                let cells = RowMut {
+                    dist: &mut d[i0..i1],
+                    nearest: &mut n[i0..i1],
+                    w: &mut w[i0..i1],
+                    c: &mut c[i0..i1],
+                };
+                (j, cells)
+            });
+        let run = |(j, cells): (usize, RowMut<'_>)| self.compute_row(j, i0, cells, change);
+        let (touched, kept) = if (i1 - i0) * (j1 - j0) >= self.settings.parallel_threshold {
+            rows.collect::<Vec<_>>()
+                .into_par_iter()
+                .map(run)
+                .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        } else {
+            rows.map(run).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+        };
+        self.dist = dist;
+        self.nearest = nearest;
+        self.w = w;
+        self.c = c;
+        self.kept = (self.kept as isize + kept).max(0) as usize;
+        self.pyramid.update(&self.w, i0, i1, j0, j1);
+        touched
     }
 
     fn compute_all(&mut self) {
         let cells = self.grid.len();
-        let limit = self.s_b;
-        let results: Vec<(f64, u32)> = if cells >= self.settings.parallel_threshold {
-            (0..cells)
-                .into_par_iter()
-                .with_min_len(1024)
-                .map(|k| self.nearest_of(&self.grid.point(k), limit))
-                .collect()
-        } else {
-            (0..cells)
-                .map(|k| self.nearest_of(&self.grid.point(k), limit))
-                .collect()
+        let (nx, ny) = (self.grid.nx(), self.grid.ny());
+        self.w = vec![0.0; cells];
+        self.kept = 0;
+        self.pyramid = MaxPyramid::build(&self.w, nx, ny);
+        self.compute_box(
+            IndexBox {
+                i0: 0,
+                i1: nx,
+                j0: 0,
+                j1: ny,
+            },
+            None,
+        );
+        self.refresh_hull();
+    }
+
+    /// Rebuilds the upper hull (with [`ArgmaxIndex::Hull`]).
+    fn refresh_hull(&mut self) {
+        self.hull = match self.settings.argmax_index {
+            ArgmaxIndex::Hull => UpperHull::build(&self.c, self.grid.nx()),
+            ArgmaxIndex::BranchAndBound => None,
         };
-        for (k, (d, n)) in results.into_iter().enumerate() {
-            self.dist[k] = d;
-            self.nearest[k] = n;
-            self.finish_cell(k);
-        }
-        self.kept = self.w.iter().filter(|&&w| w > 0.0).count();
-        self.pyramid = MaxPyramid::build(&self.w, self.grid.nx(), self.grid.ny());
-        self.hull = UpperHull::build(&self.c, self.grid.nx());
     }
 
     /// The index box of points within the pruning distance of a slot's AABB
     /// (the whole grid when `b = ∞`).
-    fn influence_box(&self, lo: &Vector2<f64>, hi: &Vector2<f64>) -> (usize, usize, usize, usize) {
+    fn influence_box(&self, lo: &Vector2<f64>, hi: &Vector2<f64>) -> IndexBox {
         let pad = self.s_b / self.metric.sigma_min();
-        if pad.is_finite() {
+        let (i0, i1, j0, j1) = if pad.is_finite() {
             self.grid
                 .index_box(&lo.add_scalar(-pad), &hi.add_scalar(pad))
         } else {
             (0, self.grid.nx(), 0, self.grid.ny())
-        }
+        };
+        IndexBox { i0, i1, j0, j1 }
     }
 
     /// Replaces obstacle slot `k` (or clears it with `None`) and recomputes
-    /// only the affected points. Returns the number of points recomputed.
+    /// only the affected points: those whose nearest obstacle was the old
+    /// one, and those within the pruning distance of the new one. Returns the
+    /// number of points recomputed.
     fn replace_slot(&mut self, k: usize, new: Option<Slot>) -> usize {
-        let old = self.slots[k].take();
-        let nx = self.grid.nx();
-        let (mut i0, mut i1, mut j0, mut j1) = (usize::MAX, 0, usize::MAX, 0);
-        let mut grow = |a0: usize, a1: usize, b0: usize, b1: usize| {
-            if a0 < a1 && b0 < b1 {
-                i0 = i0.min(a0);
-                i1 = i1.max(a1);
-                j0 = j0.min(b0);
-                j1 = j1.max(b1);
-            }
-        };
-        let mut touched = 0usize;
-        // 1. points whose nearest obstacle was the old one: full recompute
-        if let Some(old) = &old {
-            let (a0, a1, b0, b1) = self.influence_box(&old.lo, &old.hi);
-            for j in b0..b1 {
-                for i in a0..a1 {
-                    let c = j * nx + i;
-                    if self.nearest[c] == k as u32 {
-                        let (d, n) = self.nearest_of(&self.grid.point(c), self.s_b);
-                        self.dist[c] = d;
-                        self.nearest[c] = n;
-                        self.finish_cell(c);
-                        touched += 1;
-                    }
-                }
-            }
-            grow(a0, a1, b0, b1);
-        }
-        // 2. points the new obstacle can come closer to
-        if let Some(new) = &new {
-            let (a0, a1, b0, b1) = self.influence_box(&new.lo, &new.hi);
-            let smin = self.metric.sigma_min();
-            for j in b0..b1 {
-                for i in a0..a1 {
-                    let c = j * nx + i;
-                    let q = self.grid.point(c);
-                    if smin * aabb_distance(&q, &new.lo, &new.hi) >= self.dist[c] {
-                        continue;
-                    }
-                    let d = new.metric.distance(&self.metric.apply(&q));
-                    if d < self.dist[c] {
-                        self.dist[c] = d;
-                        self.nearest[c] = k as u32;
-                        self.finish_cell(c);
-                        touched += 1;
-                    }
-                }
-            }
-            grow(a0, a1, b0, b1);
-        }
+        let old_box = self.slots[k]
+            .as_ref()
+            .map(|s| self.influence_box(&s.lo, &s.hi));
+        let new_box = new.as_ref().map(|s| self.influence_box(&s.lo, &s.hi));
         self.slots[k] = new;
-        if i0 < i1 {
-            let mut kept = self.kept as isize;
-            for j in j0..j1 {
-                for i in i0..i1 {
-                    let c = j * nx + i;
-                    let was = self.pyramid.levels[0].data[c] > f64::NEG_INFINITY;
-                    let is = self.w[c] > 0.0;
-                    kept += isize::from(is) - isize::from(was);
-                }
-            }
-            self.kept = kept.max(0) as usize;
-            self.pyramid.update(&self.w, i0, i1, j0, j1);
-            self.hull = UpperHull::build(&self.c, self.grid.nx());
-        }
+        let bx = match (old_box, new_box) {
+            (Some(a), Some(b)) => a.union(&b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => return 0,
+        };
+        let change = Change {
+            slot: k as u32,
+            new: new_box,
+        };
+        let touched = self.compute_box(bx, Some(&change));
+        self.refresh_hull();
         touched
     }
 

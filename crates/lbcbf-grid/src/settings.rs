@@ -6,6 +6,20 @@ use crate::grid::GridAlignment;
 
 use crate::error::GridError;
 
+/// Which exact argmax [`crate::MarginMap::argmax`] runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ArgmaxIndex {
+    /// A walk on the upper convex hull of the lifted points `(q, c_q)`: the
+    /// fastest query (tens of ns), but the hull is rebuilt after every
+    /// obstacle change (milliseconds for ~20,000 points). The default.
+    #[default]
+    Hull,
+    /// Branch and bound over a max-pyramid of `W`: slower queries (hundreds
+    /// of ns), but an obstacle change only refreshes the pyramid locally.
+    /// For obstacles that move every tick.
+    BranchAndBound,
+}
+
 /// Settings of [`crate::MarginMap`].
 ///
 /// `W(q) = min{ b, phi(dist_T(q, nearest inflated obstacle)) } - epsilon`
@@ -24,10 +38,13 @@ pub struct MarginSettings {
     pub inflation: Inflation,
     /// The largest grid accepted (cells, kept or not). Default `4_000_000`.
     pub max_cells: usize,
-    /// Build in parallel (rayon) from this many cells on. Default `50_000`.
+    /// Build and update in parallel (rayon) from this many cells on.
+    /// Default `8_192`.
     pub parallel_threshold: usize,
     /// Where the grid points sit (2-D). Default [`GridAlignment::CellCenters`].
     pub alignment: GridAlignment,
+    /// The argmax method and the index it keeps. Default [`ArgmaxIndex::Hull`].
+    pub argmax_index: ArgmaxIndex,
 }
 
 impl Default for MarginSettings {
@@ -37,8 +54,9 @@ impl Default for MarginSettings {
             epsilon: 1e-6,
             inflation: Inflation::Exact,
             max_cells: 4_000_000,
-            parallel_threshold: 50_000,
+            parallel_threshold: 8_192,
             alignment: GridAlignment::CellCenters,
+            argmax_index: ArgmaxIndex::Hull,
         }
     }
 }

@@ -6,7 +6,7 @@ use lbcbf_dynamics::{CartPole, PlanarMultirotor};
 use lbcbf_geometry::{
     Boundary, Inflation, Metric, Obstacle, RandomDiskWorld, RandomGridWorld, World,
 };
-use lbcbf_grid::{GridError, MarginMap, MarginSettings};
+use lbcbf_grid::{ArgmaxIndex, GridError, MarginMap, MarginSettings};
 use lbcbf_lyapunov::{CareSettings, Clf, QuadraticClf, RoverClf, RoverClfParams};
 use nalgebra::{SMatrix, SVector, Vector2};
 use proptest::prelude::*;
@@ -138,22 +138,28 @@ fn multirotor_state() -> impl Strategy<Value = SVector<f64, 6>> {
         .prop_map(|(a, b, c, d, e, f)| SVector::<f64, 6>::from([a, b, c, d, e, f]))
 }
 
-/// The fast argmax attains the brute-force maximum of `h` (and the same
-/// index unless two values tie within rounding).
+/// Both fast argmax methods (hull walk, branch and bound) attain the
+/// brute-force maximum of `h` (the index may differ only in near-ties).
 fn assert_argmax_matches<C: Clf<N>, const N: usize>(
     map: &MarginMap,
     clf: &C,
     x: &SVector<f64, N>,
     hint: Option<usize>,
 ) -> Result<(), TestCaseError> {
-    let fast = map.argmax(clf, x, hint).unwrap();
     let brute = map.argmax_brute(clf, x).unwrap();
     prop_assert!(
-        (fast.h - brute.h).abs() <= 1e-9 * (1.0 + brute.h.abs()),
-        "fast {fast:?} brute {brute:?}"
+        map.hull_vertices()
+            .is_some_and(|v| v > 0 && v <= map.kept())
     );
-    if fast.index != brute.index {
-        prop_assert!((fast.h - brute.h).abs() <= 1e-9 * (1.0 + brute.h.abs()));
+    for fast in [
+        map.argmax(clf, x, hint).unwrap(),
+        map.argmax_branch_and_bound(clf, x, hint).unwrap(),
+    ] {
+        prop_assert!(
+            (fast.h - brute.h).abs() <= 1e-9 * (1.0 + brute.h.abs()),
+            "fast {fast:?} brute {brute:?}"
+        );
+        prop_assert!(map.is_kept(fast.index));
     }
     Ok(())
 }
@@ -233,7 +239,12 @@ proptest! {
 
 #[test]
 fn incremental_updates_equal_rebuilds() {
-    for (b, d) in [(0.1, 0.02), (f64::INFINITY, 0.05)] {
+    let cases = [
+        (0.1, 0.02, ArgmaxIndex::Hull),
+        (0.1, 0.02, ArgmaxIndex::BranchAndBound),
+        (f64::INFINITY, 0.05, ArgmaxIndex::Hull),
+    ];
+    for (b, d, argmax_index) in cases {
         let world = RandomDiskWorld::default().generate(7).unwrap();
         let clf = RoverClf::new(RoverClfParams {
             a_m: 0.18,
@@ -242,6 +253,7 @@ fn incremental_updates_equal_rebuilds() {
         .unwrap();
         let s = MarginSettings {
             b,
+            argmax_index,
             ..Default::default()
         };
         let mut map = MarginMap::build(&world, &clf, d, s).unwrap();
@@ -253,8 +265,7 @@ fn incremental_updates_equal_rebuilds() {
         );
         let w2 = world.with_obstacle(2, moved.clone()).unwrap();
         let fresh = MarginMap::build(&w2, &clf, d, s).unwrap();
-        assert_eq!(map.w_values(), fresh.w_values());
-        assert_eq!(map.kept(), fresh.kept());
+        assert_eq!(map, fresh, "the whole map (W, nearest, pyramid, hull)");
         let x = SVector::<f64, 4>::new(1.0, 1.0, 0.1, 0.3);
         assert_eq!(
             map.argmax(&clf, &x, None).unwrap(),

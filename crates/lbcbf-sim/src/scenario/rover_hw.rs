@@ -89,7 +89,12 @@ pub fn rover_hw_with(
     // epsilon is the sampled-data margin: h >= -epsilon still implies no
     // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
     // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md)
-    let margin = super::families::rover_hw_margin();
+    // the obstacles move every mocap tick: keep the argmax index cheap to
+    // update (the hull would be rebuilt after each of the 5 moves)
+    let margin = lbcbf_grid::MarginSettings {
+        argmax_index: lbcbf_grid::ArgmaxIndex::BranchAndBound,
+        ..super::families::rover_hw_margin()
+    };
     let filter = super::run::filter_settings(1.0, 0.01);
     let loop_settings = LoopSettings {
         mode: LoopMode::SampledData { rate_hz },
