@@ -204,17 +204,30 @@ impl<const M: usize> ExactQp<M> {
             }
             r[a] = rows[a].0.dot(u_ref) - rows[a].1;
         }
-        let lambda = solve_small(&g, &r, s, scale.max(1e-300))?;
+        let scale = scale.max(1e-300);
+        let mut lambda = solve_small(&g, &r, s, scale)?;
+        let mut p = *u_ref;
+        for k in 0..s {
+            p -= rows[k].0 * lambda[k];
+        }
+        // one step of iterative refinement: nearly parallel rows (a CBF row
+        // close to a face) amplify rounding by the condition number of `g`
+        let mut res = [0.0; 3];
+        for k in 0..s {
+            res[k] = rows[k].0.dot(&p) - rows[k].1;
+        }
+        if let Some(dl) = solve_small(&g, &res, s, scale) {
+            for k in 0..s {
+                p -= rows[k].0 * dl[k];
+                lambda[k] += dl[k];
+            }
+        }
         if !vertex_mode
             && lambda[..s]
                 .iter()
                 .any(|l| *l < -self.settings.kkt_tolerance)
         {
             return None;
-        }
-        let mut p = *u_ref;
-        for k in 0..s {
-            p -= rows[k].0 * lambda[k];
         }
         Some(p)
     }
@@ -255,6 +268,62 @@ impl<const M: usize> ExactQp<M> {
         None
     }
 
+    /// The projection onto `{lo <= u <= hi} ∩ {c . u >= d}` for a box `U`:
+    /// `u(lambda) = clamp(u_ref + lambda c)` with the multiplier
+    /// `lambda >= 0` of the row, where `phi(lambda) = c . u(lambda)` is
+    /// piecewise linear and non-decreasing with at most `2 m` breakpoints
+    /// (KKT of the projection onto a box and one half-space). `None` when
+    /// even `max_U c . u < d` (infeasible). Allocation-free.
+    #[inline]
+    fn project_box(
+        &self,
+        u_ref: &SVector<f64, M>,
+        c: &SVector<f64, M>,
+        d: f64,
+        lo: &SVector<f64, M>,
+        hi: &SVector<f64, M>,
+    ) -> Option<SVector<f64, M>> {
+        let at =
+            |l: f64| SVector::<f64, M>::from_fn(|i, _| (u_ref[i] + l * c[i]).clamp(lo[i], hi[i]));
+        let tol = self.settings.feasibility_tolerance * (1.0 + d.abs());
+        let mut u_prev = at(0.0);
+        let mut phi_prev = c.dot(&u_prev);
+        if phi_prev >= d - tol {
+            return Some(u_prev);
+        }
+        // breakpoints lambda > 0 where a coordinate enters or leaves a bound
+        let mut bp = [f64::INFINITY; 6];
+        let mut nb = 0;
+        for i in 0..M {
+            if c[i] != 0.0 {
+                for bound in [lo[i], hi[i]] {
+                    let l = (bound - u_ref[i]) / c[i];
+                    if l > 0.0 {
+                        bp[nb] = l;
+                        nb += 1;
+                    }
+                }
+            }
+        }
+        bp[..nb].sort_unstable_by(f64::total_cmp);
+        let mut l_prev = 0.0;
+        for &l in &bp[..nb] {
+            let u = at(l);
+            let phi = c.dot(&u);
+            if phi >= d {
+                // phi is linear on [l_prev, l]
+                let t = if phi > phi_prev {
+                    ((d - phi_prev) / (phi - phi_prev)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                return Some(at(l_prev + t * (l - l_prev)));
+            }
+            (l_prev, u_prev, phi_prev) = (l, u, phi);
+        }
+        (phi_prev >= d - tol).then_some(u_prev)
+    }
+
     /// `max_{u in U} c . u` (over the vertices).
     pub fn maximize(&self, c: &SVector<f64, M>) -> f64 {
         self.vertices
@@ -282,25 +351,56 @@ impl<const M: usize> ExactQp<M> {
                 feasible: d <= 0.0,
             };
         }
-        if let Some(u) = self.project(u_ref, Some((-c, -d))) {
+        let projected = match &self.bounds {
+            Some((lo, hi)) => self.project_box(u_ref, c, d, lo, hi),
+            None => self.project(u_ref, Some((-c, -d))),
+        };
+        if let Some(u) = projected {
             return QpSolution { u, feasible: true };
         }
-        // fallback: the face of U that maximises c . u, closest to u_ref
+        QpSolution {
+            u: self.fallback(u_ref, c),
+            feasible: false,
+        }
+    }
+
+    /// The infeasible case: the input of `U` closest to `u_ref` among the
+    /// near-maximisers of `c . u` (within `1e-9` of the spread of `c . u`
+    /// over `U`: a vanishing row makes every input nearly optimal). The
+    /// candidates are the projections of `u_ref` onto the affine hulls of
+    /// the faces of `U` (only `U`'s own, well-conditioned rows), kept when
+    /// inside `U` and near-maximising; the maximising vertex if none is.
+    fn fallback(&self, u_ref: &SVector<f64, M>, c: &SVector<f64, M>) -> SVector<f64, M> {
         let cmax = self.maximize(c);
-        // near-maximisers: within a tiny fraction of the spread of c . u
-        // over U (a vanishing row makes every input nearly optimal)
         let cmin = -self.maximize(&-c);
         let relax = cmax - 1e-9 * (cmax - cmin) - 1e-15 * (1.0 + cmax.abs());
-        let u = self
-            .project(u_ref, Some((-c, -relax)))
-            .or_else(|| self.project(u_ref, Some((-c, -cmax))))
-            .unwrap_or_else(|| {
-                *self
-                    .vertices
-                    .iter()
-                    .max_by(|a, b| c.dot(a).total_cmp(&c.dot(b)))
-                    .expect("U has a vertex")
-            });
-        QpSolution { u, feasible: false }
+        // the row's feasibility tolerance, as for any constraint
+        let threshold = relax - self.settings.feasibility_tolerance * (1.0 + relax.abs());
+        let n = self.normals.len();
+        let mut best: Option<(f64, SVector<f64, M>)> = None;
+        for s in 0..=M.min(n) {
+            let mut idx = [0usize, 1, 2];
+            loop {
+                if let Some(p) = self.affine_point(u_ref, &idx, s, None, true)
+                    && self.feasible(&p, None)
+                    && c.dot(&p) >= threshold
+                {
+                    let dist = (p - u_ref).norm_squared();
+                    if best.is_none_or(|(b, _)| dist < b) {
+                        best = Some((dist, self.finish(p)));
+                    }
+                }
+                if s == 0 || !next_combination(&mut idx, s, n) {
+                    break;
+                }
+            }
+        }
+        best.map(|(_, u)| u).unwrap_or_else(|| {
+            *self
+                .vertices
+                .iter()
+                .max_by(|a, b| c.dot(a).total_cmp(&c.dot(b)))
+                .expect("U has a vertex")
+        })
     }
 }

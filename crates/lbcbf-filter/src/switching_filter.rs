@@ -135,9 +135,9 @@ where
     fn row(&self, x: &SVector<f64, N>, k: usize) -> CbfRow<M> {
         let q = self.map.q(k);
         let y = self.clf.embedding().translate(x, &q);
-        let h = self.map.w(k) - self.clf.value(&y);
         // dh/dx = -dV/dx (x - E q)
-        let dv = self.clf.gradient(&y);
+        let (v, dv) = self.clf.value_and_gradient(&y);
+        let h = self.map.w(k) - v;
         let f = self.model.drift(x);
         let g = self.model.input_matrix(x);
         let lf = -dv.dot(&f);
@@ -275,14 +275,25 @@ where
         let reselect = self.active.is_none()
             || self.settings.delta_t == 0.0
             || t + 1e-9 * self.settings.delta_t >= self.next_switch;
-        let (j, h_max) = if reselect {
-            let (j, h) = self.select(x, u_ref)?;
-            (j, Some(h))
+        let (j, best) = if reselect {
+            let best = self.map.argmax_index(&self.clf, x, self.active)?;
+            (self.select_from(x, u_ref, best), Some(best))
         } else {
             (self.active.unwrap_or_default(), None)
         };
         let mut out = self.solve_for(x, u_ref, j);
-        out.h_max = h_max;
+        out.h_max = best.map(|k| {
+            if k == j {
+                out.h_active
+            } else {
+                self.map.h(&self.clf, x, k)
+            }
+        });
+        if self.active.is_none() && out.h_max.is_some_and(|h| h < 0.0) {
+            return Err(FilterError::StartOutsideSafeSet {
+                h: out.h_max.unwrap_or(f64::NAN),
+            });
+        }
         let switched = self.active.is_some_and(|a| a != j);
         // commit
         self.active = Some(j);
@@ -308,21 +319,26 @@ where
         if self.active.is_none() && best.h < 0.0 {
             return Err(FilterError::StartOutsideSafeSet { h: best.h });
         }
-        let j = match (self.settings.selection, self.active) {
+        Ok((self.select_from(x, u_ref, best.index), best.h))
+    }
+
+    /// The [`Selection`] rule's index given the argmax `best`.
+    #[inline]
+    fn select_from(&self, x: &SVector<f64, N>, u_ref: &SVector<f64, M>, best: usize) -> usize {
+        match (self.settings.selection, self.active) {
             (Selection::Hysteresis { eta }, Some(a)) => {
                 let ha = self.map.h(&self.clf, x, a);
-                if ha >= 0.0 && best.h - ha < eta {
+                if ha >= 0.0 && self.map.h(&self.clf, x, best) - ha < eta {
                     a
                 } else {
-                    best.index
+                    best
                 }
             }
             (Selection::LeastIntervention { window }, _) => {
-                self.least_intervention(x, u_ref, best.index, window)
+                self.least_intervention(x, u_ref, best, window)
             }
-            _ => best.index,
-        };
-        Ok((j, best.h))
+            _ => best,
+        }
     }
 
     /// The CBF-QP of index `j` at `x` without changing the filter (pure;

@@ -163,8 +163,21 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<Argmax, GridError> {
+        let k = self.argmax_index(clf, x, hint)?;
+        Ok(self.result(clf, x, k))
+    }
+
+    /// The grid index of [`MarginMap::argmax`] alone (no evaluation of
+    /// `h`): what a filter needs before it evaluates the active CBF row.
+    #[inline]
+    pub fn argmax_index<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+        hint: Option<usize>,
+    ) -> Result<usize, GridError> {
         let Some(hull) = &self.hull else {
-            return self.argmax_branch_and_bound(clf, x, hint);
+            return self.branch_and_bound_index(clf, x, hint);
         };
         check_state(x)?;
         self.check_clf(clf)?;
@@ -179,8 +192,7 @@ impl MarginMap {
         } else {
             self.nearest_index(&(self.p_inv * z))
         };
-        let k = hull.walk(d * z.x, d * z.y, [hint, guess]);
-        Ok(self.result(clf, x, k))
+        Ok(hull.walk(d * z.x, d * z.y, [hint, guess]))
     }
 
     /// The grid index nearest to the point `q` (clamped to the grid).
@@ -203,6 +215,16 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<Argmax, GridError> {
+        let k = self.branch_and_bound_index(clf, x, hint)?;
+        Ok(self.result(clf, x, k))
+    }
+
+    fn branch_and_bound_index<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+        hint: Option<usize>,
+    ) -> Result<usize, GridError> {
         check_state(x)?;
         self.check_clf(clf)?;
         let mut z = clf.lifted_point(x);
@@ -302,6 +324,6 @@ impl MarginMap {
                 cells: self.grid.len(),
             });
         }
-        Ok(self.result(clf, x, arg))
+        Ok(arg)
     }
 }

@@ -32,6 +32,13 @@ pub trait Clf<const N: usize> {
     /// `dV/dx (x)`, for any scalar.
     fn gradient<T: Real>(&self, x: &SVector<T, N>) -> SVector<T, N>;
 
+    /// `(V(x), dV/dx (x))` together (quadratic forms share the product
+    /// `S x`: `V = 1/2 x . (S x)`).
+    #[inline]
+    fn value_and_gradient<T: Real>(&self, x: &SVector<T, N>) -> (T, SVector<T, N>) {
+        (self.value(x), self.gradient(x))
+    }
+
     /// The embedding `E` of the model this CLF belongs to.
     fn embedding(&self) -> &Embedding;
 

@@ -35,6 +35,8 @@ pub struct QuadraticClf<const N: usize> {
     s_tilde: Matrix2<f64>,
     bound: PositionBound,
     translation_form: Matrix2<f64>,
+    /// The rows of `E^T S` (the second is zero when `n_q = 1`): `z = E^T S x`.
+    lift_rows: [SVector<f64, N>; 2],
 }
 
 impl<const N: usize> QuadraticClf<N> {
@@ -105,10 +107,15 @@ impl<const N: usize> QuadraticClf<N> {
                 translation_form[(a, b)] = s[(i, j)];
             }
         }
+        let mut lift_rows = [SVector::<f64, N>::zeros(); 2];
+        for (a, &i) in pos.iter().enumerate() {
+            lift_rows[a] = s.row(i).transpose();
+        }
         Ok(Self {
             s,
             embedding,
             s_tilde,
+            lift_rows,
             bound: PositionBound {
                 t,
                 phi: Phi::Quadratic,
@@ -172,6 +179,16 @@ impl<const N: usize> Clf<N> for QuadraticClf<N> {
         })
     }
 
+    #[inline]
+    fn value_and_gradient<T: Real>(&self, x: &SVector<T, N>) -> (T, SVector<T, N>) {
+        let g = self.gradient(x);
+        let mut acc = T::from_f64(0.0);
+        for i in 0..N {
+            acc = acc + x[i] * g[i];
+        }
+        (T::from_f64(0.5) * acc, g)
+    }
+
     fn embedding(&self) -> &Embedding {
         &self.embedding
     }
@@ -182,8 +199,7 @@ impl<const N: usize> Clf<N> for QuadraticClf<N> {
 
     #[inline]
     fn lifted_point(&self, x: &SVector<f64, N>) -> Vector2<f64> {
-        let sx = self.s * x;
-        self.embedding.position_f64(&sx)
+        Vector2::new(self.lift_rows[0].dot(x), self.lift_rows[1].dot(x))
     }
 
     fn translation_form(&self) -> Matrix2<f64> {

@@ -228,6 +228,16 @@ proptest! {
     }
 
     #[test]
+    fn value_and_gradient_equal_the_separate_calls(x6 in state::<6>(3.0), x4 in state::<4>(3.0)) {
+        let clf = multirotor_clf(10.0, 10.0);
+        let (v, g) = clf.value_and_gradient(&x6);
+        prop_assert!(close(v, clf.value(&x6), 1e-13, 1e-14), "{v} vs {}", clf.value(&x6));
+        prop_assert_eq!(g, clf.gradient(&x6));
+        let rover = RoverClf::new(RoverClfParams::default()).unwrap();
+        prop_assert_eq!(rover.value_and_gradient(&x4), (rover.value(&x4), rover.gradient(&x4)));
+    }
+
+    #[test]
     fn rover_gradient_matches_finite_differences(x in state::<4>(3.0), a_m in 0.1f64..2.0) {
         let clf = RoverClf::new(RoverClfParams { a_m, ..Default::default() }).unwrap();
         let (g, fd) = (clf.gradient(&x), fd_gradient(&clf, &x));
