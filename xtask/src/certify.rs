@@ -58,7 +58,7 @@ fn report(c: &Certificate) -> String {
 
 fn run_model<S, const N: usize, const M: usize>(model: &S, args: &Args) -> Result<(), String>
 where
-    S: ControlAffine<N, M>,
+    S: ControlAffine<N, M> + Sync,
 {
     let t0 = Instant::now();
     let (clf, care) = QuadraticClf::from_lqr(

@@ -33,24 +33,24 @@
 #![warn(missing_docs)]
 
 mod care;
-mod certificate;
 mod clf;
 mod dual;
 mod error;
 mod interval;
 mod position_bound;
 mod quadratic;
+mod roa;
 mod rover_clf;
 
 pub use care::{CareSettings, CareSolution, solve_care};
-pub use certificate::{
-    Certificate, RoaSettings, certify_quadratic, core_level, falsify_quadratic,
-    largest_certified_b, min_vdot,
-};
 pub use clf::Clf;
 pub use dual::Dual;
 pub use error::LyapunovError;
 pub use interval::Interval;
 pub use position_bound::{Phi, PositionBound};
 pub use quadratic::QuadraticClf;
+pub use roa::{
+    Certificate, RoaSettings, certify_quadratic, core_level, falsify_quadratic,
+    largest_certified_b, min_vdot,
+};
 pub use rover_clf::{RoverClf, RoverClfParams};

@@ -1,0 +1,312 @@
+//! The shell `{rho <= V <= b}`: best-first branch and bound over boxes in
+//! the coordinates `y = L^T x` (`S = L L^T`), where `V = 1/2 |y|^2` and the
+//! sublevel sets are balls. `x = L^{-T} y` is linear, so the model's linear
+//! structure survives the interval evaluation (a parametrisation of the
+//! shell by radius and direction was tried: its normalisation `P / |P|`
+//! made every term nonlinear and the multirotor needed far more boxes).
+
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+use lbcbf_dynamics::{ControlAffine, Real};
+use nalgebra::{SMatrix, SVector};
+use rayon::prelude::*;
+
+use super::bounds::{apply, box_of, gap, intersect, sup_phi};
+use super::core::core_level;
+use super::falsify::min_vdot;
+use super::settings::{Certificate, RoaSettings};
+use crate::care::CareSolution;
+use crate::clf::Clf;
+use crate::dual::Dual;
+use crate::error::LyapunovError;
+use crate::interval::Interval;
+use crate::quadratic::QuadraticClf;
+
+/// Boxes evaluated in parallel per round.
+const BATCH: usize = 512;
+
+/// A box of `y`.
+struct Node<const N: usize> {
+    ub: f64,
+    lo: [f64; N],
+    hi: [f64; N],
+}
+
+impl<const N: usize> PartialEq for Node<N> {
+    fn eq(&self, o: &Self) -> bool {
+        self.ub == o.ub
+    }
+}
+impl<const N: usize> Eq for Node<N> {}
+impl<const N: usize> PartialOrd for Node<N> {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl<const N: usize> Ord for Node<N> {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.ub.total_cmp(&o.ub)
+    }
+}
+
+/// What one box turned out to be.
+enum Outcome<const N: usize> {
+    /// Outside `{V <= b}` or inside the core.
+    Pruned,
+    /// `min_u Vdot <= ub <= 0` on the box.
+    Certified(f64),
+    /// A centre with `min_u Vdot > 0`.
+    Counterexample(SVector<f64, N>, f64, f64),
+    /// Too small to split further.
+    Unresolved,
+    /// Split into two halves (with the parent's bound).
+    Split(Node<N>, Node<N>),
+}
+
+/// The problem in `y` coordinates.
+struct Shell<'a, S, const N: usize, const M: usize> {
+    model: &'a S,
+    clf: &'a QuadraticClf<N>,
+    /// `L` (lower, `S = L L^T`): `dV/dx = S x = L y`.
+    l: SMatrix<f64, N, N>,
+    /// `L^{-T}`: `x = L^{-T} y`.
+    tinv: SMatrix<f64, N, N>,
+    m: SVector<f64, M>,
+    r: SVector<f64, M>,
+    b: f64,
+    rho: f64,
+    root_w: f64,
+    min_relative_width: f64,
+}
+
+impl<S, const N: usize, const M: usize> Shell<'_, S, N, M>
+where
+    S: ControlAffine<N, M> + Sync,
+{
+    /// `(A, c)` of `Vdot = A + c . (u - m)` at `y` (any scalar), `m` the
+    /// centre of `U`: the drift and the centre input are summed before any
+    /// bounding, so their cancellation (gravity against the hover thrust)
+    /// survives the interval evaluation.
+    #[inline]
+    fn vdot_parts<T: Real>(&self, y: &SVector<T, N>) -> (T, SVector<T, M>) {
+        let x = apply(&self.tinv, y);
+        let dv = apply(&self.l, y);
+        let f = self.model.drift(&x);
+        let g = self.model.input_matrix(&x);
+        let mut a = T::from_f64(0.0);
+        for i in 0..N {
+            let mut fi = f[i];
+            for j in 0..M {
+                if self.m[j] != 0.0 {
+                    fi = fi + g[(i, j)] * T::from_f64(self.m[j]);
+                }
+            }
+            a = a + dv[i] * fi;
+        }
+        let c = SVector::<T, M>::from_fn(|j, _| {
+            let mut s = T::from_f64(0.0);
+            for i in 0..N {
+                s = s + dv[i] * g[(i, j)];
+            }
+            s
+        });
+        (a, c)
+    }
+
+    /// The upper bound of `min_u Vdot` over the box (natural extension
+    /// intersected with the centred form) and the smear `|d bound / d y_k|
+    /// width_k` of each side (which side to split).
+    fn bound(&self, lo: &[f64; N], hi: &[f64; N]) -> (f64, [f64; N]) {
+        let yi = SVector::<Interval, N>::from_fn(|i, _| Interval::new(lo[i], hi[i]));
+        let yd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(yi[i], i));
+        let cen = SVector::<Interval, N>::from_fn(|i, _| Interval::point(0.5 * (lo[i] + hi[i])));
+        let (ad, cd) = self.vdot_parts(&yd);
+        let (ac, cc) = self.vdot_parts(&cen);
+        let centred = |val_c: Interval, der: &[Interval; N]| {
+            let mut s = val_c;
+            for k in 0..N {
+                s = s + der[k] * (yi[k] - cen[k]);
+            }
+            s
+        };
+        let mag = |v: Interval| v.lo().abs().max(v.hi().abs());
+        // min_u Vdot = A - sum_j r_j |c_j|
+        let a = intersect(ad.v, centred(ac, &ad.d));
+        let mut ub = a.hi();
+        let mut smear: [f64; N] = core::array::from_fn(|k| mag(ad.d[k]));
+        for j in 0..M {
+            let c = intersect(cd[j].v, centred(cc[j], &cd[j].d));
+            ub += sup_phi(c, 0.0, self.r[j]);
+            for (k, s) in smear.iter_mut().enumerate() {
+                *s += mag(cd[j].d[k]) * self.r[j];
+            }
+        }
+        for (k, s) in smear.iter_mut().enumerate() {
+            *s *= hi[k] - lo[k];
+        }
+        (ub, smear)
+    }
+
+    fn process(&self, node: Node<N>) -> Outcome<N> {
+        let (lo, hi) = (node.lo, node.hi);
+        // V = 1/2 |y|^2 over the box, exactly (outward-rounded)
+        let (mut near, mut far) = (Interval::point(0.0), Interval::point(0.0));
+        for i in 0..N {
+            near = near + Interval::point(gap(lo[i], hi[i])).sqr();
+            far = far + Interval::point(lo[i].abs().max(hi[i].abs())).sqr();
+        }
+        if 0.5 * near.lo() > self.b || 0.5 * far.hi() < self.rho {
+            return Outcome::Pruned;
+        }
+        let (ub, smear) = self.bound(&lo, &hi);
+        if ub <= 0.0 {
+            return Outcome::Certified(ub);
+        }
+        let yc = SVector::<f64, N>::from_fn(|i, _| 0.5 * (lo[i] + hi[i]));
+        let vc = 0.5 * yc.norm_squared();
+        if vc <= self.b && vc >= self.rho {
+            let xc = self.tinv * yc;
+            let fc = min_vdot(self.model, self.clf, &xc);
+            if fc > 1e-12 {
+                return Outcome::Counterexample(xc, fc, self.clf.value(&xc));
+            }
+        }
+        let k = (0..N)
+            .max_by(|&a, &c| smear[a].total_cmp(&smear[c]))
+            .unwrap_or(0);
+        if (hi[k] - lo[k]) / (2.0 * self.root_w) < self.min_relative_width {
+            return Outcome::Unresolved;
+        }
+        let mid = 0.5 * (lo[k] + hi[k]);
+        let mut left = Node { ub, lo, hi };
+        left.hi[k] = mid;
+        let mut right = Node { ub, lo, hi };
+        right.lo[k] = mid;
+        Outcome::Split(left, right)
+    }
+}
+
+/// Certifies `F(b) <= 0` for the quadratic CLF `clf` (with its LQR
+/// solution `care`) of `model` with a box input set; see the module docs.
+/// Boxes are evaluated in parallel (rayon) in rounds of the worst bounds.
+pub fn certify_quadratic<S, const N: usize, const M: usize>(
+    model: &S,
+    clf: &QuadraticClf<N>,
+    care: &CareSolution<N, M>,
+    b: f64,
+    settings: &RoaSettings,
+) -> Result<Certificate, LyapunovError>
+where
+    S: ControlAffine<N, M> + Sync,
+{
+    if !(b > 0.0 && b.is_finite()) {
+        return Err(LyapunovError::InvalidSetting {
+            name: "b",
+            value: b,
+            expected: "0 < b < inf",
+        });
+    }
+    if model.input_set().bounds().is_none() {
+        return Err(LyapunovError::InvalidSetting {
+            name: "input set",
+            value: f64::NAN,
+            expected: "a box (InputPolytope::new_box)",
+        });
+    }
+    let start = Instant::now();
+    let Some(rho) = core_level(model, clf, care, b) else {
+        return Ok(Certificate::Inconclusive {
+            b,
+            unresolved: 1,
+            boxes: 0,
+            elapsed: start.elapsed().as_secs_f64(),
+        });
+    };
+    let not_pd = LyapunovError::NotPositiveDefinite {
+        what: "S",
+        min_eigenvalue: nalgebra::DMatrix::from_fn(N, N, |i, j| clf.s()[(i, j)])
+            .symmetric_eigenvalues()
+            .min(),
+    };
+    let l = clf.s().cholesky().ok_or(not_pd.clone())?.l();
+    let tinv = l.transpose().try_inverse().ok_or(not_pd)?;
+    let (m, r) = box_of(model);
+    let root_w = (2.0 * b).sqrt() * (1.0 + 1e-15);
+    let shell = Shell {
+        model,
+        clf,
+        l,
+        tinv,
+        m,
+        r,
+        b,
+        rho,
+        root_w,
+        min_relative_width: settings.min_relative_width,
+    };
+    let mut heap = BinaryHeap::new();
+    heap.push(Node {
+        ub: f64::INFINITY,
+        lo: [-root_w; N],
+        hi: [root_w; N],
+    });
+    let (mut boxes, mut max_ub, mut unresolved) = (0usize, f64::NEG_INFINITY, 0usize);
+    let mut batch = Vec::with_capacity(BATCH);
+    while !heap.is_empty() {
+        if boxes >= settings.max_boxes || start.elapsed().as_secs_f64() > settings.time_budget {
+            return Ok(Certificate::Inconclusive {
+                b,
+                unresolved: heap.len() + unresolved,
+                boxes,
+                elapsed: start.elapsed().as_secs_f64(),
+            });
+        }
+        batch.clear();
+        while batch.len() < BATCH
+            && let Some(n) = heap.pop()
+        {
+            batch.push(n);
+        }
+        boxes += batch.len();
+        let outcomes: Vec<Outcome<N>> = if batch.len() >= 64 {
+            batch.par_drain(..).map(|n| shell.process(n)).collect()
+        } else {
+            batch.drain(..).map(|n| shell.process(n)).collect()
+        };
+        for o in outcomes {
+            match o {
+                Outcome::Pruned => {}
+                Outcome::Certified(ub) => max_ub = max_ub.max(ub),
+                Outcome::Counterexample(x, value, v) => {
+                    return Ok(Certificate::Counterexample {
+                        x: x.iter().copied().collect(),
+                        value,
+                        v,
+                    });
+                }
+                Outcome::Unresolved => unresolved += 1,
+                Outcome::Split(a, c) => {
+                    heap.push(a);
+                    heap.push(c);
+                }
+            }
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    if unresolved > 0 {
+        return Ok(Certificate::Inconclusive {
+            b,
+            unresolved,
+            boxes,
+            elapsed,
+        });
+    }
+    Ok(Certificate::Certified {
+        b,
+        rho,
+        boxes,
+        max_upper_bound: max_ub.min(0.0),
+        elapsed,
+    })
+}
