@@ -75,7 +75,7 @@ where
         args.r_scale,
         care.residual
     );
-    let falsified = falsify_quadratic(model, &clf, 1e4, 4000, 1).map(|(_, v)| v);
+    let falsified = falsify_quadratic(model, &clf, 1e4, 20000, 1).map(|(_, v)| v);
     match falsified {
         Some(v) => {
             println!("falsifier: min_u Vdot > 0 at V = {v:.6} (no certificate can exceed this)")

@@ -42,6 +42,12 @@ pub trait Real:
     /// The real (point) part: the value itself for `f64`, the real part of a
     /// dual number, the midpoint of an interval.
     fn re(self) -> f64;
+    /// `k self` for a constant `k`; implementations may skip the work of a
+    /// general product (dual numbers scale each component).
+    #[inline]
+    fn scale(self, k: f64) -> Self {
+        self * Self::from_f64(k)
+    }
 }
 
 impl Real for f64 {

@@ -125,4 +125,11 @@ impl<T: Real, const N: usize> Real for Dual<T, N> {
     fn re(self) -> f64 {
         self.v.re()
     }
+    #[inline]
+    fn scale(self, k: f64) -> Self {
+        Self {
+            v: self.v.scale(k),
+            d: self.d.map(|x| x.scale(k)),
+        }
+    }
 }

@@ -250,4 +250,23 @@ impl Real for Interval {
     fn re(self) -> f64 {
         self.mid()
     }
+    #[inline]
+    fn scale(self, k: f64) -> Self {
+        // exact zeros stay exact; an exact scale of 1 is the identity
+        if k == 0.0 || (self.lo == 0.0 && self.hi == 0.0) {
+            return Self::point(0.0);
+        }
+        if k == 1.0 {
+            return self;
+        }
+        let (a, b) = if k > 0.0 {
+            (self.lo * k, self.hi * k)
+        } else {
+            (self.hi * k, self.lo * k)
+        };
+        Self {
+            lo: down(a),
+            hi: up(b),
+        }
+    }
 }

@@ -44,7 +44,7 @@ pub(crate) fn apply<T: Real, const N: usize>(
         let mut s = T::from_f64(0.0);
         for j in 0..N {
             if a[(i, j)] != 0.0 {
-                s = s + T::from_f64(a[(i, j)]) * y[j];
+                s = s + y[j].scale(a[(i, j)]);
             }
         }
         s

@@ -64,6 +64,14 @@ enum Outcome<const N: usize> {
     Split(Node<N>, Node<N>),
 }
 
+/// The first-order results at a box's centre: the enclosures of `c_j` over
+/// the box, and `A`, `c` with their gradients at the centre.
+struct Centre<const N: usize, const M: usize> {
+    cs: SVector<Interval, M>,
+    a: Dual<Interval, N>,
+    c: SVector<Dual<Interval, N>, M>,
+}
+
 /// The problem in `y` coordinates.
 struct Shell<'a, S, const N: usize, const M: usize> {
     model: &'a S,
@@ -99,7 +107,7 @@ where
             let mut fi = f[i];
             for j in 0..M {
                 if self.m[j] != 0.0 {
-                    fi = fi + g[(i, j)] * T::from_f64(self.m[j]);
+                    fi = fi + g[(i, j)].scale(self.m[j]);
                 }
             }
             a = a + dv[i] * fi;
@@ -117,12 +125,16 @@ where
     /// The upper bound of `min_u Vdot` over the box (natural extension
     /// intersected with the centred form) and the smear `|d bound / d y_k|
     /// width_k` of each side (which side to split).
-    fn bound(&self, lo: &[f64; N], hi: &[f64; N]) -> (f64, [f64; N]) {
+    fn bound(&self, lo: &[f64; N], hi: &[f64; N]) -> (f64, [f64; N], Centre<N, M>) {
         let yi = SVector::<Interval, N>::from_fn(|i, _| Interval::new(lo[i], hi[i]));
         let yd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(yi[i], i));
         let cen = SVector::<Interval, N>::from_fn(|i, _| Interval::point(0.5 * (lo[i] + hi[i])));
         let (ad, cd) = self.vdot_parts(&yd);
-        let (ac, cc) = self.vdot_parts(&cen);
+        // value and gradient at the centre (the gradient serves bound2)
+        let cen_d = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(cen[i], i));
+        let centre = self.vdot_parts(&cen_d);
+        let ac = centre.0.v;
+        let cc = centre.1.map(|c| c.v);
         let centred = |val_c: Interval, der: &[Interval; N]| {
             let mut s = val_c;
             for k in 0..N {
@@ -135,8 +147,10 @@ where
         let a = intersect(ad.v, centred(ac, &ad.d));
         let mut ub = a.hi();
         let mut smear: [f64; N] = core::array::from_fn(|k| mag(ad.d[k]));
+        let mut cs = SVector::<Interval, M>::from_element(Interval::point(0.0));
         for j in 0..M {
             let c = intersect(cd[j].v, centred(cc[j], &cd[j].d));
+            cs[j] = c;
             ub += sup_phi(c, 0.0, self.r[j]);
             for (k, s) in smear.iter_mut().enumerate() {
                 *s += mag(cd[j].d[k]) * self.r[j];
@@ -145,7 +159,79 @@ where
         for (k, s) in smear.iter_mut().enumerate() {
             *s *= hi[k] - lo[k];
         }
-        (ub, smear)
+        (
+            ub,
+            smear,
+            Centre {
+                cs,
+                a: centre.0,
+                c: centre.1,
+            },
+        )
+    }
+
+    /// The second-order (Taylor) upper bound of `min_u Vdot` over the box,
+    /// given the signs of the `c_j` there (`cs`, first-order enclosures):
+    /// where `c_j` keeps its sign `sigma_j`, `-r_j |c_j| = -r_j sigma_j c_j`
+    /// is smooth and joins `F = A - sum r_j sigma_j c_j`; where it may
+    /// vanish, `-r_j |c_j| <= 0`. Then
+    /// `F(y) = F(m) + grad F(m) . d + 1/2 d^T H(xi) d` with the interval
+    /// Hessian over the box (`d = y - m`, `|d_k| <= h_k`).
+    fn bound2(&self, lo: &[f64; N], hi: &[f64; N], centre: &Centre<N, M>) -> f64 {
+        type D2<const N: usize> = Dual<Dual<Interval, N>, N>;
+        let sigma = centre.cs.map(|c| {
+            if c.lo() > 0.0 {
+                1.0
+            } else if c.hi() < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        fn combine<T: Real, const M: usize>(a: T, c: &SVector<T, M>, w: &SVector<f64, M>) -> T {
+            let mut f = a;
+            for j in 0..M {
+                if w[j] != 0.0 {
+                    f = f - c[j].scale(w[j]);
+                }
+            }
+            f
+        }
+        let w = SVector::<f64, M>::from_fn(|j, _| self.r[j] * sigma[j]);
+        let h: [f64; N] = core::array::from_fn(|k| 0.5 * (hi[k] - lo[k]));
+        let fc = combine(centre.a, &centre.c, &w);
+        // the bound is at least F(m) + sum |grad_k| h_k: skip the Hessian
+        // when that alone cannot certify
+        let mut first = fc.v;
+        for (g, hk) in fc.d.iter().zip(h) {
+            first = first + Interval::point(g.lo().abs().max(g.hi().abs())) * Interval::point(hk);
+        }
+        if first.hi() > 0.0 {
+            return f64::INFINITY;
+        }
+        // Hessian over the box
+        let yb = SVector::<D2<N>, N>::from_fn(|i, _| {
+            Dual::variable(Dual::variable(Interval::new(lo[i], hi[i]), i), i)
+        });
+        let (ab, cb) = self.vdot_parts(&yb);
+        let fb = combine(ab, &cb, &w);
+        let mut ub = fc.v;
+        for k in 0..N {
+            let g = fc.d[k];
+            ub = ub + Interval::point(g.lo().abs().max(g.hi().abs())) * Interval::point(h[k]);
+            for l in 0..N {
+                let hkl = intersect(fb.d[k].d[l], fb.d[l].d[k]);
+                let term = if k == l {
+                    Interval::point(0.5 * hkl.hi().max(0.0)) * Interval::point(h[k] * h[k])
+                } else {
+                    Interval::point(0.5 * hkl.lo().abs().max(hkl.hi().abs()))
+                        * Interval::point(h[k])
+                        * Interval::point(h[l])
+                };
+                ub = ub + term;
+            }
+        }
+        ub.hi()
     }
 
     fn process(&self, node: Node<N>) -> Outcome<N> {
@@ -159,10 +245,15 @@ where
         if 0.5 * near.lo() > self.b || 0.5 * far.hi() < self.rho {
             return Outcome::Pruned;
         }
-        let (ub, smear) = self.bound(&lo, &hi);
+        let (ub, smear, centre) = self.bound(&lo, &hi);
         if ub <= 0.0 {
             return Outcome::Certified(ub);
         }
+        let ub2 = self.bound2(&lo, &hi, &centre);
+        if ub2 <= 0.0 {
+            return Outcome::Certified(ub2);
+        }
+        let ub = ub.min(ub2);
         let yc = SVector::<f64, N>::from_fn(|i, _| 0.5 * (lo[i] + hi[i]));
         let vc = 0.5 * yc.norm_squared();
         if vc <= self.b && vc >= self.rho {
