@@ -71,6 +71,15 @@ fn experiment_outputs_are_safe_and_complete() {
         }
         let results = std::fs::read_to_string(dir.join("results.md")).unwrap();
         assert!(results.contains("Table II side by side"));
+        // the CLF levels the runs use are certified
+        for model in ["multirotor", "cartpole"] {
+            assert!(
+                results
+                    .lines()
+                    .any(|l| l.starts_with(&format!("| {model} |")) && l.contains("CERTIFIED")),
+                "{model}: no certified level in results.md"
+            );
+        }
         return;
     }
     let opts = ScenarioOptions {

@@ -2,10 +2,10 @@
 
 use std::time::Instant;
 
-use lbcbf::dynamics::{CartPole, ControlAffine, PlanarMultirotor};
+use lbcbf::dynamics::{CartPole, ControlAffine, PlanarMultirotor, Rover, RoverParams};
 use lbcbf::lyapunov::{
-    CareSettings, Certificate, QuadraticClf, RoaSettings, certify_quadratic, falsify_quadratic,
-    largest_certified_b,
+    CareSettings, Certificate, QuadraticClf, RoaSettings, RoverClf, RoverClfParams, certify_box,
+    certify_quadratic, falsify_quadratic,
 };
 use nalgebra::SMatrix;
 
@@ -31,6 +31,15 @@ pub struct Args {
 
 fn report(c: &Certificate) -> String {
     match c {
+        Certificate::Certified {
+            b,
+            boxes,
+            max_upper_bound,
+            elapsed,
+            ..
+        } if b.is_infinite() => format!(
+            "CERTIFIED on the box ({boxes} boxes, max upper bound {max_upper_bound:.3e}, {elapsed:.2} s)"
+        ),
         Certificate::Certified {
             b,
             rho,
@@ -75,7 +84,10 @@ where
         args.r_scale,
         care.residual
     );
-    let falsified = falsify_quadratic(model, &clf, 1e4, 20000, 1).map(|(_, v)| v);
+    // the falsifier from three seeds: the smallest violating level found
+    let falsified = (1..=3)
+        .filter_map(|seed| falsify_quadratic(model, &clf, 1e4, 20000, seed).map(|(_, v)| v))
+        .min_by(f64::total_cmp);
     match falsified {
         Some(v) => {
             println!("falsifier: min_u Vdot > 0 at V = {v:.6} (no certificate can exceed this)")
@@ -87,25 +99,115 @@ where
         ..Default::default()
     };
     let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message("branch and bound");
     bar.enable_steady_tick(std::time::Duration::from_millis(200));
-    let cert = match args.b {
-        Some(b) => {
-            Some(certify_quadratic(model, &clf, &care, b, &settings).map_err(|e| e.to_string())?)
+    let certify = |b: f64| {
+        bar.set_message(format!("branch and bound at b = {b:.4}"));
+        let c = certify_quadratic(model, &clf, &care, b, &settings).map_err(|e| e.to_string());
+        if let Ok(c) = &c {
+            bar.suspend(|| println!("{}", report(c)));
         }
-        None => {
-            let hi = falsified.unwrap_or(1e4);
-            largest_certified_b(model, &clf, &care, 0.05 * hi, hi, 0.02, &settings)
-                .map_err(|e| e.to_string())?
+        c
+    };
+    let cert = match (args.b, falsified) {
+        (Some(b), _) => Some(certify(b)?),
+        (None, None) => None,
+        // the largest of 0.8, 0.9, 0.95, 0.98 x the falsified level that
+        // certifies, in increasing order, within about 5 minutes in total
+        (None, Some(f)) => {
+            let mut best = None;
+            let mut last = 0.0;
+            for frac in [0.8, 0.9, 0.95, 0.98] {
+                if t0.elapsed().as_secs_f64() + 2.0 * last > 300.0 {
+                    break;
+                }
+                let t = Instant::now();
+                let c = certify(frac * f)?;
+                last = t.elapsed().as_secs_f64();
+                if !matches!(c, Certificate::Certified { .. }) {
+                    break;
+                }
+                best = Some(c);
+            }
+            best
         }
     };
     bar.finish_and_clear();
+    println!();
+    println!("| model | weights | certified b | falsified b | ratio | boxes | time [s] |");
+    println!("|---|---|---|---|---|---|---|");
+    let weights = format!("Q = {} I, R = {} I", args.q_scale, args.r_scale);
+    let fals = falsified.map_or("none below 1e4".to_string(), |f| format!("{f:.4}"));
     match &cert {
-        Some(c) => println!("{}", report(c)),
-        None => println!("no level certified (the lowest level tried was inconclusive)"),
+        Some(Certificate::Certified {
+            b, boxes, elapsed, ..
+        }) => println!(
+            "| {} | {weights} | {b:.4} | {fals} | {} | {boxes} | {elapsed:.1} |",
+            model.name(),
+            falsified.map_or("-".to_string(), |f| format!("{:.3}", b / f)),
+        ),
+        _ => println!(
+            "| {} | {weights} | none | {fals} | - | - | - |",
+            model.name()
+        ),
     }
-    if let (Some(Certificate::Certified { b, .. }), Some(f)) = (&cert, falsified) {
-        println!("ratio certified / falsified = {:.3}", b / f);
+    println!("total {:.2} s", t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
+/// The rover's CLF (26): an analytic argument for all states, and the
+/// interval certificate on bounded boxes away from `v = 0`.
+fn run_rover(args: &Args) -> Result<(), String> {
+    let t0 = Instant::now();
+    println!(
+        "rover CLF (26): analytically, with w = z . e_theta, for v != 0\n  \
+         min_u Vdot = v w - a_m |(|v|/a_m) w + mu_v v| - omega_m |beta|\n  \
+         <= |v| (sgn(v) w - sgn(v) (w + a_m mu_v sgn(v))) = -a_m mu_v |v| <= 0,\n  \
+         and at v = 0 it is -omega_m mu_theta |sin theta| <= 0: every state is in D (b = inf).\n  \
+         The interval branch and bound checks it on bounded boxes with |v| >= v_min \
+         (at v = 0, sin theta = 0 min_u Vdot = 0 and no interval bound can prove <= 0)."
+    );
+    let settings = RoaSettings {
+        time_budget: args.budget,
+        ..Default::default()
+    };
+    let cases = [
+        (
+            "simulation (a_m = 1, omega_m = 1)",
+            RoverParams::SIMULATION,
+            5.0,
+            0.05,
+            2.0,
+        ),
+        (
+            "hardware (a_m = 0.18, omega_m = 1.4), V <= 0.1",
+            RoverParams::HARDWARE,
+            0.45,
+            0.02,
+            0.45,
+        ),
+    ];
+    for (label, params, p_max, v_min, v_max) in cases {
+        let model = Rover::new(params).map_err(|e| e.to_string())?;
+        let clf = RoverClf::new(RoverClfParams {
+            a_m: params.a_m,
+            ..Default::default()
+        })
+        .map_err(|e| e.to_string())?;
+        let pi = std::f64::consts::PI;
+        for (v_lo, v_hi) in [(v_min, v_max), (-v_max, -v_min)] {
+            let cert = certify_box(
+                &model,
+                &clf,
+                [-p_max, -p_max, v_lo, -pi],
+                [p_max, p_max, v_hi, pi],
+                &settings,
+            )
+            .map_err(|e| e.to_string())?;
+            println!(
+                "{label}: |px|, |py| <= {p_max}, v in [{v_lo}, {v_hi}], theta in [-pi, pi]: {}",
+                report(&cert)
+            );
+        }
     }
     println!("total {:.2} s", t0.elapsed().as_secs_f64());
     Ok(())
@@ -114,11 +216,17 @@ where
 /// Runs the certificate for `args.model`.
 pub fn run(args: &Args) -> Result<(), String> {
     match args.model.as_str() {
-        "multirotor" => run_model(&PlanarMultirotor::new(Default::default()).map_err(|e| e.to_string())?, args),
-        "cartpole" => run_model(&CartPole::new(Default::default()).map_err(|e| e.to_string())?, args),
-        "rover" => Err("rover: the hand-crafted CLF (26) is not quadratic (|v| makes it non-smooth at v = 0); \
-                        its certificate over a bounded state box is not implemented yet"
-            .to_string()),
-        other => Err(format!("unknown model `{other}` (multirotor, cartpole, rover)")),
+        "multirotor" => run_model(
+            &PlanarMultirotor::new(Default::default()).map_err(|e| e.to_string())?,
+            args,
+        ),
+        "cartpole" => run_model(
+            &CartPole::new(Default::default()).map_err(|e| e.to_string())?,
+            args,
+        ),
+        "rover" => run_rover(args),
+        other => Err(format!(
+            "unknown model `{other}` (multirotor, cartpole, rover)"
+        )),
     }
 }

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use lbcbf::lyapunov::{Certificate, RoaSettings, certify_quadratic};
 use lbcbf::sim::scenario::{self, RunOutput, ScenarioOptions};
 use rayon::prelude::*;
 
@@ -31,11 +32,95 @@ pub struct Args {
     pub no_figures: bool,
 }
 
-/// The CLF levels used: multirotor `b` (Table I: 6; certified by `cargo
-/// xtask certify`), cart-pole `b = 0.5`.
+/// The CLF levels used, each certified by the region-of-attraction branch
+/// and bound before the runs (the experiments stop if one is not): the
+/// multirotor's Table I `b = 6` (LQR `Q = 10 I6`, `R = 10 I2`).
 pub const MULTIROTOR_B: f64 = 6.0;
-/// The cart-pole's `b`.
+/// The cart-pole's `b = 0.5` (Table I; LQR `Q = I4`, `R = 1`).
 pub const CARTPOLE_B: f64 = 0.5;
+
+/// A certified CLF level the runs use.
+struct UsedLevel {
+    model: &'static str,
+    weights: &'static str,
+    cert: Certificate,
+}
+
+/// Certifies the levels the selected families use (the rover's `b = ∞`
+/// rests on the analytic argument of `cargo xtask certify --model rover`).
+fn certify_levels(args: &Args) -> Result<Vec<UsedLevel>, String> {
+    let wants = |f: &str| args.only.as_deref().is_none_or(|o| o == f);
+    let settings = RoaSettings::default();
+    let mut out = Vec::new();
+    if wants("multirotor") {
+        let (model, clf, care) = scenario::multirotor_model().map_err(|e| e.to_string())?;
+        let cert = certify_quadratic(&model, &clf, &care, MULTIROTOR_B, &settings)
+            .map_err(|e| e.to_string())?;
+        out.push(UsedLevel {
+            model: "multirotor",
+            weights: "Q = 10 I6, R = 10 I2",
+            cert,
+        });
+    }
+    if wants("cartpole") {
+        let (model, clf, care) = scenario::cartpole_model().map_err(|e| e.to_string())?;
+        let cert = certify_quadratic(&model, &clf, &care, CARTPOLE_B, &settings)
+            .map_err(|e| e.to_string())?;
+        out.push(UsedLevel {
+            model: "cartpole",
+            weights: "Q = I4, R = 1",
+            cert,
+        });
+    }
+    for l in &out {
+        if !matches!(l.cert, Certificate::Certified { .. }) {
+            return Err(format!(
+                "the {} level is not certified ({}): {:?}",
+                l.model, l.weights, l.cert
+            ));
+        }
+    }
+    Ok(out)
+}
+
+fn levels_markdown(levels: &[UsedLevel]) -> String {
+    let mut s = String::new();
+    if levels.is_empty() {
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "## CLF levels (region-of-attraction certificates)
+"
+    );
+    let _ = writeln!(
+        s,
+        "Each level `b` used below is proven by the interval branch and bound of `lbcbf_lyapunov::certify_quadratic` before the runs (`cargo xtask certify` for the largest level and the falsified bound). The rover's `b = ∞` rests on the analytic bound `min_u Vdot <= -a_m mu_v |v|` (`cargo xtask certify --model rover`).\n"
+    );
+    let _ = writeln!(
+        s,
+        "| model | LQR weights | b | outcome | core rho | boxes | max upper bound | time [s] |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for l in levels {
+        if let Certificate::Certified {
+            b,
+            rho,
+            boxes,
+            max_upper_bound,
+            elapsed,
+        } = l.cert
+        {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {b} | CERTIFIED | {rho:.2e} | {boxes} | {max_upper_bound:.2e} | {elapsed:.1} |",
+                l.model, l.weights
+            );
+        }
+    }
+    let _ = writeln!(s);
+    s
+}
 
 #[derive(Debug, Clone, Copy)]
 enum Job {
@@ -98,6 +183,12 @@ pub fn run(args: &Args) -> Result<(), String> {
         quick: args.quick,
     };
     let revision = output::git_revision();
+    let t_cert = Instant::now();
+    let levels = certify_levels(args)?;
+    println!(
+        "certified the CLF levels in {:.1} s",
+        t_cert.elapsed().as_secs_f64()
+    );
     let multi = MultiProgress::new();
     let style = ProgressStyle::with_template("{spinner} {prefix:>14} {msg} [{elapsed}]")
         .map_err(|e| e.to_string())?;
@@ -130,7 +221,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         runs.push(r?);
     }
     let total = started.elapsed().as_secs_f64();
-    let md = results_markdown(&runs, args, total, &revision);
+    let md = results_markdown(&runs, &levels, args, total, &revision);
     fs::write(out.join("results.md"), &md).map_err(|e| e.to_string())?;
     println!("{md}");
     println!(
@@ -173,7 +264,13 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("—".to_string(), |t| format!("{t:.2}"))
 }
 
-fn results_markdown(runs: &[(RunOutput, f64)], args: &Args, total: f64, revision: &str) -> String {
+fn results_markdown(
+    runs: &[(RunOutput, f64)],
+    levels: &[UsedLevel],
+    args: &Args,
+    total: f64,
+    revision: &str,
+) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Results: the paper's Section V reproduced\n");
     let _ = writeln!(
@@ -186,6 +283,7 @@ fn results_markdown(runs: &[(RunOutput, f64)], args: &Args, total: f64, revision
         args.seed,
         machine()
     );
+    s.push_str(&levels_markdown(levels));
     for family in ["multirotor", "cartpole", "rover", "rover-hw"] {
         let rs: Vec<&(RunOutput, f64)> =
             runs.iter().filter(|(r, _)| r.scenario == family).collect();

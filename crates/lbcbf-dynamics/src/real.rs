@@ -42,6 +42,13 @@ pub trait Real:
     /// The real (point) part: the value itself for `f64`, the real part of a
     /// dual number, the midpoint of an interval.
     fn re(self) -> f64;
+    /// The derivative of `|self|`: `-1` or `1` (`1` at `0`); interval
+    /// types return the Clarke set `[-1, 1]` when they contain `0`, so
+    /// derivative enclosures of `|x|` stay rigorous.
+    #[inline]
+    fn sign(self) -> Self {
+        Self::from_f64(if self.re() < 0.0 { -1.0 } else { 1.0 })
+    }
     /// `k self` for a constant `k`; implementations may skip the work of a
     /// general product (dual numbers scale each component).
     #[inline]

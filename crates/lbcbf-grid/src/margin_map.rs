@@ -108,6 +108,10 @@ impl IndexBox {
 struct Change {
     slot: u32,
     new: Option<IndexBox>,
+    /// The AABBs of the old and the new shape, and the pruning distance
+    /// `pad = phi^{-1}(b) / sigma_min(T)` around them.
+    aabbs: [Option<(Vector2<f64>, Vector2<f64>)>; 2],
+    pad: f64,
 }
 
 /// One row's per-point data.
@@ -128,10 +132,18 @@ fn slot(shape: &InflatedShape, metric: &Metric) -> Slot {
 }
 
 #[inline]
-fn aabb_distance(q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64 {
+fn aabb_distance2(q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64 {
     let dx = (lo.x - q.x).max(0.0).max(q.x - hi.x);
     let dy = (lo.y - q.y).max(0.0).max(q.y - hi.y);
-    (dx * dx + dy * dy).sqrt()
+    dx * dx + dy * dy
+}
+
+/// Whether the AABB bound `sigma_min dist(q, AABB) <= dist_T` rules the
+/// slot out against the distance `best` (squared, no root; never for an
+/// infinite `best`).
+#[inline]
+fn beyond(smin2: f64, q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>, best: f64) -> bool {
+    best.is_finite() && smin2 * aabb_distance2(q, lo, hi) > best * best
 }
 
 impl MarginMap {
@@ -216,7 +228,7 @@ impl MarginMap {
     #[inline]
     fn nearest_of(&self, q: &Vector2<f64>, limit: f64, first: u32) -> (f64, u32) {
         let y = self.metric.apply(q);
-        let smin = self.metric.sigma_min();
+        let smin2 = self.metric.sigma_min().powi(2);
         let (mut best, mut arg) = (limit, NO_OBSTACLE);
         if let Some(Some(s)) = self.slots.get(first as usize) {
             let d = s.metric.distance(&y);
@@ -227,7 +239,7 @@ impl MarginMap {
         }
         for (k, s) in self.slots.iter().enumerate() {
             let Some(s) = s else { continue };
-            if k as u32 == first || smin * aabb_distance(q, &s.lo, &s.hi) > best {
+            if k as u32 == first || beyond(smin2, q, &s.lo, &s.hi, best) {
                 continue;
             }
             let d = s.metric.distance(&y);
@@ -276,7 +288,7 @@ impl MarginMap {
             c,
         } = cells;
         let nx = self.grid.nx();
-        let smin = self.metric.sigma_min();
+        let smin2 = self.metric.sigma_min().powi(2);
         let (mut touched, mut kept) = (0usize, 0isize);
         let mut prev = NO_OBSTACLE;
         for t in 0..dist.len() {
@@ -299,7 +311,7 @@ impl MarginMap {
                         continue;
                     };
                     if !ch.new.is_some_and(|b| b.contains(i, j))
-                        || smin * aabb_distance(&q, &s.lo, &s.hi) > dist[t]
+                        || beyond(smin2, &q, &s.lo, &s.hi, dist[t])
                     {
                         continue;
                     }
@@ -337,15 +349,16 @@ impl MarginMap {
             .skip(j0)
             .take(j1 - j0)
             .map(|(j, ((d, n), (w, c)))| {
+                let (a, b) = change.map_or((i0, i1), |ch| self.row_range(j, ch, i0, i1));
                 let cells = RowMut {
-                    dist: &mut d[i0..i1],
-                    nearest: &mut n[i0..i1],
-                    w: &mut w[i0..i1],
-                    c: &mut c[i0..i1],
+                    dist: &mut d[a..b],
+                    nearest: &mut n[a..b],
+                    w: &mut w[a..b],
+                    c: &mut c[a..b],
                 };
-                (j, cells)
+                (j, a, cells)
             });
-        let run = |(j, cells): (usize, RowMut<'_>)| self.compute_row(j, i0, cells, change);
+        let run = |(j, a, cells): (usize, usize, RowMut<'_>)| self.compute_row(j, a, cells, change);
         let (touched, kept) = if (i1 - i0) * (j1 - j0) >= self.settings.parallel_threshold {
             rows.collect::<Vec<_>>()
                 .into_par_iter()
@@ -361,6 +374,31 @@ impl MarginMap {
         self.kept = (self.kept as isize + kept).max(0) as usize;
         self.pyramid.update(&self.w, i0, i1, j0, j1);
         touched
+    }
+
+    /// The points of row `j` (within `[i0, i1)`) that a change can affect:
+    /// the hull of the row's intersections with the two rounded boxes
+    /// `{q : dist(q, AABB) <= pad}` of the old and the new shape.
+    fn row_range(&self, j: usize, ch: &Change, i0: usize, i1: usize) -> (usize, usize) {
+        if !ch.pad.is_finite() {
+            return (i0, i1);
+        }
+        let y = self.grid.point_ij(0, j).y;
+        let (ox, d) = (self.grid.origin().x, self.grid.d());
+        let (mut a, mut b) = (i1, i0);
+        for (lo, hi) in ch.aabbs.iter().flatten() {
+            let dy = (lo.y - y).max(0.0).max(y - hi.y);
+            if dy > ch.pad {
+                continue;
+            }
+            // a little slack: points on the boundary stay in
+            let hw = (ch.pad * ch.pad - dy * dy).sqrt() + 1e-9 * d;
+            let ia = ((lo.x - hw - ox) / d).ceil().max(i0 as f64) as usize;
+            let ib = (((hi.x + hw - ox) / d).floor() + 1.0).clamp(i0 as f64, i1 as f64) as usize;
+            a = a.min(ia);
+            b = b.max(ib);
+        }
+        if a >= b { (i0, i0) } else { (a, b) }
     }
 
     fn compute_all(&mut self) {
@@ -407,6 +445,10 @@ impl MarginMap {
     /// one, and those within the pruning distance of the new one. Returns the
     /// number of points recomputed.
     fn replace_slot(&mut self, k: usize, new: Option<Slot>) -> usize {
+        let aabbs = [
+            self.slots[k].as_ref().map(|s| (s.lo, s.hi)),
+            new.as_ref().map(|s| (s.lo, s.hi)),
+        ];
         let old_box = self.slots[k]
             .as_ref()
             .map(|s| self.influence_box(&s.lo, &s.hi));
@@ -420,6 +462,8 @@ impl MarginMap {
         let change = Change {
             slot: k as u32,
             new: new_box,
+            aabbs,
+            pad: self.s_b / self.metric.sigma_min(),
         };
         let touched = self.compute_box(bx, Some(&change));
         self.refresh_hull();

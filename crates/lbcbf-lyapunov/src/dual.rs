@@ -117,7 +117,16 @@ impl<T: Real, const N: usize> Real for Dual<T, N> {
     /// `|v|` with derivative `sign(v)`: valid only where `v` keeps its sign
     /// (the callers certify smooth functions).
     fn abs(self) -> Self {
-        if self.v.re() < 0.0 { -self } else { self }
+        // d|v| = sign(v) dv, with the Clarke set [-1, 1] for intervals at 0
+        let s = self.v.sign();
+        Self {
+            v: self.v.abs(),
+            d: self.d.map(|x| x * s),
+        }
+    }
+    #[inline]
+    fn sign(self) -> Self {
+        Self::constant(self.v.sign())
     }
     fn sqr(self) -> Self {
         self.chain(self.v.sqr(), T::from_f64(2.0) * self.v)

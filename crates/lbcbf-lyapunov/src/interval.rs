@@ -251,6 +251,16 @@ impl Real for Interval {
         self.mid()
     }
     #[inline]
+    fn sign(self) -> Self {
+        if self.lo > 0.0 {
+            Self::point(1.0)
+        } else if self.hi < 0.0 {
+            Self::point(-1.0)
+        } else {
+            Self::new(-1.0, 1.0)
+        }
+    }
+    #[inline]
     fn scale(self, k: f64) -> Self {
         // exact zeros stay exact; an exact scale of 1 is the identity
         if k == 0.0 || (self.lo == 0.0 && self.hi == 0.0) {

@@ -50,7 +50,7 @@ pub use interval::Interval;
 pub use position_bound::{Phi, PositionBound};
 pub use quadratic::QuadraticClf;
 pub use roa::{
-    Certificate, RoaSettings, certify_quadratic, core_level, falsify_quadratic,
+    Certificate, RoaSettings, certify_box, certify_quadratic, core_level, falsify_quadratic,
     largest_certified_b, min_vdot,
 };
 pub use rover_clf::{RoverClf, RoverClfParams};

@@ -113,10 +113,12 @@ where
 
 /// The falsifier: the smallest `V` found at which `min_u Vdot > 0`.
 /// Sampling: `directions` seeded random rays, each scanned to its first
-/// violation ([`first_violation`]); local optimisation: from the best rays,
+/// violation (scan and bisection); local optimisation: from the best rays,
 /// a pattern search on the sphere of directions (Gaussian perturbations with
-/// a shrinking step) lowers the level further. Returns the witness and its
-/// level; `None` when no violation is found below `v_max`.
+/// a shrinking step), then in the state space along the surface `c_j = 0`
+/// where an input loses its authority (projected by Newton steps), lowers
+/// the level further. Returns the witness and its level; `None` when no
+/// violation is found below `v_max`.
 pub fn falsify_quadratic<S, const N: usize, const M: usize>(
     model: &S,
     clf: &QuadraticClf<N>,
