@@ -2,53 +2,19 @@
 //! any CLF (the rover's (26) is not quadratic, and its `b = ∞` domain is
 //! unbounded).
 
-use std::collections::BinaryHeap;
 use std::time::Instant;
 
 use lbcbf_dynamics::{ControlAffine, Real};
 use nalgebra::SVector;
-use rayon::prelude::*;
 
 use super::bounds::{box_of, intersect, sup_phi};
 use super::falsify::min_vdot;
+use super::search::{Node, Outcome, best_first};
 use super::settings::{Certificate, RoaSettings};
 use crate::clf::Clf;
 use crate::dual::Dual;
 use crate::error::LyapunovError;
 use crate::interval::Interval;
-
-/// Boxes evaluated in parallel per round.
-const BATCH: usize = 512;
-
-struct Node<const N: usize> {
-    ub: f64,
-    lo: [f64; N],
-    hi: [f64; N],
-}
-
-impl<const N: usize> PartialEq for Node<N> {
-    fn eq(&self, o: &Self) -> bool {
-        self.ub == o.ub
-    }
-}
-impl<const N: usize> Eq for Node<N> {}
-impl<const N: usize> PartialOrd for Node<N> {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl<const N: usize> Ord for Node<N> {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        self.ub.total_cmp(&o.ub)
-    }
-}
-
-enum Outcome<const N: usize> {
-    Certified(f64),
-    Counterexample(SVector<f64, N>, f64, f64),
-    Unresolved,
-    Split(Node<N>, Node<N>),
-}
 
 /// `(A, c)` of `Vdot = A + c . (u - m)` (`m` the centre of `U`).
 #[inline]
@@ -174,70 +140,18 @@ where
         if (hi[k] - lo[k]) / root_w[k] < settings.min_relative_width {
             return Outcome::Unresolved;
         }
-        let mid = 0.5 * (lo[k] + hi[k]);
-        let mut left = Node { ub, lo, hi };
-        left.hi[k] = mid;
-        let mut right = Node { ub, lo, hi };
-        right.lo[k] = mid;
-        Outcome::Split(left, right)
+        Node::split(lo, hi, k, ub)
     };
-    let mut heap = BinaryHeap::new();
-    heap.push(Node {
+    let root = Node {
         ub: f64::INFINITY,
         lo,
         hi,
-    });
-    let (mut boxes, mut max_ub, mut unresolved) = (0usize, f64::NEG_INFINITY, 0usize);
-    let mut batch = Vec::with_capacity(BATCH);
-    while !heap.is_empty() {
-        if boxes >= settings.max_boxes || start.elapsed().as_secs_f64() > settings.time_budget {
-            return Ok(Certificate::Inconclusive {
-                b: f64::INFINITY,
-                unresolved: heap.len() + unresolved,
-                boxes,
-                elapsed: start.elapsed().as_secs_f64(),
-            });
-        }
-        batch.clear();
-        while batch.len() < BATCH
-            && let Some(n) = heap.pop()
-        {
-            batch.push(n);
-        }
-        boxes += batch.len();
-        let outcomes: Vec<Outcome<N>> = batch.par_drain(..).map(process).collect();
-        for o in outcomes {
-            match o {
-                Outcome::Certified(ub) => max_ub = max_ub.max(ub),
-                Outcome::Counterexample(x, value, v) => {
-                    return Ok(Certificate::Counterexample {
-                        x: x.iter().copied().collect(),
-                        value,
-                        v,
-                    });
-                }
-                Outcome::Unresolved => unresolved += 1,
-                Outcome::Split(a, c) => {
-                    heap.push(a);
-                    heap.push(c);
-                }
-            }
-        }
-    }
-    let elapsed = start.elapsed().as_secs_f64();
-    if unresolved > 0 {
-        return Ok(Certificate::Inconclusive {
-            b: f64::INFINITY,
-            unresolved,
-            boxes,
-            elapsed,
-        });
-    }
-    Ok(Certificate::Certified {
-        b: f64::INFINITY,
-        rho: 0.0,
-        boxes,
-        max_upper_bound: max_ub.min(0.0),
-        elapsed,
-    })
+    };
+    Ok(best_first(
+        root,
+        settings,
+        start,
+        (f64::INFINITY, 0.0),
+        process,
+    ))
 }

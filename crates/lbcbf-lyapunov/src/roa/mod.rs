@@ -48,6 +48,7 @@ mod bounds;
 mod box_certificate;
 mod core;
 mod falsify;
+mod search;
 mod settings;
 mod shell;
 

@@ -5,16 +5,15 @@
 //! shell by radius and direction was tried: its normalisation `P / |P|`
 //! made every term nonlinear and the multirotor needed far more boxes).
 
-use std::collections::BinaryHeap;
 use std::time::Instant;
 
 use lbcbf_dynamics::{ControlAffine, Real};
 use nalgebra::{SMatrix, SVector};
-use rayon::prelude::*;
 
 use super::bounds::{apply, box_of, gap, intersect, sup_phi};
 use super::core::core_level;
 use super::falsify::min_vdot;
+use super::search::{Node, Outcome, best_first};
 use super::settings::{Certificate, RoaSettings};
 use crate::care::CareSolution;
 use crate::clf::Clf;
@@ -22,47 +21,6 @@ use crate::dual::Dual;
 use crate::error::LyapunovError;
 use crate::interval::Interval;
 use crate::quadratic::QuadraticClf;
-
-/// Boxes evaluated in parallel per round.
-const BATCH: usize = 512;
-
-/// A box of `y`.
-struct Node<const N: usize> {
-    ub: f64,
-    lo: [f64; N],
-    hi: [f64; N],
-}
-
-impl<const N: usize> PartialEq for Node<N> {
-    fn eq(&self, o: &Self) -> bool {
-        self.ub == o.ub
-    }
-}
-impl<const N: usize> Eq for Node<N> {}
-impl<const N: usize> PartialOrd for Node<N> {
-    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl<const N: usize> Ord for Node<N> {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        self.ub.total_cmp(&o.ub)
-    }
-}
-
-/// What one box turned out to be.
-enum Outcome<const N: usize> {
-    /// Outside `{V <= b}` or inside the core.
-    Pruned,
-    /// `min_u Vdot <= ub <= 0` on the box.
-    Certified(f64),
-    /// A centre with `min_u Vdot > 0`.
-    Counterexample(SVector<f64, N>, f64, f64),
-    /// Too small to split further.
-    Unresolved,
-    /// Split into two halves (with the parent's bound).
-    Split(Node<N>, Node<N>),
-}
 
 /// The first-order results at a box's centre: the enclosures of `c_j` over
 /// the box, and `A`, `c` with their gradients at the centre.
@@ -269,12 +227,7 @@ where
         if (hi[k] - lo[k]) / (2.0 * self.root_w) < self.min_relative_width {
             return Outcome::Unresolved;
         }
-        let mid = 0.5 * (lo[k] + hi[k]);
-        let mut left = Node { ub, lo, hi };
-        left.hi[k] = mid;
-        let mut right = Node { ub, lo, hi };
-        right.lo[k] = mid;
-        Outcome::Split(left, right)
+        Node::split(lo, hi, k, ub)
     }
 }
 
@@ -336,68 +289,12 @@ where
         root_w,
         min_relative_width: settings.min_relative_width,
     };
-    let mut heap = BinaryHeap::new();
-    heap.push(Node {
+    let root = Node {
         ub: f64::INFINITY,
         lo: [-root_w; N],
         hi: [root_w; N],
-    });
-    let (mut boxes, mut max_ub, mut unresolved) = (0usize, f64::NEG_INFINITY, 0usize);
-    let mut batch = Vec::with_capacity(BATCH);
-    while !heap.is_empty() {
-        if boxes >= settings.max_boxes || start.elapsed().as_secs_f64() > settings.time_budget {
-            return Ok(Certificate::Inconclusive {
-                b,
-                unresolved: heap.len() + unresolved,
-                boxes,
-                elapsed: start.elapsed().as_secs_f64(),
-            });
-        }
-        batch.clear();
-        while batch.len() < BATCH
-            && let Some(n) = heap.pop()
-        {
-            batch.push(n);
-        }
-        boxes += batch.len();
-        let outcomes: Vec<Outcome<N>> = if batch.len() >= 64 {
-            batch.par_drain(..).map(|n| shell.process(n)).collect()
-        } else {
-            batch.drain(..).map(|n| shell.process(n)).collect()
-        };
-        for o in outcomes {
-            match o {
-                Outcome::Pruned => {}
-                Outcome::Certified(ub) => max_ub = max_ub.max(ub),
-                Outcome::Counterexample(x, value, v) => {
-                    return Ok(Certificate::Counterexample {
-                        x: x.iter().copied().collect(),
-                        value,
-                        v,
-                    });
-                }
-                Outcome::Unresolved => unresolved += 1,
-                Outcome::Split(a, c) => {
-                    heap.push(a);
-                    heap.push(c);
-                }
-            }
-        }
-    }
-    let elapsed = start.elapsed().as_secs_f64();
-    if unresolved > 0 {
-        return Ok(Certificate::Inconclusive {
-            b,
-            unresolved,
-            boxes,
-            elapsed,
-        });
-    }
-    Ok(Certificate::Certified {
-        b,
-        rho,
-        boxes,
-        max_upper_bound: max_ub.min(0.0),
-        elapsed,
-    })
+    };
+    Ok(best_first(root, settings, start, (b, rho), |n| {
+        shell.process(n)
+    }))
 }
