@@ -2,10 +2,12 @@
 //! (a double integrator with a bounded input), its soundness by sampling,
 //! the falsifier's witness, and counterexamples above the true level.
 
-use lbcbf_dynamics::{ControlAffine, Embedding, InputPolytope, Real, matrix_from_rows};
+use lbcbf_dynamics::{
+    CartPole, ControlAffine, Embedding, InputPolytope, Real, Rover, RoverParams, matrix_from_rows,
+};
 use lbcbf_lyapunov::{
-    CareSettings, Certificate, Clf, QuadraticClf, RoaSettings, certify_quadratic,
-    falsify_quadratic, largest_certified_b, min_vdot,
+    CareSettings, Certificate, Clf, QuadraticClf, RoaSettings, RoverClf, RoverClfParams,
+    certify_box, certify_quadratic, falsify_quadratic, largest_certified_b, min_vdot,
 };
 use nalgebra::{SMatrix, SVector, Vector1, Vector2};
 
@@ -137,4 +139,97 @@ fn bad_levels_are_typed_errors() {
     let (m, clf, care) = setup();
     assert!(certify_quadratic(&m, &clf, &care, -1.0, &RoaSettings::default()).is_err());
     assert!(certify_quadratic(&m, &clf, &care, f64::INFINITY, &RoaSettings::default()).is_err());
+}
+
+/// SplitMix64 uniforms in `[-1, 1)` (seeded, portable).
+fn uniforms(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = s;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        2.0 * (((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+    }
+}
+
+#[test]
+fn cartpole_level_is_certified_sound_and_below_the_witness() {
+    let model = CartPole::new(Default::default()).unwrap();
+    let (clf, care) = QuadraticClf::from_lqr(
+        &model,
+        &SMatrix::<f64, 4, 4>::identity(),
+        &SMatrix::<f64, 1, 1>::identity(),
+        &CareSettings::default(),
+    )
+    .unwrap();
+    let b = 0.5;
+    let cert = certify_quadratic(&model, &clf, &care, b, &RoaSettings::default()).unwrap();
+    assert!(matches!(cert, Certificate::Certified { .. }), "{cert:?}");
+    // soundness: 20,000 states uniform in the ball of y = L^T x
+    let l = clf.s().cholesky().unwrap().l();
+    let tinv = l.transpose().try_inverse().unwrap();
+    let mut u = uniforms(11);
+    let mut checked = 0;
+    while checked < 20_000 {
+        let y = SVector::<f64, 4>::from_fn(|_, _| u() * (2.0 * b).sqrt());
+        if 0.5 * y.norm_squared() > b {
+            continue;
+        }
+        let x = tinv * y;
+        assert!(
+            min_vdot(&model, &clf, &x) <= 1e-12,
+            "certified set violated at {x:?}"
+        );
+        checked += 1;
+    }
+    // the falsifier's witness lies above the certified level and violates
+    let (w, v) = falsify_quadratic(&model, &clf, 1e3, 2000, 1).unwrap();
+    assert!(v > b && min_vdot(&model, &clf, &w) > 0.0, "{v} {w:?}");
+    assert!((clf.value(&w) - v).abs() <= 1e-9 * v);
+}
+
+#[test]
+fn rover_boxes_are_certified_and_the_analytic_bound_holds() {
+    let params = RoverParams::HARDWARE;
+    let model = Rover::new(params).unwrap();
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: params.a_m,
+        ..Default::default()
+    })
+    .unwrap();
+    let pi = std::f64::consts::PI;
+    let (lo, hi) = ([-0.45, -0.45, 0.02, -pi], [0.45, 0.45, 0.45, pi]);
+    let cert = certify_box(&model, &clf, lo, hi, &RoaSettings::default()).unwrap();
+    assert!(matches!(cert, Certificate::Certified { .. }), "{cert:?}");
+    let mut u = uniforms(5);
+    for _ in 0..20_000 {
+        // inside the certified box
+        let x = SVector::<f64, 4>::from_fn(|i, _| lo[i] + 0.5 * (u() + 1.0) * (hi[i] - lo[i]));
+        assert!(min_vdot(&model, &clf, &x) <= 1e-12, "{x:?}");
+        // anywhere: min_u Vdot <= -a_m mu_v |v| (the b = inf argument)
+        let z = SVector::<f64, 4>::new(10.0 * u(), 10.0 * u(), 3.0 * u(), pi * u());
+        let bound = -params.a_m * clf.params().mu_v * z[2].abs();
+        assert!(
+            min_vdot(&model, &clf, &z) <= bound + 1e-12 * (1.0 + z.norm_squared()),
+            "{z:?}"
+        );
+    }
+    // a box through v = 0 cannot be certified (min_u Vdot = 0 there)
+    let tight = RoaSettings {
+        max_boxes: 20_000,
+        ..Default::default()
+    };
+    let through = certify_box(
+        &model,
+        &clf,
+        [-0.1, -0.1, -0.1, -0.1],
+        [0.1, 0.1, 0.1, 0.1],
+        &tight,
+    )
+    .unwrap();
+    assert!(
+        !matches!(through, Certificate::Certified { .. }),
+        "{through:?}"
+    );
 }

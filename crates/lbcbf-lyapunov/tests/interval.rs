@@ -3,7 +3,7 @@
 //! functions, the models' f and g, the CLFs' V and dV/dx).
 
 use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Real, Rover, RoverParams};
-use lbcbf_lyapunov::{CareSettings, Clf, Interval, QuadraticClf, RoverClf};
+use lbcbf_lyapunov::{CareSettings, Clf, Dual, Interval, QuadraticClf, RoverClf};
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -86,6 +86,27 @@ proptest! {
         assert_in(rv.value(&b4), rv.value(&p4), "rover V")?;
         let (gi, gp) = (rv.gradient(&b4), rv.gradient(&p4));
         for i in 0..4 { assert_in(gi[i], gp[i], "rover dV")?; }
+    }
+
+    /// Interval duals enclose the second derivatives of the rover's V
+    /// (through `v |v|`, whose derivative `2 |v|` and second derivative
+    /// `2 sgn v` need the Clarke set `[-1, 1]` of `|.|` at 0), and a scaled
+    /// dual equals the product by the constant.
+    #[test]
+    fn interval_duals_enclose_the_rover_hessian((b4, p4) in boxed::<4>(1.0), k in -3.0f64..3.0) {
+        let rv = RoverClf::new(Default::default()).unwrap();
+        let xd = SVector::<Dual<Interval, 4>, 4>::from_fn(|i, _| Dual::variable(b4[i], i));
+        let gd = rv.gradient(&xd);
+        let xp = SVector::<Dual<f64, 4>, 4>::from_fn(|i, _| Dual::variable(p4[i], i));
+        let gp = rv.gradient(&xp);
+        for i in 0..4 {
+            assert_in(gd[i].v, gp[i].v, "dV")?;
+            for j in 0..4 {
+                assert_in(gd[i].d[j], gp[i].d[j], "d2V")?;
+            }
+            let s = gd[i].scale(k);
+            assert_in(s.v, gp[i].v * k, "scaled dV")?;
+        }
     }
 }
 
