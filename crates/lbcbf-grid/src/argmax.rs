@@ -163,8 +163,52 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<Argmax, GridError> {
-        let k = self.argmax_index(clf, x, hint)?;
-        Ok(self.result(clf, x, k))
+        if self.hull.is_none() {
+            return self.argmax_branch_and_bound(clf, x, hint);
+        }
+        let (z, vx) = self.lifted(clf, x)?;
+        let k = self.walk_from(&z, hint);
+        // h through the translation identity V(x - E q) = V(x) - q.z + 1/2 q^T P q
+        let q = self.grid.point(k);
+        let h = self.w[k] - (vx - q.dot(&z) + 0.5 * q.dot(&(self.p_form * q)));
+        Ok(Argmax {
+            index: k,
+            q,
+            w: self.w[k],
+            h,
+        })
+    }
+
+    /// Checks `x` and the CLF, returns `(z(x), V(x))` (`z.y = 0` when `n_q = 1`).
+    #[inline]
+    fn lifted<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        x: &SVector<f64, N>,
+    ) -> Result<(Vector2<f64>, f64), GridError> {
+        check_state(x)?;
+        self.check_clf(clf)?;
+        let (mut z, v) = clf.lifted_point_and_value(x);
+        if self.grid.n_q() == 1 {
+            z.y = 0.0;
+        }
+        Ok((z, v))
+    }
+
+    /// The hull walk for the lifted point `z` (the hull exists).
+    #[inline]
+    fn walk_from(&self, z: &Vector2<f64>, hint: Option<usize>) -> usize {
+        let Some(hull) = &self.hull else {
+            return hint.unwrap_or(0);
+        };
+        let d = self.grid.d();
+        let usable = hint.and_then(|k| hull.vertex_of(k)).is_some();
+        let guess = if usable {
+            None
+        } else {
+            self.nearest_index(&(self.p_inv * z))
+        };
+        hull.walk(d * z.x, d * z.y, [hint, guess])
     }
 
     /// The grid index of [`MarginMap::argmax`] alone (no evaluation of
@@ -176,23 +220,16 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<usize, GridError> {
-        let Some(hull) = &self.hull else {
+        if self.hull.is_none() {
             return self.branch_and_bound_index(clf, x, hint);
-        };
+        }
         check_state(x)?;
         self.check_clf(clf)?;
         let mut z = clf.lifted_point(x);
         if self.grid.n_q() == 1 {
             z.y = 0.0;
         }
-        let d = self.grid.d();
-        let usable = hint.and_then(|k| hull.vertex_of(k)).is_some();
-        let guess = if usable {
-            None
-        } else {
-            self.nearest_index(&(self.p_inv * z))
-        };
-        Ok(hull.walk(d * z.x, d * z.y, [hint, guess]))
+        Ok(self.walk_from(&z, hint))
     }
 
     /// The grid index nearest to the point `q` (clamped to the grid).

@@ -48,6 +48,13 @@ pub trait Clf<const N: usize> {
     /// The lifted point `z(x)` of the translation structure.
     fn lifted_point(&self, x: &SVector<f64, N>) -> Vector2<f64>;
 
+    /// `(z(x), V(x))` together (the rover shares `sin`/`cos` of its heading):
+    /// with them `V(x - E q) = V(x) - q . z + 1/2 q^T P q` for every `q`.
+    #[inline]
+    fn lifted_point_and_value(&self, x: &SVector<f64, N>) -> (Vector2<f64>, f64) {
+        (self.lifted_point(x), self.value(x))
+    }
+
     /// The constant `P` of the translation structure (for `n_q = 1` only the
     /// `(0, 0)` entry is non-zero).
     fn translation_form(&self) -> Matrix2<f64>;

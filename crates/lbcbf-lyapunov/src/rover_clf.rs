@@ -139,4 +139,15 @@ impl Clf<4> for RoverClf {
     fn translation_form(&self) -> Matrix2<f64> {
         Matrix2::identity()
     }
+
+    #[inline]
+    fn lifted_point_and_value(&self, x: &SVector<f64, 4>) -> (Vector2<f64>, f64) {
+        let (s, c) = x[3].sin_cos();
+        let b = self.braking(x[2]);
+        let z = Vector2::new(x[0] + b * c, x[1] + b * s);
+        let v = 0.5 * z.norm_squared()
+            + 0.5 * self.params.mu_v * x[2] * x[2]
+            + self.params.mu_theta * (1.0 - c);
+        (z, v)
+    }
 }

@@ -235,6 +235,9 @@ proptest! {
         prop_assert_eq!(g, clf.gradient(&x6));
         let rover = RoverClf::new(RoverClfParams::default()).unwrap();
         prop_assert_eq!(rover.value_and_gradient(&x4), (rover.value(&x4), rover.gradient(&x4)));
+        let (z, v) = rover.lifted_point_and_value(&x4);
+        prop_assert!((z - rover.lifted_point(&x4)).amax() <= 1e-14 * (1.0 + z.amax()));
+        prop_assert!(close(v, rover.value(&x4), 1e-13, 1e-14), "{v} vs {}", rover.value(&x4));
     }
 
     #[test]
