@@ -151,7 +151,10 @@ where
         ),
     }
     println!("total {:.2} s", t0.elapsed().as_secs_f64());
-    Ok(())
+    match cert {
+        Some(Certificate::Certified { .. }) => Ok(()),
+        other => Err(format!("no level certified: {other:?}")),
+    }
 }
 
 /// The rover's CLF (26): an analytic argument for all states, and the
@@ -207,6 +210,9 @@ fn run_rover(args: &Args) -> Result<(), String> {
                 "{label}: |px|, |py| <= {p_max}, v in [{v_lo}, {v_hi}], theta in [-pi, pi]: {}",
                 report(&cert)
             );
+            if !matches!(cert, Certificate::Certified { .. }) {
+                return Err(format!("{label}: the box is not certified"));
+            }
         }
     }
     println!("total {:.2} s", t0.elapsed().as_secs_f64());
