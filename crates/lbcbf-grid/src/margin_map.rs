@@ -253,7 +253,7 @@ impl MarginMap {
 
     /// `(W, c)` of point `k` from its nearest metric distance.
     #[inline]
-    fn cell_values(&self, k: usize, dist: f64, nearest: u32) -> (f64, f64) {
+    fn cell_values(&self, q: &Vector2<f64>, dist: f64, nearest: u32) -> (f64, f64) {
         let b = self.settings.b;
         let phi = if nearest == NO_OBSTACLE {
             b
@@ -262,7 +262,6 @@ impl MarginMap {
         };
         let w = phi - self.settings.epsilon;
         let c = if w > 0.0 {
-            let q = self.grid.point(k);
             w - 0.5 * q.dot(&(self.p_form * q))
         } else {
             f64::NEG_INFINITY
@@ -287,13 +286,12 @@ impl MarginMap {
             w,
             c,
         } = cells;
-        let nx = self.grid.nx();
         let smin2 = self.metric.sigma_min().powi(2);
         let (mut touched, mut kept) = (0usize, 0isize);
         let mut prev = NO_OBSTACLE;
         for t in 0..dist.len() {
-            let (i, k) = (i0 + t, j * nx + i0 + t);
-            let q = self.grid.point(k);
+            let i = i0 + t;
+            let q = self.grid.point_ij(i, j);
             let was = w[t] > 0.0;
             match change {
                 None => {
@@ -322,7 +320,7 @@ impl MarginMap {
                     (dist[t], nearest[t]) = (d, ch.slot);
                 }
             }
-            (w[t], c[t]) = self.cell_values(k, dist[t], nearest[t]);
+            (w[t], c[t]) = self.cell_values(&q, dist[t], nearest[t]);
             touched += 1;
             kept += isize::from(w[t] > 0.0) - isize::from(was);
         }
