@@ -202,13 +202,12 @@ impl MarginMap {
             return hint.unwrap_or(0);
         };
         let d = self.grid.d();
-        let usable = hint.and_then(|k| hull.vertex_of(k)).is_some();
-        let guess = if usable {
-            None
-        } else {
+        // from the previous answer, else from the grid point nearest q* = P^{-1} z
+        let start = hint.and_then(|k| hull.vertex_of(k)).or_else(|| {
             self.nearest_index(&(self.p_inv * z))
-        };
-        hull.walk(d * z.x, d * z.y, [hint, guess])
+                .and_then(|k| hull.vertex_of(k))
+        });
+        hull.walk(d * z.x, d * z.y, start)
     }
 
     /// The grid index of [`MarginMap::argmax`] alone (no evaluation of

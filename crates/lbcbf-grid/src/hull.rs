@@ -217,19 +217,15 @@ impl UpperHull {
     }
 
     /// The grid index maximising `c + i zx + j zy` (ties: smallest index),
-    /// by steepest ascent from the vertex of grid point `hint` (or the
-    /// hull's highest vertex). Allocation-free.
+    /// by steepest ascent from the hull vertex `start` (or the hull's highest
+    /// vertex). Allocation-free.
     #[inline]
-    pub(crate) fn walk(&self, zx: f64, zy: f64, hint: [Option<usize>; 2]) -> usize {
+    pub(crate) fn walk(&self, zx: f64, zy: f64, start: Option<u32>) -> usize {
         let g = |v: u32| {
             let p = &self.pts[v as usize];
             p[2] + p[0] * zx + p[1] * zy
         };
-        let mut v = hint
-            .iter()
-            .flatten()
-            .find_map(|&k| self.vertex_of(k))
-            .unwrap_or(self.start);
+        let mut v = start.unwrap_or(self.start);
         let mut gv = g(v);
         loop {
             let (a, b) = (
@@ -579,7 +575,7 @@ mod tests {
             let mut hint = None;
             for _ in 0..50 {
                 let (zx, zy) = (40.0 * lcg(&mut s) - 10.0, 40.0 * lcg(&mut s) - 10.0);
-                let k = h.walk(zx, zy, [hint, None]);
+                let k = h.walk(zx, zy, hint.and_then(|k| h.vertex_of(k)));
                 let b = brute(&c, nx, zx, zy);
                 let g = |k: usize| c[k] + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
                 assert!(
@@ -597,12 +593,12 @@ mod tests {
     fn flat_plane_and_single_point() {
         let c = vec![1.0; 12];
         let h = UpperHull::build(&c, 4).unwrap();
-        assert_eq!(h.walk(1.0, 0.0, [None, None]) % 4, 3);
+        assert_eq!(h.walk(1.0, 0.0, None) % 4, 3);
         let mut c = vec![f64::NEG_INFINITY; 12];
         c[5] = 2.0;
         let h = UpperHull::build(&c, 4).unwrap();
         assert_eq!(h.vertices(), 1);
-        assert_eq!(h.walk(-3.0, 7.0, [None, None]), 5);
+        assert_eq!(h.walk(-3.0, 7.0, None), 5);
         assert!(UpperHull::build(&[f64::NEG_INFINITY; 4], 2).is_none());
     }
 }

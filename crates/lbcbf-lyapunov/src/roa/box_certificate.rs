@@ -7,7 +7,7 @@ use std::time::Instant;
 use lbcbf_dynamics::{ControlAffine, Real};
 use nalgebra::SVector;
 
-use super::bounds::{box_of, intersect, sup_phi};
+use super::bounds::{first_order_bound, require_box_input, vdot_split};
 use super::falsify::min_vdot;
 use super::search::{Node, Outcome, best_first};
 use super::settings::{Certificate, RoaSettings};
@@ -29,27 +29,7 @@ where
     C: Clf<N>,
     T: Real,
 {
-    let dv = clf.gradient(x);
-    let f = model.drift(x);
-    let g = model.input_matrix(x);
-    let mut a = T::from_f64(0.0);
-    for i in 0..N {
-        let mut fi = f[i];
-        for j in 0..M {
-            if m[j] != 0.0 {
-                fi = fi + g[(i, j)].scale(m[j]);
-            }
-        }
-        a = a + dv[i] * fi;
-    }
-    let c = SVector::<T, M>::from_fn(|j, _| {
-        let mut s = T::from_f64(0.0);
-        for i in 0..N {
-            s = s + dv[i] * g[(i, j)];
-        }
-        s
-    });
-    (a, c)
+    vdot_split(&clf.gradient(x), &model.drift(x), &model.input_matrix(x), m)
 }
 
 /// Certifies `min_{u in U} Vdot(x, u) <= 0` for every `x` in the box
@@ -92,40 +72,18 @@ where
             expected: "finite bounds with lo <= hi",
         });
     }
-    if model.input_set().bounds().is_none() {
-        return Err(LyapunovError::InvalidSetting {
-            name: "input set",
-            value: f64::NAN,
-            expected: "a box (InputPolytope::new_box)",
-        });
-    }
     let start = Instant::now();
-    let (m, r) = box_of(model);
+    let (m, r) = require_box_input(model)?;
     let root_w: [f64; N] = core::array::from_fn(|i| (hi[i] - lo[i]).max(f64::MIN_POSITIVE));
     let process = |node: Node<N>| -> Outcome<N> {
         let Node { lo, hi, .. } = node;
-        let xi = SVector::<Interval, N>::from_fn(|i, _| Interval::new(lo[i], hi[i]));
-        let xd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(xi[i], i));
+        let xd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| {
+            Dual::variable(Interval::new(lo[i], hi[i]), i)
+        });
         let cen = SVector::<Interval, N>::from_fn(|i, _| Interval::point(0.5 * (lo[i] + hi[i])));
-        let (ad, cd) = vdot_parts(model, clf, &m, &xd);
-        let (ac, cc) = vdot_parts(model, clf, &m, &cen);
-        let centred = |val_c: Interval, der: &[Interval; N]| {
-            let mut s = val_c;
-            for k in 0..N {
-                s = s + der[k] * (xi[k] - cen[k]);
-            }
-            s
-        };
-        let mag = |v: Interval| v.lo().abs().max(v.hi().abs());
-        let mut ub = intersect(ad.v, centred(ac, &ad.d)).hi();
-        let mut smear: [f64; N] = core::array::from_fn(|k| mag(ad.d[k]));
-        for j in 0..M {
-            let c = intersect(cd[j].v, centred(cc[j], &cd[j].d));
-            ub += sup_phi(c, 0.0, r[j]);
-            for (k, s) in smear.iter_mut().enumerate() {
-                *s += mag(cd[j].d[k]) * r[j];
-            }
-        }
+        let over = vdot_parts(model, clf, &m, &xd);
+        let at_centre = vdot_parts(model, clf, &m, &cen);
+        let (ub, smear, _) = first_order_bound(&lo, &hi, &over, &at_centre, &r);
         if ub <= 0.0 {
             return Outcome::Certified(ub);
         }
@@ -135,7 +93,7 @@ where
             return Outcome::Counterexample(xc, fc, clf.value(&xc));
         }
         let k = (0..N)
-            .max_by(|&a, &c| (smear[a] * (hi[a] - lo[a])).total_cmp(&(smear[c] * (hi[c] - lo[c]))))
+            .max_by(|&a, &c| smear[a].total_cmp(&smear[c]))
             .unwrap_or(0);
         if (hi[k] - lo[k]) / root_w[k] < settings.min_relative_width {
             return Outcome::Unresolved;

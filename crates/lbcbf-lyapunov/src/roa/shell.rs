@@ -10,7 +10,7 @@ use std::time::Instant;
 use lbcbf_dynamics::{ControlAffine, Real};
 use nalgebra::{SMatrix, SVector};
 
-use super::bounds::{apply, box_of, gap, intersect, sup_phi};
+use super::bounds::{apply, first_order_bound, gap, intersect, require_box_input, vdot_split};
 use super::core::core_level;
 use super::falsify::min_vdot;
 use super::search::{Node, Outcome, best_first};
@@ -58,74 +58,29 @@ where
     fn vdot_parts<T: Real>(&self, y: &SVector<T, N>) -> (T, SVector<T, M>) {
         let x = apply(&self.tinv, y);
         let dv = apply(&self.l, y);
-        let f = self.model.drift(&x);
-        let g = self.model.input_matrix(&x);
-        let mut a = T::from_f64(0.0);
-        for i in 0..N {
-            let mut fi = f[i];
-            for j in 0..M {
-                if self.m[j] != 0.0 {
-                    fi = fi + g[(i, j)].scale(self.m[j]);
-                }
-            }
-            a = a + dv[i] * fi;
-        }
-        let c = SVector::<T, M>::from_fn(|j, _| {
-            let mut s = T::from_f64(0.0);
-            for i in 0..N {
-                s = s + dv[i] * g[(i, j)];
-            }
-            s
-        });
-        (a, c)
+        vdot_split(
+            &dv,
+            &self.model.drift(&x),
+            &self.model.input_matrix(&x),
+            &self.m,
+        )
     }
 
     /// The upper bound of `min_u Vdot` over the box (natural extension
     /// intersected with the centred form) and the smear `|d bound / d y_k|
     /// width_k` of each side (which side to split).
     fn bound(&self, lo: &[f64; N], hi: &[f64; N]) -> (f64, [f64; N], Centre<N, M>) {
-        let yi = SVector::<Interval, N>::from_fn(|i, _| Interval::new(lo[i], hi[i]));
-        let yd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(yi[i], i));
-        let cen = SVector::<Interval, N>::from_fn(|i, _| Interval::point(0.5 * (lo[i] + hi[i])));
-        let (ad, cd) = self.vdot_parts(&yd);
+        let yd = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| {
+            Dual::variable(Interval::new(lo[i], hi[i]), i)
+        });
+        let over = self.vdot_parts(&yd);
         // value and gradient at the centre (the gradient serves bound2)
-        let cen_d = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| Dual::variable(cen[i], i));
-        let centre = self.vdot_parts(&cen_d);
-        let ac = centre.0.v;
-        let cc = centre.1.map(|c| c.v);
-        let centred = |val_c: Interval, der: &[Interval; N]| {
-            let mut s = val_c;
-            for k in 0..N {
-                s = s + der[k] * (yi[k] - cen[k]);
-            }
-            s
-        };
-        let mag = |v: Interval| v.lo().abs().max(v.hi().abs());
-        // min_u Vdot = A - sum_j r_j |c_j|
-        let a = intersect(ad.v, centred(ac, &ad.d));
-        let mut ub = a.hi();
-        let mut smear: [f64; N] = core::array::from_fn(|k| mag(ad.d[k]));
-        let mut cs = SVector::<Interval, M>::from_element(Interval::point(0.0));
-        for j in 0..M {
-            let c = intersect(cd[j].v, centred(cc[j], &cd[j].d));
-            cs[j] = c;
-            ub += sup_phi(c, 0.0, self.r[j]);
-            for (k, s) in smear.iter_mut().enumerate() {
-                *s += mag(cd[j].d[k]) * self.r[j];
-            }
-        }
-        for (k, s) in smear.iter_mut().enumerate() {
-            *s *= hi[k] - lo[k];
-        }
-        (
-            ub,
-            smear,
-            Centre {
-                cs,
-                a: centre.0,
-                c: centre.1,
-            },
-        )
+        let cen_d = SVector::<Dual<Interval, N>, N>::from_fn(|i, _| {
+            Dual::variable(Interval::point(0.5 * (lo[i] + hi[i])), i)
+        });
+        let (a, c) = self.vdot_parts(&cen_d);
+        let (ub, smear, cs) = first_order_bound(lo, hi, &over, &(a.v, c.map(|c| c.v)), &self.r);
+        (ub, smear, Centre { cs, a, c })
     }
 
     /// The second-order (Taylor) upper bound of `min_u Vdot` over the box,
@@ -251,13 +206,6 @@ where
             expected: "0 < b < inf",
         });
     }
-    if model.input_set().bounds().is_none() {
-        return Err(LyapunovError::InvalidSetting {
-            name: "input set",
-            value: f64::NAN,
-            expected: "a box (InputPolytope::new_box)",
-        });
-    }
     let start = Instant::now();
     let Some(rho) = core_level(model, clf, care, b) else {
         return Ok(Certificate::Inconclusive {
@@ -275,7 +223,7 @@ where
     };
     let l = clf.s().cholesky().ok_or(not_pd.clone())?.l();
     let tinv = l.transpose().try_inverse().ok_or(not_pd)?;
-    let (m, r) = box_of(model);
+    let (m, r) = require_box_input(model)?;
     let root_w = (2.0 * b).sqrt() * (1.0 + 1e-15);
     let shell = Shell {
         model,
