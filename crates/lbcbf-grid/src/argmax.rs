@@ -163,11 +163,10 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<Argmax, GridError> {
-        if self.hull.is_none() {
-            return self.argmax_branch_and_bound(clf, x, hint);
-        }
         let (z, vx) = self.lifted(clf, x)?;
-        let k = self.walk_from(&z, hint);
+        let Some(k) = self.walk_from(&z, hint) else {
+            return self.argmax_branch_and_bound(clf, x, hint);
+        };
         // h through the translation identity V(x - E q) = V(x) - q.z + 1/2 q^T P q
         let q = self.grid.point(k);
         let h = self.w[k] - (vx - q.dot(&z) + 0.5 * q.dot(&(self.p_form * q)));
@@ -195,19 +194,21 @@ impl MarginMap {
         Ok((z, v))
     }
 
-    /// The hull walk for the lifted point `z` (the hull exists).
+    /// The hull walk for the lifted point `z`: a kept grid index, or `None`
+    /// when there is no hull or the walk ended at a dropped point (the flip
+    /// mesh spans them too); the caller then runs the branch and bound.
     #[inline]
-    fn walk_from(&self, z: &Vector2<f64>, hint: Option<usize>) -> usize {
-        let Some(hull) = &self.hull else {
-            return hint.unwrap_or(0);
-        };
+    fn walk_from(&self, z: &Vector2<f64>, hint: Option<usize>) -> Option<usize> {
+        let hull = self.hull.as_ref()?;
         let d = self.grid.d();
         // from the previous answer, else from the grid point nearest q* = P^{-1} z
-        let start = hint.and_then(|k| hull.vertex_of(k)).or_else(|| {
-            self.nearest_index(&(self.p_inv * z))
-                .and_then(|k| hull.vertex_of(k))
-        });
-        hull.walk(d * z.x, d * z.y, start)
+        let hint = hint.filter(|&k| hull.has_vertex(k));
+        let fallback = match hint {
+            Some(_) => None,
+            None => self.nearest_index(&(self.p_inv * z)),
+        };
+        let k = hull.walk(d * z.x, d * z.y, hint, fallback);
+        (self.w[k] > 0.0).then_some(k)
     }
 
     /// The grid index of [`MarginMap::argmax`] alone (no evaluation of
@@ -219,16 +220,16 @@ impl MarginMap {
         x: &SVector<f64, N>,
         hint: Option<usize>,
     ) -> Result<usize, GridError> {
-        if self.hull.is_none() {
-            return self.branch_and_bound_index(clf, x, hint);
-        }
         check_state(x)?;
         self.check_clf(clf)?;
         let mut z = clf.lifted_point(x);
         if self.grid.n_q() == 1 {
             z.y = 0.0;
         }
-        Ok(self.walk_from(&z, hint))
+        match self.walk_from(&z, hint) {
+            Some(k) => Ok(k),
+            None => self.branch_and_bound_index(clf, x, hint),
+        }
     }
 
     /// The grid index nearest to the point `q` (clamped to the grid).
@@ -277,12 +278,12 @@ impl MarginMap {
         let (zx, zy) = (d * z.x, d * z.y);
         let g_at = |k: usize| -> f64 {
             let (i, j) = (k % nx, k / nx);
-            self.c[k] + base + i as f64 * zx + j as f64 * zy
+            self.lift[k] + base + i as f64 * zx + j as f64 * zy
         };
         let (mut best, mut arg) = (f64::NEG_INFINITY, usize::MAX);
         if let Some(h) = hint
             && h < self.grid.len()
-            && self.c[h] > f64::NEG_INFINITY
+            && self.w[h] > 0.0
         {
             best = g_at(h);
             arg = h;
@@ -309,7 +310,7 @@ impl MarginMap {
                 for j in j0..j1 {
                     for i in i0..i1 {
                         let k = j * nx + i;
-                        if self.c[k] == f64::NEG_INFINITY {
+                        if !(self.w[k] > 0.0) {
                             continue;
                         }
                         let g = g_at(k);

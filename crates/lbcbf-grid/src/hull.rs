@@ -104,8 +104,9 @@ impl Face {
     }
 }
 
+/// A point as `robust`'s coordinate type.
 #[inline]
-fn c3(p: &[f64; 3]) -> Coord3D<f64> {
+pub(crate) fn c3(p: &[f64; 3]) -> Coord3D<f64> {
     Coord3D {
         x: p[0],
         y: p[1],

@@ -29,8 +29,11 @@
 
 mod argmax;
 mod error;
+mod flip_hull;
 mod grid;
 mod hull;
+mod hull_index;
+mod index_box;
 mod margin_map;
 mod pyramid;
 mod settings;
@@ -38,5 +41,6 @@ mod settings;
 pub use argmax::Argmax;
 pub use error::GridError;
 pub use grid::{Grid, GridAlignment};
+pub use hull_index::HullKind;
 pub use margin_map::MarginMap;
 pub use settings::{ArgmaxIndex, MarginSettings};

@@ -7,7 +7,8 @@ use rayon::prelude::*;
 
 use crate::error::GridError;
 use crate::grid::Grid;
-use crate::hull::UpperHull;
+use crate::hull_index::HullIndex;
+use crate::index_box::IndexBox;
 use crate::pyramid::MaxPyramid;
 use crate::settings::{ArgmaxIndex, MarginSettings};
 
@@ -72,35 +73,16 @@ pub struct MarginMap {
     pub(crate) dist: Vec<f64>,
     pub(crate) nearest: Vec<u32>,
     pub(crate) w: Vec<f64>,
-    pub(crate) c: Vec<f64>,
+    /// The lift `l_q = W(q) - 1/2 q^T P q` of every grid point (dropped ones
+    /// included: `c_q` of the kept ones).
+    pub(crate) lift: Vec<f64>,
+    /// The tie-breaking term's scale `eta` and the grid centre (indices).
+    pub(crate) eta: f64,
+    pub(crate) centre: (f64, f64),
     pub(crate) pyramid: MaxPyramid,
-    /// The upper hull of the lifted points `(q, c_q)` (the argmax walk).
-    pub(crate) hull: Option<UpperHull>,
+    /// The upper hull of the lifted points (the argmax walk).
+    pub(crate) hull: Option<HullIndex>,
     pub(crate) kept: usize,
-}
-
-/// An index box `[i0, i1) x [j0, j1)` of grid points.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct IndexBox {
-    i0: usize,
-    i1: usize,
-    j0: usize,
-    j1: usize,
-}
-
-impl IndexBox {
-    fn contains(&self, i: usize, j: usize) -> bool {
-        (self.i0..self.i1).contains(&i) && (self.j0..self.j1).contains(&j)
-    }
-
-    fn union(&self, o: &Self) -> Self {
-        Self {
-            i0: self.i0.min(o.i0),
-            i1: self.i1.max(o.i1),
-            j0: self.j0.min(o.j0),
-            j1: self.j1.max(o.j1),
-        }
-    }
 }
 
 /// A replaced obstacle slot and the influence box of its new shape.
@@ -119,7 +101,7 @@ struct RowMut<'a> {
     dist: &'a mut [f64],
     nearest: &'a mut [u32],
     w: &'a mut [f64],
-    c: &'a mut [f64],
+    lift: &'a mut [f64],
 }
 
 fn slot(shape: &InflatedShape, metric: &Metric) -> Slot {
@@ -193,6 +175,10 @@ impl MarginMap {
         let n_walls = world.inflated_walls().len();
         let slots = inflated.iter().map(|s| Some(slot(s, &metric))).collect();
         let cells = grid.len();
+        let centre = ((grid.nx() - 1) as f64 / 2.0, (grid.ny() - 1) as f64 / 2.0);
+        // 1/2 eta (di^2 + di dj + dj^2) <= 3/4 eta (di^2 + dj^2) <= rho
+        let radius2 = (centre.0 * centre.0 + centre.1 * centre.1).max(1.0);
+        let eta = settings.lift_regularization * settings.epsilon / (0.75 * radius2);
         let mut map = Self {
             grid,
             settings,
@@ -209,7 +195,9 @@ impl MarginMap {
             dist: vec![0.0; cells],
             nearest: vec![NO_OBSTACLE; cells],
             w: vec![0.0; cells],
-            c: vec![f64::NEG_INFINITY; cells],
+            lift: vec![f64::NEG_INFINITY; cells],
+            eta,
+            centre,
             pyramid: MaxPyramid::build(&[], 0, 0),
             hull: None,
             kept: 0,
@@ -251,26 +239,36 @@ impl MarginMap {
         (best, arg)
     }
 
-    /// `(W, c)` of point `k` from its nearest metric distance.
+    /// The tie-breaking term `rho_k = 1/2 eta (di^2 + di dj + dj^2) <= rho`
+    /// of grid point `(i, j)` (`d = ` the offset from the grid centre).
     #[inline]
-    fn cell_values(&self, q: &Vector2<f64>, dist: f64, nearest: u32) -> (f64, f64) {
+    pub(crate) fn regularization_ij(&self, i: usize, j: usize) -> f64 {
+        let (di, dj) = (i as f64 - self.centre.0, j as f64 - self.centre.1);
+        0.5 * self.eta * (di * di + di * dj + dj * dj)
+    }
+
+    /// `(W, l)` of point `(i, j)` at `q` from its nearest metric distance.
+    #[inline]
+    fn cell_values(
+        &self,
+        q: &Vector2<f64>,
+        i: usize,
+        j: usize,
+        dist: f64,
+        nearest: u32,
+    ) -> (f64, f64) {
         let b = self.settings.b;
         let phi = if nearest == NO_OBSTACLE {
             b
         } else {
             self.bound.phi.eval(dist).min(b)
         };
-        let w = phi - self.settings.epsilon;
-        let c = if w > 0.0 {
-            w - 0.5 * q.dot(&(self.p_form * q))
-        } else {
-            f64::NEG_INFINITY
-        };
-        (w, c)
+        let w = phi - self.settings.epsilon - self.regularization_ij(i, j);
+        (w, w - 0.5 * q.dot(&(self.p_form * q)))
     }
 
     /// Recomputes the points `i0..i1` of row `j` (`cells` holds that row's
-    /// `dist`, `nearest`, `w`, `c` from `i0` on). With `change = None`
+    /// `dist`, `nearest`, `w`, `lift` from `i0` on). With `change = None`
     /// every point is computed from scratch; with `Some(change)` only the
     /// points the replaced slot can affect. Returns (recomputed, kept delta).
     fn compute_row(
@@ -284,7 +282,7 @@ impl MarginMap {
             dist,
             nearest,
             w,
-            c,
+            lift,
         } = cells;
         let smin2 = self.metric.sigma_min().powi(2);
         let (mut touched, mut kept) = (0usize, 0isize);
@@ -320,7 +318,7 @@ impl MarginMap {
                     (dist[t], nearest[t]) = (d, ch.slot);
                 }
             }
-            (w[t], c[t]) = self.cell_values(&q, dist[t], nearest[t]);
+            (w[t], lift[t]) = self.cell_values(&q, i, j, dist[t], nearest[t]);
             touched += 1;
             kept += isize::from(w[t] > 0.0) - isize::from(was);
         }
@@ -338,21 +336,21 @@ impl MarginMap {
         let mut dist = std::mem::take(&mut self.dist);
         let mut nearest = std::mem::take(&mut self.nearest);
         let mut w = std::mem::take(&mut self.w);
-        let mut c = std::mem::take(&mut self.c);
+        let mut lift = std::mem::take(&mut self.lift);
         let rows = dist
             .chunks_mut(nx)
             .zip(nearest.chunks_mut(nx))
-            .zip(w.chunks_mut(nx).zip(c.chunks_mut(nx)))
+            .zip(w.chunks_mut(nx).zip(lift.chunks_mut(nx)))
             .enumerate()
             .skip(j0)
             .take(j1 - j0)
-            .map(|(j, ((d, n), (w, c)))| {
+            .map(|(j, ((d, n), (w, l)))| {
                 let (a, b) = change.map_or((i0, i1), |ch| self.row_range(j, ch, i0, i1));
                 let cells = RowMut {
                     dist: &mut d[a..b],
                     nearest: &mut n[a..b],
                     w: &mut w[a..b],
-                    c: &mut c[a..b],
+                    lift: &mut l[a..b],
                 };
                 (j, a, cells)
             });
@@ -368,7 +366,7 @@ impl MarginMap {
         self.dist = dist;
         self.nearest = nearest;
         self.w = w;
-        self.c = c;
+        self.lift = lift;
         self.kept = (self.kept as isize + kept).max(0) as usize;
         self.pyramid.update(&self.w, i0, i1, j0, j1);
         touched
@@ -420,7 +418,7 @@ impl MarginMap {
     /// Rebuilds the upper hull (with [`ArgmaxIndex::Hull`]).
     fn refresh_hull(&mut self) {
         self.hull = match self.settings.argmax_index {
-            ArgmaxIndex::Hull => UpperHull::build(&self.c, self.grid.nx()),
+            ArgmaxIndex::Hull => HullIndex::build(&self.lift, &self.w, &self.grid),
             ArgmaxIndex::BranchAndBound => None,
         };
     }
@@ -464,7 +462,13 @@ impl MarginMap {
             pad: self.s_b / self.metric.sigma_min(),
         };
         let touched = self.compute_box(bx, Some(&change));
-        self.refresh_hull();
+        let repaired = match &mut self.hull {
+            Some(h) => h.update(&self.lift, bx),
+            None => true,
+        };
+        if !repaired {
+            self.refresh_hull();
+        }
         touched
     }
 
@@ -521,16 +525,35 @@ impl MarginMap {
         &self.settings
     }
 
-    /// The number of vertices of the upper hull of the lifted points
-    /// `(q, c_q)` that [`MarginMap::argmax`] walks on (`None`: no hull, the
-    /// argmax uses the branch and bound).
+    /// The number of points [`MarginMap::argmax`] walks on: the mesh
+    /// vertices of [`crate::HullKind::FlipMesh`], the hull vertices of
+    /// [`crate::HullKind::Quickhull`] (`None`: no hull, the argmax uses the
+    /// branch and bound).
     pub fn hull_vertices(&self) -> Option<usize> {
         self.hull.as_ref().map(|h| h.vertices())
+    }
+
+    /// Which hull the argmax walks on (`None`: no hull, the argmax uses the
+    /// branch and bound).
+    pub fn hull_kind(&self) -> Option<crate::HullKind> {
+        self.hull.as_ref().map(|h| h.kind())
     }
 
     /// Number of kept points (`W(q) > 0`).
     pub fn kept(&self) -> usize {
         self.kept
+    }
+
+    /// The tie-breaking term `rho_k` subtracted from `W` at point `k`:
+    /// `W(q) = min{b, phi(dist)} - epsilon - rho_k` with
+    /// `0 <= rho_k <= lift_regularization * epsilon`
+    /// ([`MarginSettings::lift_regularization`]). `0` outside the grid.
+    pub fn regularization(&self, k: usize) -> f64 {
+        if k >= self.grid.len() {
+            return 0.0;
+        }
+        let nx = self.grid.nx();
+        self.regularization_ij(k % nx, k / nx)
     }
 
     /// `W(q)` at point `k` (`<= 0`: dropped).

@@ -10,8 +10,9 @@ use crate::error::GridError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ArgmaxIndex {
     /// A walk on the upper convex hull of the lifted points `(q, c_q)`: the
-    /// fastest query (tens of ns), but the hull is rebuilt after every
-    /// obstacle change (milliseconds for ~20,000 points). The default.
+    /// fastest query (tens of ns). On 2-D grids the hull is a triangle mesh
+    /// over every grid point, built by flips and repaired locally after an
+    /// obstacle change; on 1-D grids it is rebuilt. The default.
     #[default]
     Hull,
     /// Branch and bound over a max-pyramid of `W`: slower queries (hundreds
@@ -45,6 +46,14 @@ pub struct MarginSettings {
     pub alignment: GridAlignment,
     /// The argmax method and the index it keeps. Default [`ArgmaxIndex::Hull`].
     pub argmax_index: ArgmaxIndex,
+    /// `rho / epsilon`: every `W(q)` is lowered by a tie-breaking term
+    /// `rho_q = 1/2 eta (di^2 + di dj + dj^2)` (grid-index offsets from the
+    /// centre), `0 <= rho_q <= rho`. It makes the lifted points strictly
+    /// concave with a margin far above their rounding, so the hull is built
+    /// by flips without exact-arithmetic fallbacks, and it breaks the exact
+    /// ties of co-circular grid squares. Lowering `W` is always sound.
+    /// Default `0.01` (`W` lowered by at most 1 % of `epsilon`); in `[0, 1)`.
+    pub lift_regularization: f64,
 }
 
 impl Default for MarginSettings {
@@ -57,6 +66,7 @@ impl Default for MarginSettings {
             parallel_threshold: 8_192,
             alignment: GridAlignment::CellCenters,
             argmax_index: ArgmaxIndex::Hull,
+            lift_regularization: 0.01,
         }
     }
 }
@@ -76,6 +86,13 @@ impl MarginSettings {
                 name: "epsilon",
                 value: self.epsilon,
                 expected: "0 < epsilon < b, finite",
+            });
+        }
+        if !(self.lift_regularization >= 0.0 && self.lift_regularization < 1.0) {
+            return Err(GridError::InvalidSetting {
+                name: "lift_regularization",
+                value: self.lift_regularization,
+                expected: "0 <= lift_regularization < 1",
             });
         }
         if self.max_cells == 0 {

@@ -6,7 +6,7 @@ use lbcbf_dynamics::{CartPole, PlanarMultirotor};
 use lbcbf_geometry::{
     Boundary, Inflation, Metric, Obstacle, RandomDiskWorld, RandomGridWorld, World,
 };
-use lbcbf_grid::{ArgmaxIndex, GridError, MarginMap, MarginSettings};
+use lbcbf_grid::{ArgmaxIndex, GridError, HullKind, MarginMap, MarginSettings};
 use lbcbf_lyapunov::{CareSettings, Clf, QuadraticClf, RoverClf, RoverClfParams};
 use nalgebra::{SMatrix, SVector, Vector2};
 use proptest::prelude::*;
@@ -69,7 +69,12 @@ fn assert_w_matches_direct<C: Clf<N>, const N: usize>(world: &World, clf: &C, ma
     let s = map.settings();
     for k in 0..map.grid().len() {
         let q = map.q(k);
-        let direct = direct_w(world, clf.position_bound(), s, &q);
+        let rho = map.regularization(k);
+        assert!(
+            (0.0..=s.lift_regularization * s.epsilon).contains(&rho),
+            "k {k}: rho {rho}"
+        );
+        let direct = direct_w(world, clf.position_bound(), s, &q) - rho;
         if direct > 0.0 || map.w(k) > 0.0 {
             assert!(
                 (map.w(k) - direct).abs() <= 1e-12,
@@ -147,10 +152,16 @@ fn assert_argmax_matches<C: Clf<N>, const N: usize>(
     hint: Option<usize>,
 ) -> Result<(), TestCaseError> {
     let brute = map.argmax_brute(clf, x).unwrap();
-    prop_assert!(
-        map.hull_vertices()
-            .is_some_and(|v| v > 0 && v <= map.kept())
-    );
+    // 2-D grids walk on the flip mesh (Quickhull is only the fallback),
+    // 1-D grids on the upper chain
+    let (kind, n) = (map.hull_kind(), map.hull_vertices().unwrap_or(0));
+    if map.grid().n_q() == 2 {
+        prop_assert_eq!(kind, Some(HullKind::FlipMesh));
+        prop_assert!(n >= map.kept() && n <= map.grid().len());
+    } else {
+        prop_assert_eq!(kind, Some(HullKind::Quickhull));
+        prop_assert!(n > 0 && n <= map.kept());
+    }
     for fast in [
         map.argmax(clf, x, hint).unwrap(),
         map.argmax_branch_and_bound(clf, x, hint).unwrap(),
