@@ -158,7 +158,10 @@ fn orient2(a: &[f64; 3], b: &[f64; 3], c: &[f64; 3]) -> f64 {
 
 /// The triangles of the grid triangulation of `dom` (squares split along
 /// the higher diagonal), with their neighbours; triangle ids start at 0.
-fn grid_triangles(lift: &[f64], nx: usize, dom: IndexBox) -> Vec<Tri> {
+/// Also returns the edges the streaming pre-check could not clear (reflex,
+/// or too close to call in floating point): the only ones the flips must
+/// start from, since every other edge is locally convex.
+fn grid_triangles(lift: &[f64], nx: usize, dom: IndexBox) -> (Vec<Tri>, Vec<(u32, u8)>) {
     let (sx, sy) = (dom.i1 - dom.i0 - 1, dom.j1 - dom.j0 - 1);
     let mut tris = Vec::with_capacity(2 * sx * sy);
     let mut diag_ac = Vec::with_capacity(sx * sy);
@@ -201,24 +204,66 @@ fn grid_triangles(lift: &[f64], nx: usize, dom: IndexBox) -> Vec<Tri> {
             (false, _) => (t0, 0),
         }
     };
+    // whether the edge (e0, e1) with apexes p and r may be reflex: the
+    // quadrilateral is a parallelogram or has e0 or e1 as the midpoint of pr
+    // (index sums identify the shape only when the grid is wide enough:
+    // offsets of at most 2 columns, `nx >= 8`)
+    let open = |e0: usize, e1: usize, p: usize, r: usize| -> bool {
+        if nx < 8 {
+            return true;
+        }
+        let (m0, m1) = if p + r == e0 + e1 {
+            (e0, e1)
+        } else if p + r == 2 * e0 {
+            (e0, e0)
+        } else {
+            (e1, e1)
+        };
+        parallelogram_reflex(lift[m0], lift[m1], lift[p], lift[r]) != Some(false)
+    };
+    let mut candidates = Vec::new();
     for sj in 0..sy {
         for si in 0..sx {
             let s = sj * sx + si;
+            let a = (dom.j0 + sj) * nx + dom.i0 + si;
+            let (b, c, d) = (a + 1, a + 1 + nx, a + nx);
+            let ac = diag_ac[s];
+            // the diagonal: reflex only if the choice above was wrong
+            let diag_open = if ac {
+                open(a, c, b, d)
+            } else {
+                open(b, d, a, c)
+            };
+            if diag_open {
+                candidates.push((2 * s as u32, 2));
+            }
             if si + 1 < sx {
                 let (t, e) = side(s, 1);
                 let (u, f) = side(s + 1, 3);
                 tris[t].n[e] = u as u32;
                 tris[u].n[f] = t as u32;
+                // right side (b, c): apex a or d here, c + 1 or b + 1 there
+                let p = if ac { a } else { d };
+                let r = if diag_ac[s + 1] { c + 1 } else { b + 1 };
+                if open(b, c, p, r) {
+                    candidates.push((t as u32, e as u8));
+                }
             }
             if sj + 1 < sy {
                 let (t, e) = side(s, 2);
                 let (u, f) = side(s + sx, 0);
                 tris[t].n[e] = u as u32;
                 tris[u].n[f] = t as u32;
+                // top side (c, d): apex a or b here, c + nx or d + nx above
+                let p = if ac { a } else { b };
+                let r = if diag_ac[s + sx] { c + nx } else { d + nx };
+                if open(c, d, p, r) {
+                    candidates.push((t as u32, e as u8));
+                }
             }
         }
     }
-    tris
+    (tris, candidates)
 }
 
 impl PartialEq for FlipHull {
@@ -270,6 +315,7 @@ impl FlipHull {
 
     /// The unflipped grid triangulation of one band.
     fn band(lift: &[f64], nx: usize, dom: IndexBox) -> Self {
+        let (tris, stack) = grid_triangles(lift, nx, dom);
         // NaN marks the points outside the domain
         let mut pts = vec![[f64::NAN; 3]; lift.len()];
         for j in dom.j0..dom.j1 {
@@ -281,30 +327,22 @@ impl FlipHull {
             nx,
             dom,
             pts,
-            tris: grid_triangles(lift, nx, dom),
+            tris,
             vt: Vec::new(),
             adj: Vec::new(),
-            short_edges: true,
-            stack: Vec::with_capacity(64),
+            // the grid's edges span one column: short while nx / 4 > 1
+            short_edges: nx >= 8,
+            stack,
             seen: Vec::new(),
             round: 0,
             marked: Vec::new(),
         }
     }
 
-    /// Examines every interior edge once and flips from each reflex one.
+    /// Flips from the edges the streaming pre-check left open (the stack).
     fn flip_initial(&mut self) -> Result<(), FlipFailure> {
-        let mut budget = FLIP_BUDGET * (self.dom.i1 - self.dom.i0) * (self.dom.j1 - self.dom.j0);
-        for t in 0..self.tris.len() {
-            for e in 0..3 {
-                let u = self.tris[t].n[e];
-                if u != NONE && (t as u32) < u && self.is_reflex(t, e).0 {
-                    self.stack.push((t as u32, e as u8));
-                    budget -= self.flip_all(budget)?;
-                }
-            }
-        }
-        Ok(())
+        let budget = FLIP_BUDGET * (self.dom.i1 - self.dom.i0) * (self.dom.j1 - self.dom.j0);
+        self.flip_all(budget).map(|_| ())
     }
 
     /// Appends `upper` (the band above `self`, sharing row `mid`), links
