@@ -664,13 +664,18 @@ impl FlipHull {
         (j * self.nx + i) as u32
     }
 
-    /// Sets the lifts of the index box `[i0, i1) x [j0, j1)` (from `lift`,
-    /// the whole grid's) and restores local convexity: every edge whose
-    /// quadrilateral has a changed vertex (an edge of a triangle around that
-    /// vertex) is examined once, then flipped as in [`FlipHull::build`].
-    /// Returns the number of flips. A changed lift outside the domain is a
-    /// failure (the caller rebuilds).
-    pub(crate) fn update(&mut self, lift: &[f64], bx: IndexBox) -> Result<usize, FlipFailure> {
+    /// Sets the lifts of the index box `bx` (from `lift`, the whole grid's)
+    /// and restores local convexity: every edge whose quadrilateral has a
+    /// changed vertex (an edge of a triangle around that vertex) is examined
+    /// once, then flipped as in [`FlipHull::build`]. Returns the number of
+    /// flips. A kept point (`w > 0`) outside the domain, or a non-finite
+    /// lift, is a failure (the caller rebuilds).
+    pub(crate) fn update(
+        &mut self,
+        lift: &[f64],
+        w: &[f64],
+        bx: IndexBox,
+    ) -> Result<usize, FlipFailure> {
         let IndexBox { i0, i1, j0, j1 } = bx;
         let nx = self.nx;
         if self.seen.len() != self.tris.len() {
@@ -685,11 +690,17 @@ impl FlipHull {
         for j in j0..j1.min(lift.len() / nx) {
             for i in i0..i1.min(nx) {
                 let k = j * nx + i;
-                if self.pts[k][2] != lift[k] {
-                    self.pts[k][2] = lift[k];
-                    if !(self.dom.contains(i, j) && lift[k].is_finite()) {
+                if !self.dom.contains(i, j) {
+                    if w[k] > 0.0 {
                         return Err(FlipFailure::Unflippable);
                     }
+                    continue;
+                }
+                if self.pts[k][2] != lift[k] {
+                    if !lift[k].is_finite() {
+                        return Err(FlipFailure::Unflippable);
+                    }
+                    self.pts[k][2] = lift[k];
                     self.mark_ring(k as u32);
                 }
             }
@@ -902,7 +913,7 @@ mod tests {
             let j0 = changed.iter().map(|k| k / nx).min().unwrap_or(0);
             let j1 = changed.iter().map(|k| k / nx + 1).max().unwrap_or(0);
             let fresh = FlipHull::build(&cut, nx, dom).expect("a plane cut stays concave");
-            h.update(&cut, IndexBox { i0, i1, j0, j1 })
+            h.update(&cut, &vec![0.0; nx * ny], IndexBox { i0, i1, j0, j1 })
                 .expect("the repair succeeds");
             repaired += usize::from(!changed.is_empty());
             assert_eq!(h, fresh, "case {case}: repair == rebuild");

@@ -56,11 +56,11 @@ impl HullIndex {
         UpperHull::build(&c, nx).map(Self::Quick)
     }
 
-    /// Takes the new lifts of the index box `bx`; `false` when the hull must
+    /// Takes the new lifts (and margins `w`) of the index box `bx`; `false` when the hull must
     /// be rebuilt instead (Quickhull, or failed flips).
-    pub(crate) fn update(&mut self, lift: &[f64], bx: IndexBox) -> bool {
+    pub(crate) fn update(&mut self, lift: &[f64], w: &[f64], bx: IndexBox) -> bool {
         match self {
-            Self::Flip(h) => h.update(lift, bx).is_ok(),
+            Self::Flip(h) => h.update(lift, w, bx).is_ok(),
             Self::Quick(_) => false,
         }
     }

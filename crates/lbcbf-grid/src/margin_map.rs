@@ -82,6 +82,8 @@ pub struct MarginMap {
     pub(crate) pyramid: MaxPyramid,
     /// The upper hull of the lifted points (the argmax walk).
     pub(crate) hull: Option<HullIndex>,
+    /// Updates that rebuilt the hull instead of repairing it.
+    pub(crate) hull_rebuilds: usize,
     pub(crate) kept: usize,
 }
 
@@ -200,6 +202,7 @@ impl MarginMap {
             centre,
             pyramid: MaxPyramid::build(&[], 0, 0),
             hull: None,
+            hull_rebuilds: 0,
             kept: 0,
         };
         map.compute_all();
@@ -463,10 +466,11 @@ impl MarginMap {
         };
         let touched = self.compute_box(bx, Some(&change));
         let repaired = match &mut self.hull {
-            Some(h) => h.update(&self.lift, bx),
+            Some(h) => h.update(&self.lift, &self.w, bx),
             None => true,
         };
         if !repaired {
+            self.hull_rebuilds += 1;
             self.refresh_hull();
         }
         touched
@@ -537,6 +541,13 @@ impl MarginMap {
     /// branch and bound).
     pub fn hull_kind(&self) -> Option<crate::HullKind> {
         self.hull.as_ref().map(|h| h.kind())
+    }
+
+    /// How many obstacle changes rebuilt the hull from scratch instead of
+    /// repairing it locally (Quickhull hulls always rebuild; a flip mesh
+    /// rebuilds when a kept point leaves its rectangle or the repair fails).
+    pub fn hull_rebuilds(&self) -> usize {
+        self.hull_rebuilds
     }
 
     /// Number of kept points (`W(q) > 0`).

@@ -274,6 +274,8 @@ fn incremental_updates_equal_rebuilds() {
             touched > 0 && (b.is_infinite() || touched < map.grid().len() / 4),
             "{touched}"
         );
+        // the flip mesh was repaired in place, not rebuilt
+        assert_eq!(map.hull_rebuilds(), 0);
         let w2 = world.with_obstacle(2, moved.clone()).unwrap();
         let fresh = MarginMap::build(&w2, &clf, d, s).unwrap();
         assert_eq!(map, fresh, "the whole map (W, nearest, pyramid, hull)");
