@@ -301,9 +301,17 @@ impl MarginMap {
                     prev = n;
                 }
                 Some(ch) if nearest[t] == ch.slot => {
-                    // its nearest obstacle moved or vanished: from scratch
-                    let (d, n) = self.nearest_of(&q, self.s_b, ch.slot);
-                    (dist[t], nearest[t]) = (d, n);
+                    // its nearest obstacle moved or vanished. Moved closer (or
+                    // as close): still the nearest (every other slot was at
+                    // least as far, ties to larger slots); else from scratch
+                    let closer = self.slots[ch.slot as usize]
+                        .as_ref()
+                        .map(|s| s.metric.distance(&self.metric.apply(&q)))
+                        .filter(|&d| d <= dist[t]);
+                    (dist[t], nearest[t]) = match closer {
+                        Some(d) => (d, ch.slot),
+                        None => self.nearest_of(&q, self.s_b, ch.slot),
+                    };
                 }
                 Some(ch) => {
                     let Some(s) = self.slots[ch.slot as usize].as_ref() else {

@@ -15,14 +15,15 @@ pub(crate) struct Level {
 }
 
 impl MaxPyramid {
-    /// Builds all levels above `base` (`nx x ny`, row-major); level 0 is
+    /// Builds all levels above `base` (`nx x ny`, row-major) of
     /// `mask(base)`: the value where it is positive, `-inf` elsewhere (the
-    /// margin map's dropped points).
+    /// margin map's dropped points). Level 0 is `base` itself and stores no
+    /// data (the branch and bound scans its leaves from the map).
     pub(crate) fn build(base: &[f64], nx: usize, ny: usize) -> Self {
         let mut levels = vec![Level {
             nx,
             ny,
-            data: base.iter().map(|&v| mask(v)).collect(),
+            data: Vec::new(),
         }];
         while {
             let l = levels.last().expect("level 0 exists");
@@ -30,33 +31,22 @@ impl MaxPyramid {
         } {
             let below = levels.last().expect("level exists");
             let (cnx, cny) = (below.nx.div_ceil(2), below.ny.div_ceil(2));
-            let mut data = vec![f64::NEG_INFINITY; cnx * cny];
-            for j in 0..cny {
-                for i in 0..cnx {
-                    data[j * cnx + i] = block_max(below, i, j);
-                }
-            }
-            levels.push(Level {
+            let mut here = Level {
                 nx: cnx,
                 ny: cny,
-                data,
-            });
+                data: vec![f64::NEG_INFINITY; cnx * cny],
+            };
+            fill(base, below, &mut here, 0, cnx, 0, cny);
+            levels.push(here);
         }
         Self { levels }
     }
 
-    /// Refreshes the base values of the index box `[i0, i1) x [j0, j1)` from
-    /// `mask(base)` and every level above it.
+    /// Refreshes every level above the base values of the index box
+    /// `[i0, i1) x [j0, j1)` from `mask(base)`.
     pub(crate) fn update(&mut self, base: &[f64], i0: usize, i1: usize, j0: usize, j1: usize) {
         if i0 >= i1 || j0 >= j1 {
             return;
-        }
-        let nx = self.levels[0].nx;
-        for j in j0..j1 {
-            let row = j * nx;
-            for i in i0..i1 {
-                self.levels[0].data[row + i] = mask(base[row + i]);
-            }
         }
         let (mut a0, mut a1, mut b0, mut b1) = (i0, i1, j0, j1);
         for l in 1..self.levels.len() {
@@ -65,13 +55,9 @@ impl MaxPyramid {
             a1 = a1.div_ceil(2);
             b1 = b1.div_ceil(2);
             let (lower, upper) = self.levels.split_at_mut(l);
-            let below = &lower[l - 1];
             let here = &mut upper[0];
-            for j in b0..b1.min(here.ny) {
-                for i in a0..a1.min(here.nx) {
-                    here.data[j * here.nx + i] = block_max(below, i, j);
-                }
-            }
+            let (a1, b1) = (a1.min(here.nx), b1.min(here.ny));
+            fill(base, &lower[l - 1], here, a0, a1, b0, b1);
         }
     }
 }
@@ -82,18 +68,37 @@ pub(crate) fn mask(v: f64) -> f64 {
     if v > 0.0 { v } else { f64::NEG_INFINITY }
 }
 
-#[inline]
-fn block_max(below: &Level, i: usize, j: usize) -> f64 {
-    let mut m = f64::NEG_INFINITY;
-    for dj in 0..2 {
-        for di in 0..2 {
-            let (a, b) = (2 * i + di, 2 * j + dj);
-            if a < below.nx && b < below.ny {
-                m = m.max(below.data[b * below.nx + a]);
-            }
+/// Sets the blocks `[a0, a1) x [b0, b1)` of `here` to the maxima of their
+/// 2 x 2 children in `below` (level 0: `mask(base)`).
+fn fill(base: &[f64], below: &Level, here: &mut Level, a0: usize, a1: usize, b0: usize, b1: usize) {
+    let (bnx, bny) = (below.nx, below.ny);
+    let value = |k: usize| -> f64 {
+        if below.data.is_empty() {
+            mask(base[k])
+        } else {
+            below.data[k]
+        }
+    };
+    for j in b0..b1 {
+        for i in a0..a1 {
+            let (x, y) = (2 * i, 2 * j);
+            let k = y * bnx + x;
+            let m = if x + 1 < bnx && y + 1 < bny {
+                value(k)
+                    .max(value(k + 1))
+                    .max(value(k + bnx).max(value(k + bnx + 1)))
+            } else {
+                let mut m = f64::NEG_INFINITY;
+                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                    if x + dx < bnx && y + dy < bny {
+                        m = m.max(value(k + dy * bnx + dx));
+                    }
+                }
+                m
+            };
+            here.data[j * here.nx + i] = m;
         }
     }
-    m
 }
 
 #[cfg(test)]
@@ -106,6 +111,10 @@ mod tests {
         let mut base: Vec<f64> = (0..nx * ny).map(|k| ((k * 37) % 11) as f64 + 1.0).collect();
         let mut p = MaxPyramid::build(&base, nx, ny);
         assert_eq!(p.levels.last().unwrap().data, vec![11.0]);
+        assert_eq!(
+            p.levels[1].data[0],
+            base[0].max(base[1]).max(base[nx]).max(base[nx + 1])
+        );
         base[3 * nx + 4] = 50.0;
         base[0] = -3.0;
         p.update(&base, 4, 5, 3, 4);
