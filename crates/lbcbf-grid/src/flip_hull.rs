@@ -290,7 +290,6 @@ impl FlipHull {
         if vertices < PARALLEL_VERTICES || rows < 4 {
             let mut h = Self::band(lift, nx, dom);
             h.flip_initial()?;
-            h.fill_vt();
             return Ok(h);
         }
         // two bands sharing the middle row, flipped in parallel, stitched
@@ -309,11 +308,11 @@ impl FlipHull {
         );
         let (mut h, b) = (a?, b?);
         h.stitch(b, mid, dom)?;
-        h.fill_vt();
         Ok(h)
     }
 
-    /// The unflipped grid triangulation of one band.
+    /// The unflipped grid triangulation of one band, with its incident
+    /// triangles and neighbour slots (which the flips keep current).
     fn band(lift: &[f64], nx: usize, dom: IndexBox) -> Self {
         let (tris, stack) = grid_triangles(lift, nx, dom);
         // NaN marks the points outside the domain
@@ -323,7 +322,7 @@ impl FlipHull {
                 pts[j * nx + i] = [i as f64, j as f64, lift[j * nx + i]];
             }
         }
-        Self {
+        let mut h = Self {
             nx,
             dom,
             pts,
@@ -336,7 +335,9 @@ impl FlipHull {
             seen: Vec::new(),
             round: 0,
             marked: Vec::new(),
-        }
+        };
+        h.fill_vt();
+        h
     }
 
     /// Flips from the edges the streaming pre-check left open (the stack).
@@ -348,27 +349,27 @@ impl FlipHull {
     /// Appends `upper` (the band above `self`, sharing row `mid`), links
     /// the shared boundary edges and flips from them.
     fn stitch(&mut self, upper: Self, mid: usize, dom: IndexBox) -> Result<(), FlipFailure> {
-        let off = self.tris.len() as u32;
+        let (nx, off) = (self.nx, self.tris.len() as u32);
         let width = dom.i1 - dom.i0 - 1;
-        // the boundary edge on row `mid` starting at column i, per band
+        // the boundary edge on row `mid` starting at column i, per band,
+        // found around the row's vertices
         let mut low = vec![(NONE, 0u8); width];
         let mut up = vec![(NONE, 0u8); width];
-        let row = |v: u32| v as usize / self.nx;
-        for (t, tri) in self.tris.iter().enumerate() {
-            for e in 0..3 {
-                let (a, b) = (tri.v[e], tri.v[(e + 1) % 3]);
-                // the lower band's top side runs right to left
-                if tri.n[e] == NONE && row(a) == mid && row(b) == mid && a == b + 1 {
-                    low[b as usize % self.nx - dom.i0] = (t as u32, e as u8);
-                }
-            }
-        }
-        for (t, tri) in upper.tris.iter().enumerate() {
-            for e in 0..3 {
-                let (a, b) = (tri.v[e], tri.v[(e + 1) % 3]);
-                if tri.n[e] == NONE && row(a) == mid && row(b) == mid && b == a + 1 {
-                    up[a as usize % self.nx - dom.i0] = (t as u32 + off, e as u8);
-                }
+        let on_row = |v: u32| (mid * nx..(mid + 1) * nx).contains(&(v as usize));
+        for i in dom.i0..dom.i1 {
+            let v = (mid * nx + i) as u32;
+            for (band, seam, shift) in [(&*self, &mut low, 0), (&upper, &mut up, off)] {
+                around(&band.tris, band.vt[v as usize], v, |t| {
+                    let tri = &band.tris[t as usize];
+                    for e in 0..3 {
+                        let (a, b) = (tri.v[e], tri.v[(e + 1) % 3]);
+                        if tri.n[e] == NONE && on_row(a) && on_row(b) {
+                            // the lower band's top side runs right to left
+                            let left = a.min(b) as usize % nx - dom.i0;
+                            seam[left] = (t + shift, e as u8);
+                        }
+                    }
+                });
             }
         }
         self.tris.extend(upper.tris.iter().map(|tri| Tri {
@@ -376,9 +377,27 @@ impl FlipHull {
             n: tri.n.map(|n| if n == NONE { NONE } else { n + off }),
         }));
         self.short_edges &= upper.short_edges;
-        let nx = self.nx;
-        self.pts[(mid + 1) * nx..dom.j1 * nx]
-            .copy_from_slice(&upper.pts[(mid + 1) * nx..dom.j1 * nx]);
+        let rows = (mid + 1) * nx..dom.j1 * nx;
+        self.pts[rows.clone()].copy_from_slice(&upper.pts[rows.clone()]);
+        self.adj[rows.clone()].copy_from_slice(&upper.adj[rows.clone()]);
+        for k in rows {
+            self.vt[k] = upper.vt[k].checked_add(off).unwrap_or(NONE);
+        }
+        // the shared row: the union of both bands' neighbours
+        for k in mid * nx + dom.i0..mid * nx + dom.i1 {
+            let theirs = upper.adj[k];
+            if theirs[0] == OVER {
+                self.adj[k][0] = OVER;
+                continue;
+            }
+            for &o in &theirs[1..=theirs[0] as usize] {
+                let u = (k as i64 + o as i64) as u32;
+                let mine = &self.adj[k];
+                if mine[0] != OVER && !mine[1..=mine[0] as usize].contains(&o) {
+                    self.add_neighbour(k as u32, u);
+                }
+            }
+        }
         self.dom = dom;
         for (&(t, e), &(u, f)) in low.iter().zip(&up) {
             if t == NONE || u == NONE {
