@@ -51,11 +51,15 @@ fn bench_argmax<C: Clf<N>, const N: usize>(
     g.finish();
 }
 
-/// Builds a map and returns its size (kept points).
-fn build<C: Clf<N>, const N: usize>(world: &World, clf: &C, d: f64, s: MarginSettings) -> usize {
-    MarginMap::build(black_box(world), clf, d, s)
-        .unwrap()
-        .kept()
+/// Builds a map (returned, so that criterion drops it outside the timing:
+/// freeing a few MB is the allocator's cost, not the build's).
+fn build<C: Clf<N>, const N: usize>(
+    world: &World,
+    clf: &C,
+    d: f64,
+    s: MarginSettings,
+) -> MarginMap {
+    MarginMap::build(black_box(world), clf, d, s).unwrap()
 }
 
 fn margin_map(c: &mut Criterion) {
@@ -69,7 +73,7 @@ fn margin_map(c: &mut Criterion) {
             argmax_index: ArgmaxIndex::BranchAndBound,
             ..hw_margin
         };
-        let builds: [(&str, &dyn Fn() -> usize); 5] = [
+        let builds: [(&str, &dyn Fn() -> MarginMap); 5] = [
             ("multirotor", &|| build(&mr_world, &mr_clf, 0.5, mr_margin)),
             ("cartpole", &|| build(&cp_world, &cp_clf, 0.01, cp_margin)),
             ("rover", &|| build(&rv_world, &rv_clf, 0.25, rv_margin)),
@@ -77,7 +81,7 @@ fn margin_map(c: &mut Criterion) {
             ("rover_hw_no_hull", &|| build(&hw_world, &hw_clf, 0.02, bb)),
         ];
         for (name, f) in builds {
-            g.bench_function(name, |b| b.iter(f));
+            g.bench_function(name, |b| b.iter_with_large_drop(f));
         }
         g.finish();
     }

@@ -6,11 +6,13 @@
 //! `h_q(x) = W(q) - V(x - E q)`, with the margin (16), (21)
 //!
 //! ```text
-//! W(q) = min{ b, min_i phi(dist_T(q, O_i ⊕ B_r)) } - epsilon  <  min{ b, inf_{X_obs} V(x - E q) }
+//! W(q) = min{ b, min_i phi(dist_T(q, O_i ⊕ B_r)) } - epsilon - rho_q  <  min{ b, inf_{X_obs} V(x - E q) }
 //! ```
 //!
 //! where `Vmin(dp) >= phi(|T dp|)` is the CLF's position bound
-//! (design.md fact 1). Points with `W(q) <= 0` are dropped. The safe set is
+//! (design.md fact 1) and `0 <= rho_q <= 0.01 epsilon` a tie-breaking term
+//! ([`MarginSettings::lift_regularization`], [`MarginMap::regularization`]).
+//! Points with `W(q) <= 0` are dropped. The safe set is
 //! `C = union_q {h_q >= 0}` and `h(x) = max_q h_q(x)`.
 //!
 //! # What is here
@@ -21,7 +23,9 @@
 //!   obstacles move, appear or disappear.
 //! - [`MarginMap::argmax`]: the exact argmax of `h_q(x)` (allocation-free,
 //!   warm-started from the last answer): a steepest-ascent walk on the upper
-//!   convex hull of the lifted points `(q, c_q)` ([`ArgmaxIndex::Hull`]), or a
+//!   convex hull of the lifted points `(q, c_q)` ([`ArgmaxIndex::Hull`]; on
+//!   2-D grids a triangle mesh built by Lawson flips and repaired locally
+//!   after obstacle changes, [`HullKind`]), or a
 //!   branch and bound over a max-pyramid of `W`
 //!   ([`ArgmaxIndex::BranchAndBound`], cheap to keep current while obstacles
 //!   move); both beside [`MarginMap::argmax_brute`].
