@@ -100,11 +100,14 @@ fn margin_map(c: &mut Criterion) {
                 ..hw_margin
             };
             let mut hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, settings).unwrap();
+            // back and forth in 1 cm steps (the scenario's obstacles drift
+            // 4.7 mm per 10 Hz motion-capture update)
             g.bench_function(name, |b| {
                 let mut k = 0u64;
                 b.iter(|| {
                     k += 1;
-                    let dx = 0.01 * ((k % 10) as f64 - 4.5);
+                    let phase = (k % 18) as f64;
+                    let dx = 0.01 * (if phase < 9.0 { phase } else { 18.0 - phase } - 4.5);
                     hw_map
                         .set_obstacle(0, black_box(&Obstacle::ball([c0[0] + dx, c0[1]], 0.25)))
                         .unwrap()
