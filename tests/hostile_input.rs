@@ -334,6 +334,25 @@ fn every_hostile_input_is_a_typed_error() {
             }),
         ),
         (
+            "lift regularization NaN",
+            "lift_regularization",
+            Box::new(|| {
+                let (w, c) = (
+                    RandomDiskWorld::default().generate(0).unwrap(),
+                    RoverClf::new(Default::default()).unwrap(),
+                );
+                err(MarginMap::build(
+                    &w,
+                    &c,
+                    0.1,
+                    MarginSettings {
+                        lift_regularization: f64::NAN,
+                        ..Default::default()
+                    },
+                ))
+            }),
+        ),
+        (
             "filter NaN state",
             "state[2]",
             Box::new(|| {
