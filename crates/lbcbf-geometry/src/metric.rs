@@ -219,6 +219,17 @@ impl MetricObstacle {
     /// The Euclidean distance from `y = T q` (already in `T`-space).
     #[inline]
     pub fn distance(&self, y: &Vector2<f64>) -> f64 {
+        // the closed forms of disks and half-planes inline into the caller's
+        // loop; polygons and ellipses are calls
+        match self {
+            MetricObstacle::Ball { center, radius } => ((y - center).norm() - radius).max(0.0),
+            MetricObstacle::HalfPlane { normal, offset } => (offset - normal.dot(y)).max(0.0),
+            _ => self.distance_general(y),
+        }
+    }
+
+    #[inline(never)]
+    fn distance_general(&self, y: &Vector2<f64>) -> f64 {
         match self {
             MetricObstacle::Polygon { vertices } => point_polygon_distance(y, vertices),
             MetricObstacle::Ball { center, radius } => ((y - center).norm() - radius).max(0.0),

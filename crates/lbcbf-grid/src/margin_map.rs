@@ -219,21 +219,35 @@ impl MarginMap {
     #[inline]
     fn nearest_of(&self, q: &Vector2<f64>, limit: f64, first: u32) -> (f64, u32) {
         let y = self.metric.apply(q);
+        let d = match self.slots.get(first as usize) {
+            Some(Some(s)) => s.metric.distance(&y),
+            _ => f64::INFINITY,
+        };
+        self.nearest_from(q, &y, limit, (d, first))
+    }
+
+    /// [`Self::nearest_of`] with slot `first.1`'s distance `first.0` known
+    /// (`y = T q`).
+    #[inline]
+    fn nearest_from(
+        &self,
+        q: &Vector2<f64>,
+        y: &Vector2<f64>,
+        limit: f64,
+        first: (f64, u32),
+    ) -> (f64, u32) {
         let smin2 = self.metric.sigma_min().powi(2);
-        let (mut best, mut arg) = (limit, NO_OBSTACLE);
-        if let Some(Some(s)) = self.slots.get(first as usize) {
-            let d = s.metric.distance(&y);
-            if d < best {
-                best = d;
-                arg = first;
-            }
-        }
+        let (mut best, mut arg) = if first.0 < limit {
+            first
+        } else {
+            (limit, NO_OBSTACLE)
+        };
         for (k, s) in self.slots.iter().enumerate() {
             let Some(s) = s else { continue };
-            if k as u32 == first || beyond(smin2, q, &s.lo, &s.hi, best) {
+            if k as u32 == first.1 || beyond(smin2, q, &s.lo, &s.hi, best) {
                 continue;
             }
-            let d = s.metric.distance(&y);
+            let d = s.metric.distance(y);
             if d < best || (d == best && (k as u32) < arg) {
                 best = d;
                 arg = k as u32;
@@ -304,13 +318,18 @@ impl MarginMap {
                     // its nearest obstacle moved or vanished. Moved closer (or
                     // as close): still the nearest (every other slot was at
                     // least as far, ties to larger slots); else from scratch
-                    let closer = self.slots[ch.slot as usize]
+                    let y = self.metric.apply(&q);
+                    let d = self.slots[ch.slot as usize]
                         .as_ref()
-                        .map(|s| s.metric.distance(&self.metric.apply(&q)))
-                        .filter(|&d| d <= dist[t]);
-                    (dist[t], nearest[t]) = match closer {
-                        Some(d) => (d, ch.slot),
-                        None => self.nearest_of(&q, self.s_b, ch.slot),
+                        .map_or(f64::INFINITY, |s| s.metric.distance(&y));
+                    if d == dist[t] {
+                        // unchanged (inside the obstacle before and after)
+                        continue;
+                    }
+                    (dist[t], nearest[t]) = if d < dist[t] {
+                        (d, ch.slot)
+                    } else {
+                        self.nearest_from(&q, &y, self.s_b, (d, ch.slot))
                     };
                 }
                 Some(ch) => {
@@ -337,7 +356,8 @@ impl MarginMap {
     }
 
     /// Runs [`Self::compute_row`] over the index box `[i0, i1) x [j0, j1)`,
-    /// in parallel (rayon) from `parallel_threshold` points on.
+    /// in parallel (rayon) from `parallel_threshold` points on (a change:
+    /// `parallel_update_threshold` points in reach).
     fn compute_box(&mut self, bx: IndexBox, change: Option<&Change>) -> usize {
         let IndexBox { i0, i1, j0, j1 } = bx;
         if i0 >= i1 || j0 >= j1 {
@@ -366,7 +386,28 @@ impl MarginMap {
                 (j, a, cells)
             });
         let run = |(j, a, cells): (usize, usize, RowMut<'_>)| self.compute_row(j, a, cells, change);
-        let (touched, kept) = if (i1 - i0) * (j1 - j0) >= self.settings.parallel_threshold {
+        // the work: the points of the box, or for a change at most those of
+        // its two rounded boxes `{q : dist(q, AABB) <= pad}` (what
+        // `row_range` keeps)
+        let work = change.map_or((i1 - i0) * (j1 - j0), |ch| {
+            let d2 = self.grid.d() * self.grid.d();
+            let pad = ch.pad.min(1e12);
+            let area: f64 = ch
+                .aabbs
+                .iter()
+                .flatten()
+                .map(|(lo, hi)| {
+                    let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+                    w * h + 2.0 * pad * (w + h) + std::f64::consts::PI * pad * pad
+                })
+                .sum();
+            ((area / d2) as usize).min((i1 - i0) * (j1 - j0))
+        });
+        let threshold = match change {
+            None => self.settings.parallel_threshold,
+            Some(_) => self.settings.parallel_update_threshold,
+        };
+        let (touched, kept) = if work >= threshold {
             rows.collect::<Vec<_>>()
                 .into_par_iter()
                 .map(run)

@@ -68,35 +68,70 @@ pub(crate) fn mask(v: f64) -> f64 {
     if v > 0.0 { v } else { f64::NEG_INFINITY }
 }
 
+/// The larger of two values (no NaN handling: the stored values are never
+/// NaN, `mask` maps NaN to `-inf`), one instruction.
+#[inline]
+fn max(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
 /// Sets the blocks `[a0, a1) x [b0, b1)` of `here` to the maxima of their
 /// 2 x 2 children in `below` (level 0: `mask(base)`).
 fn fill(base: &[f64], below: &Level, here: &mut Level, a0: usize, a1: usize, b0: usize, b1: usize) {
-    let (bnx, bny) = (below.nx, below.ny);
-    let value = |k: usize| -> f64 {
-        if below.data.is_empty() {
-            mask(base[k])
-        } else {
-            below.data[k]
-        }
-    };
+    if below.data.is_empty() {
+        fill_from(base, mask, below.nx, below.ny, here, a0, a1, b0, b1);
+    } else {
+        fill_from(&below.data, |v| v, below.nx, below.ny, here, a0, a1, b0, b1);
+    }
+}
+
+/// [`fill`] from the values `f(src)` of a `bnx x bny` level: the blocks
+/// with four children in a tight loop, the border blocks (odd sizes) apart.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn fill_from(
+    src: &[f64],
+    f: impl Fn(f64) -> f64,
+    bnx: usize,
+    bny: usize,
+    here: &mut Level,
+    a0: usize,
+    a1: usize,
+    b0: usize,
+    b1: usize,
+) {
+    // blocks i < full_x (j < full_y) have both children columns (rows)
+    let (full_x, full_y) = (bnx / 2, bny / 2);
     for j in b0..b1 {
-        for i in a0..a1 {
-            let (x, y) = (2 * i, 2 * j);
-            let k = y * bnx + x;
-            let m = if x + 1 < bnx && y + 1 < bny {
-                value(k)
-                    .max(value(k + 1))
-                    .max(value(k + bnx).max(value(k + bnx + 1)))
-            } else {
-                let mut m = f64::NEG_INFINITY;
-                for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                    if x + dx < bnx && y + dy < bny {
-                        m = m.max(value(k + dy * bnx + dx));
-                    }
+        let y = 2 * j;
+        let out = &mut here.data[j * here.nx..(j + 1) * here.nx];
+        if j < full_y {
+            let (r0, r1) = (
+                &src[y * bnx..(y + 1) * bnx],
+                &src[(y + 1) * bnx..(y + 2) * bnx],
+            );
+            let end = a1.min(full_x).max(a0);
+            let pairs = r0[2 * a0..2 * end]
+                .chunks_exact(2)
+                .zip(r1[2 * a0..2 * end].chunks_exact(2));
+            for (o, (p0, p1)) in out[a0..end].iter_mut().zip(pairs) {
+                *o = max(max(f(p0[0]), f(p0[1])), max(f(p1[0]), f(p1[1])));
+            }
+        }
+        let first_border = if j < full_y {
+            a1.min(full_x).max(a0)
+        } else {
+            a0
+        };
+        for (i, o) in out.iter_mut().enumerate().take(a1).skip(first_border) {
+            let x = 2 * i;
+            let mut m = f64::NEG_INFINITY;
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                if x + dx < bnx && y + dy < bny {
+                    m = max(m, f(src[(y + dy) * bnx + x + dx]));
                 }
-                m
-            };
-            here.data[j * here.nx + i] = m;
+            }
+            *o = m;
         }
     }
 }
@@ -115,6 +150,23 @@ mod tests {
             p.levels[1].data[0],
             base[0].max(base[1]).max(base[nx]).max(base[nx + 1])
         );
+        // every block of every level against the maximum over its points
+        for (l, level) in p.levels.iter().enumerate().skip(1) {
+            let side = 1usize << l;
+            for j in 0..level.ny {
+                for i in 0..level.nx {
+                    let naive = (0..nx * ny)
+                        .filter(|k| (k % nx) / side == i && (k / nx) / side == j)
+                        .map(|k| mask(base[k]))
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    assert_eq!(
+                        level.data[j * level.nx + i],
+                        naive,
+                        "level {l} block ({i}, {j})"
+                    );
+                }
+            }
+        }
         base[3 * nx + 4] = 50.0;
         base[0] = -3.0;
         p.update(&base, 4, 5, 3, 4);

@@ -39,9 +39,16 @@ pub struct MarginSettings {
     pub inflation: Inflation,
     /// The largest grid accepted (cells, kept or not). Default `4_000_000`.
     pub max_cells: usize,
-    /// Build and update in parallel (rayon) from this many cells on.
-    /// Default `8_192`.
+    /// Build in parallel (rayon) from this many cells on. Default `8_192`.
     pub parallel_threshold: usize,
+    /// Update (an obstacle moved, added or removed) in parallel from this
+    /// many cells in reach of the change on (the cells of the old and the
+    /// new shape's rounded influence boxes). Higher than the build's: an
+    /// update runs while the pool sleeps, and waking it cost about 50 µs on
+    /// the 2-core CI machine, as much as recomputing ~5,000 cells; a 1 cm
+    /// move on rover-hw (~17,000 cells in reach) ran 87 µs serial and 92 µs
+    /// parallel. Default `65_536`.
+    pub parallel_update_threshold: usize,
     /// Where the grid points sit (2-D). Default [`GridAlignment::CellCenters`].
     pub alignment: GridAlignment,
     /// The argmax method and the index it keeps. Default [`ArgmaxIndex::Hull`].
@@ -64,6 +71,7 @@ impl Default for MarginSettings {
             inflation: Inflation::Exact,
             max_cells: 4_000_000,
             parallel_threshold: 8_192,
+            parallel_update_threshold: 65_536,
             alignment: GridAlignment::CellCenters,
             argmax_index: ArgmaxIndex::Hull,
             lift_regularization: 0.01,

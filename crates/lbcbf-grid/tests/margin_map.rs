@@ -250,12 +250,14 @@ proptest! {
 
 #[test]
 fn incremental_updates_equal_rebuilds() {
+    // (b, d, index, parallel_update_threshold): 0 runs the updates' rows in
+    // parallel
     let cases = [
-        (0.1, 0.02, ArgmaxIndex::Hull),
-        (0.1, 0.02, ArgmaxIndex::BranchAndBound),
-        (f64::INFINITY, 0.05, ArgmaxIndex::Hull),
+        (0.1, 0.02, ArgmaxIndex::Hull, 65_536),
+        (0.1, 0.02, ArgmaxIndex::BranchAndBound, 0),
+        (f64::INFINITY, 0.05, ArgmaxIndex::Hull, 0),
     ];
-    for (b, d, argmax_index) in cases {
+    for (b, d, argmax_index, parallel_update_threshold) in cases {
         let world = RandomDiskWorld::default().generate(7).unwrap();
         let clf = RoverClf::new(RoverClfParams {
             a_m: 0.18,
@@ -265,6 +267,7 @@ fn incremental_updates_equal_rebuilds() {
         let s = MarginSettings {
             b,
             argmax_index,
+            parallel_update_threshold,
             ..Default::default()
         };
         let mut map = MarginMap::build(&world, &clf, d, s).unwrap();
