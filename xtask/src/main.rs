@@ -5,6 +5,7 @@
 //! - `certify`: the region-of-attraction certificate of a CLF;
 //! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes.
 
+mod bench_report;
 mod campaign;
 mod certify;
 mod experiments;
@@ -32,6 +33,8 @@ enum Command {
     Certify(certify::Args),
     /// Run a seeded Monte Carlo campaign of closed-loop episodes.
     Campaign(campaign::Args),
+    /// Print the medians of the last `cargo bench` run (Markdown).
+    BenchReport(bench_report::Args),
 }
 
 /// The workspace root (the xtask's parent directory).
@@ -74,6 +77,7 @@ fn main() -> ExitCode {
         Command::Experiments(args) => experiments::run(&args),
         Command::Certify(args) => certify::run(&args),
         Command::Campaign(args) => campaign::run(&args),
+        Command::BenchReport(args) => bench_report::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
