@@ -474,13 +474,7 @@ impl FlipHull {
         let tri = &self.tris[t];
         let u = &self.tris[tri.n[e] as usize];
         let [a, b, p] = [tri.v[e], tri.v[(e + 1) % 3], tri.v[(e + 2) % 3]];
-        let f = if u.v[0] == b {
-            0
-        } else if u.v[1] == b {
-            1
-        } else {
-            2
-        };
+        let f = index_of(u, b);
         let r = u.v[(f + 2) % 3];
         if self.short_edges && a as u64 + b as u64 == p as u64 + r as u64 {
             let l = |k: u32| self.pts[k as usize][2];
@@ -783,13 +777,8 @@ fn around(tris: &[Tri], t0: u32, v: u32, mut f: impl FnMut(u32)) {
 /// The position of vertex `v` in triangle `tri`.
 #[inline]
 fn index_of(tri: &Tri, v: u32) -> usize {
-    if tri.v[0] == v {
-        0
-    } else if tri.v[1] == v {
-        1
-    } else {
-        2
-    }
+    // branch-free (the position is unpredictable): v is exactly one vertex
+    usize::from(tri.v[1] == v) | (usize::from(tri.v[2] == v) << 1)
 }
 
 #[cfg(test)]
