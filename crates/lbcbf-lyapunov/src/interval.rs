@@ -1,7 +1,12 @@
 //! Rigorous interval arithmetic with outward rounding, portable (no FPU
 //! rounding modes, no system libraries): every result is widened by one ulp
 //! on each side (`f64::next_down` / `next_up`), which encloses the exact
-//! result of round-to-nearest operations.
+//! result of round-to-nearest operations. Results that are exact are not
+//! widened where that is free to tell: products with a zero factor, and sums
+//! below the smallest normal number (exact under gradual underflow). Widening
+//! those would turn exact zeros into subnormals, which are ~100x slower per
+//! operation on x86 (a microcode assist) and spread through every later
+//! operation.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -38,6 +43,47 @@ fn down(x: f64) -> f64 {
 #[inline]
 fn up(x: f64) -> f64 {
     x.next_up()
+}
+
+/// A rounded sum or difference `x`, one ulp down unless it is exact: with
+/// gradual underflow a sum whose rounded value is below the smallest normal
+/// number (zero included) is exact. Widening an exact `0` would make it a
+/// subnormal, and subnormal operands cost a microcode assist on every
+/// operation (about 10x on the certificate's interval arithmetic).
+#[inline]
+fn down_sum(x: f64) -> f64 {
+    if x.abs() < f64::MIN_POSITIVE {
+        x
+    } else {
+        x.next_down()
+    }
+}
+
+/// [`down_sum`] upwards.
+#[inline]
+fn up_sum(x: f64) -> f64 {
+    if x.abs() < f64::MIN_POSITIVE {
+        x
+    } else {
+        x.next_up()
+    }
+}
+
+/// A rounded product `x = a b` one ulp down, unless a factor is zero (an
+/// exact zero, kept so that no subnormal appears).
+#[inline]
+fn down_product(x: f64, a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        x
+    } else {
+        x.next_down()
+    }
+}
+
+/// [`down_product`] upwards.
+#[inline]
+fn up_product(x: f64, a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 { x } else { x.next_up() }
 }
 
 impl Interval {
@@ -138,8 +184,8 @@ impl Add for Interval {
     #[inline]
     fn add(self, o: Self) -> Self {
         Self {
-            lo: down(self.lo + o.lo),
-            hi: up(self.hi + o.hi),
+            lo: down_sum(self.lo + o.lo),
+            hi: up_sum(self.hi + o.hi),
         }
     }
 }
@@ -149,8 +195,8 @@ impl Sub for Interval {
     #[inline]
     fn sub(self, o: Self) -> Self {
         Self {
-            lo: down(self.lo - o.hi),
-            hi: up(self.hi - o.lo),
+            lo: down_sum(self.lo - o.hi),
+            hi: up_sum(self.hi - o.lo),
         }
     }
 }
@@ -174,17 +220,25 @@ impl Mul for Interval {
         if (self.lo == 0.0 && self.hi == 0.0) || (o.lo == 0.0 && o.hi == 0.0) {
             return Self::point(0.0);
         }
-        let p = [
-            self.lo * o.lo,
-            self.lo * o.hi,
-            self.hi * o.lo,
-            self.hi * o.hi,
+        let f = [
+            (self.lo, o.lo),
+            (self.lo, o.hi),
+            (self.hi, o.lo),
+            (self.hi, o.hi),
         ];
+        let p = f.map(|(a, b)| a * b);
         let lo = p.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = p.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        // a zero bound is exact unless some product underflowed to zero
+        let exact_zero = |v: f64| {
+            v == 0.0
+                && f.iter()
+                    .zip(&p)
+                    .all(|(&(a, b), &q)| q != 0.0 || a == 0.0 || b == 0.0)
+        };
         Self {
-            lo: down(lo),
-            hi: up(hi),
+            lo: if exact_zero(lo) { 0.0 } else { down(lo) },
+            hi: if exact_zero(hi) { 0.0 } else { up(hi) },
         }
     }
 }
@@ -225,7 +279,8 @@ impl Real for Interval {
         let hi = self.hi.max(0.0);
         Self {
             lo: down(lo.sqrt()).max(0.0),
-            hi: up(hi.sqrt()),
+            // sqrt(0) = 0 exactly
+            hi: if hi == 0.0 { 0.0 } else { up(hi.sqrt()) },
         }
     }
     fn abs(self) -> Self {
@@ -244,7 +299,7 @@ impl Real for Interval {
         let a = self.abs();
         Self {
             lo: down(a.lo * a.lo).max(0.0),
-            hi: up(a.hi * a.hi),
+            hi: up_product(a.hi * a.hi, a.hi, a.hi),
         }
     }
     fn re(self) -> f64 {
@@ -270,13 +325,13 @@ impl Real for Interval {
             return self;
         }
         let (a, b) = if k > 0.0 {
-            (self.lo * k, self.hi * k)
+            (self.lo, self.hi)
         } else {
-            (self.hi * k, self.lo * k)
+            (self.hi, self.lo)
         };
         Self {
-            lo: down(a),
-            hi: up(b),
+            lo: down_product(a * k, a, k),
+            hi: up_product(b * k, b, k),
         }
     }
 }

@@ -126,3 +126,50 @@ fn trig_extrema_and_degenerate_cases() {
         Interval::point(0.0)
     );
 }
+
+/// Exact results are not widened where that is free to tell, so exact zeros
+/// never become subnormals (each subnormal operand costs a microcode assist:
+/// the cart-pole certificate ran 8.9 s with them, 0.8 s without), and the
+/// results that do underflow are still enclosed.
+#[test]
+fn exact_zeros_stay_exact_and_underflow_is_enclosed() {
+    let zero = Interval::point(0.0);
+    let x = Interval::new(0.3, 0.7);
+    assert_eq!(zero + zero, zero);
+    let d = x - x;
+    assert!(d.lo() < -0.39 && d.hi() > 0.39 && d.contains(0.0));
+    let p = Interval::new(0.0, 1.0) * Interval::new(2.0, 3.0);
+    assert_eq!(p.lo(), 0.0);
+    let n = Interval::new(-2.0, 0.0) * Interval::new(1.0, 3.0);
+    assert_eq!(n.hi(), 0.0);
+    assert_eq!(zero.sqr(), zero);
+    assert_eq!(Real::sqrt(zero), zero);
+    assert_eq!(Interval::new(0.0, 1.0).scale(3.0).lo(), 0.0);
+    let a = Interval::point(0.25);
+    assert_eq!((a - a), zero);
+    // subnormal sums are exact
+    let t = Interval::point(1e-310);
+    assert_eq!((t + t).lo(), 2e-310);
+    assert_eq!((t + t).hi(), 2e-310);
+    // a product that underflows to 0 (exact 1e-400 > 0) is still enclosed
+    let u = Interval::point(1e-200) * Interval::point(1e-200);
+    assert!(u.lo() <= 0.0 && u.hi() > 0.0, "[{}, {}]", u.lo(), u.hi());
+    // the models on boxes through zero (with point coordinates) give no
+    // subnormal bounds
+    let cp = CartPole::new(Default::default()).unwrap();
+    let b = SVector::<Interval, 4>::new(
+        Interval::new(-0.1, 0.1),
+        Interval::point(0.0),
+        Interval::new(0.0, 0.2),
+        Interval::point(0.0),
+    );
+    let (f, g) = (cp.drift(&b), cp.input_matrix(&b));
+    for v in f.iter().chain(g.iter()) {
+        for e in [v.lo(), v.hi()] {
+            assert!(
+                e == 0.0 || e.is_normal() || e.is_infinite(),
+                "{e:e} in {v:?}"
+            );
+        }
+    }
+}
