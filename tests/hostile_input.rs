@@ -59,6 +59,13 @@ fn err<T, E: std::fmt::Display>(r: Result<T, E>) -> Option<String> {
     r.err().map(|e| e.to_string())
 }
 
+/// The error of a rover margin map on random disk world 0 (spacing `d`).
+fn rover_map_err(d: f64, settings: MarginSettings) -> Option<String> {
+    let w = RandomDiskWorld::default().generate(0).unwrap();
+    let c = RoverClf::new(Default::default()).unwrap();
+    err(MarginMap::build(&w, &c, d, settings))
+}
+
 #[test]
 fn every_hostile_input_is_a_typed_error() {
     let cases: Vec<Case> = vec![
@@ -273,13 +280,7 @@ fn every_hostile_input_is_a_typed_error() {
         (
             "grid spacing zero",
             "spacing",
-            Box::new(|| {
-                let (w, c) = (
-                    RandomDiskWorld::default().generate(0).unwrap(),
-                    RoverClf::new(Default::default()).unwrap(),
-                );
-                err(MarginMap::build(&w, &c, 0.0, MarginSettings::default()))
-            }),
+            Box::new(|| rover_map_err(0.0, MarginSettings::default())),
         ),
         (
             "huge grid",
@@ -318,38 +319,26 @@ fn every_hostile_input_is_a_typed_error() {
             "epsilon zero",
             "epsilon",
             Box::new(|| {
-                let (w, c) = (
-                    RandomDiskWorld::default().generate(0).unwrap(),
-                    RoverClf::new(Default::default()).unwrap(),
-                );
-                err(MarginMap::build(
-                    &w,
-                    &c,
+                rover_map_err(
                     0.1,
                     MarginSettings {
                         epsilon: 0.0,
                         ..Default::default()
                     },
-                ))
+                )
             }),
         ),
         (
             "lift regularization NaN",
             "lift_regularization",
             Box::new(|| {
-                let (w, c) = (
-                    RandomDiskWorld::default().generate(0).unwrap(),
-                    RoverClf::new(Default::default()).unwrap(),
-                );
-                err(MarginMap::build(
-                    &w,
-                    &c,
+                rover_map_err(
                     0.1,
                     MarginSettings {
                         lift_regularization: f64::NAN,
                         ..Default::default()
                     },
-                ))
+                )
             }),
         ),
         (

@@ -838,6 +838,19 @@ mod tests {
         best.1
     }
 
+    /// The walk from `start` reaches a maximiser of `l + i zx + j zy` (the
+    /// brute-force value, up to rounding).
+    fn assert_walk_optimal(h: &FlipHull, zx: f64, zy: f64, start: usize, what: &str) {
+        let k = h.walk(zx, zy, start);
+        let b = brute(h, zx, zy);
+        let nx = h.nx;
+        let g = |k: usize| h.pts[k][2] + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
+        assert!(
+            g(k) >= g(b) - 1e-9 * (1.0 + g(b).abs()),
+            "{what}: walk {k} brute {b}"
+        );
+    }
+
     /// Every vertex's neighbour slots hold exactly its mesh edges.
     fn assert_adjacency(h: &FlipHull) {
         let mut nb: Vec<Vec<u32>> = vec![Vec::new(); h.pts.len()];
@@ -882,13 +895,7 @@ mod tests {
             for _ in 0..40 {
                 let (zx, zy) = (lcg(&mut s) * 80.0 - 20.0, lcg(&mut s) * 80.0 - 20.0);
                 let start = (lcg(&mut s) * (nx * ny) as f64) as usize;
-                let k = h.walk(zx, zy, start);
-                let b = brute(&h, zx, zy);
-                let g = |k: usize| h.pts[k][2] + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
-                assert!(
-                    g(k) >= g(b) - 1e-9 * (1.0 + g(b).abs()),
-                    "case {case}: walk {k} brute {b}"
-                );
+                assert_walk_optimal(&h, zx, zy, start, &format!("case {case}"));
             }
             // the walk around triangles (vertices of more than SLOTS
             // neighbours) agrees too
@@ -928,13 +935,7 @@ mod tests {
             assert_adjacency(&h);
             for _ in 0..20 {
                 let (zx, zy) = (lcg(&mut s) * 80.0 - 20.0, lcg(&mut s) * 80.0 - 20.0);
-                let k = h.walk(zx, zy, k0);
-                let b = brute(&h, zx, zy);
-                let g = |k: usize| h.pts[k][2] + (k % nx) as f64 * zx + (k / nx) as f64 * zy;
-                assert!(
-                    g(k) >= g(b) - 1e-9 * (1.0 + g(b).abs()),
-                    "case {case} after update"
-                );
+                assert_walk_optimal(&h, zx, zy, k0, &format!("case {case} after update"));
             }
         }
         assert!(repaired >= 12, "only {repaired} cases changed a lift");

@@ -391,6 +391,8 @@ impl MarginMap {
         // `row_range` keeps)
         let work = change.map_or((i1 - i0) * (j1 - j0), |ch| {
             let d2 = self.grid.d() * self.grid.d();
+            // finite: `b = ∞` gives an infinite pad, and a point obstacle's
+            // `0 * inf` would be NaN (the box bounds the work then)
             let pad = ch.pad.min(1e12);
             let area: f64 = ch
                 .aabbs
