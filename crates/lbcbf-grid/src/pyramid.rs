@@ -105,12 +105,17 @@ fn fill_from(
     for j in b0..b1 {
         let y = 2 * j;
         let out = &mut here.data[j * here.nx..(j + 1) * here.nx];
+        // the blocks [a0, end) have four children, [end, a1) are border ones
+        let end = if j < full_y {
+            a1.min(full_x).max(a0)
+        } else {
+            a0
+        };
         if j < full_y {
             let (r0, r1) = (
                 &src[y * bnx..(y + 1) * bnx],
                 &src[(y + 1) * bnx..(y + 2) * bnx],
             );
-            let end = a1.min(full_x).max(a0);
             let pairs = r0[2 * a0..2 * end]
                 .chunks_exact(2)
                 .zip(r1[2 * a0..2 * end].chunks_exact(2));
@@ -118,12 +123,7 @@ fn fill_from(
                 *o = max(max(f(p0[0]), f(p0[1])), max(f(p1[0]), f(p1[1])));
             }
         }
-        let first_border = if j < full_y {
-            a1.min(full_x).max(a0)
-        } else {
-            a0
-        };
-        for (i, o) in out.iter_mut().enumerate().take(a1).skip(first_border) {
+        for (i, o) in out.iter_mut().enumerate().take(a1).skip(end) {
             let x = 2 * i;
             let mut m = f64::NEG_INFINITY;
             for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
