@@ -69,7 +69,10 @@ fn filter_step(c: &mut Criterion) {
         "rover_hw",
         common::rover_hw_filter,
         &common::trajectory_states::<4>("rover-hw"),
-        SVector::<f64, 2>::new(0.18, 1.4),
+        {
+            let p = lbcbf::dynamics::RoverParams::HARDWARE;
+            SVector::<f64, 2>::new(p.a_m, p.omega_m)
+        },
     );
 }
 

@@ -1,6 +1,6 @@
 //! Margin-map build, incremental update and argmax (hull walk and branch
 //! and bound vs brute force) on
-//! the four scenario worlds of design.md.
+//! the four scenario worlds of the paper (docs/method.md).
 
 mod common;
 
@@ -11,6 +11,7 @@ use lbcbf::geometry::Obstacle;
 use lbcbf::geometry::World;
 use lbcbf::grid::{Argmax, ArgmaxIndex, GridError, MarginMap, MarginSettings};
 use lbcbf::lyapunov::Clf;
+use lbcbf::sim::scenario::FamilySettings;
 use nalgebra::SVector;
 
 fn bench_argmax<C: Clf<N>, const N: usize>(
@@ -77,8 +78,12 @@ fn margin_map(c: &mut Criterion) {
             ("multirotor", &|| build(&mr_world, &mr_clf, 0.5, mr_margin)),
             ("cartpole", &|| build(&cp_world, &cp_clf, 0.01, cp_margin)),
             ("rover", &|| build(&rv_world, &rv_clf, 0.25, rv_margin)),
-            ("rover_hw", &|| build(&hw_world, &hw_clf, 0.02, hw_margin)),
-            ("rover_hw_no_hull", &|| build(&hw_world, &hw_clf, 0.02, bb)),
+            ("rover_hw", &|| {
+                build(&hw_world, &hw_clf, FamilySettings::ROVER_HW.grid, hw_margin)
+            }),
+            ("rover_hw_no_hull", &|| {
+                build(&hw_world, &hw_clf, FamilySettings::ROVER_HW.grid, bb)
+            }),
         ];
         for (name, f) in builds {
             g.bench_function(name, |b| b.iter_with_large_drop(f));
@@ -99,7 +104,9 @@ fn margin_map(c: &mut Criterion) {
                 argmax_index: index,
                 ..hw_margin
             };
-            let mut hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, settings).unwrap();
+            let mut hw_map =
+                MarginMap::build(&hw_world, &hw_clf, FamilySettings::ROVER_HW.grid, settings)
+                    .unwrap();
             // back and forth in 1 cm steps (the scenario's obstacles drift
             // 4.7 mm per 10 Hz motion-capture update)
             g.bench_function(name, |b| {
@@ -140,7 +147,8 @@ fn margin_map(c: &mut Criterion) {
         &rv_clf,
         &common::trajectory_states::<4>("rover"),
     );
-    let hw_map = MarginMap::build(&hw_world, &hw_clf, 0.02, hw_margin).unwrap();
+    let hw_map =
+        MarginMap::build(&hw_world, &hw_clf, FamilySettings::ROVER_HW.grid, hw_margin).unwrap();
     bench_argmax(
         c,
         "rover_hw",

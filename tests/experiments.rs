@@ -87,9 +87,9 @@ fn experiment_outputs_are_safe_and_complete() {
         quick: true,
     };
     let mut runs: Vec<RunOutput> = (1..=4)
-        .map(|k| scenario::multirotor(k, 6.0, &opts).unwrap())
+        .map(|k| scenario::multirotor(k, scenario::FamilySettings::MULTIROTOR.b, &opts).unwrap())
         .collect();
-    runs.push(scenario::cartpole(0.5, &opts).unwrap());
+    runs.push(scenario::cartpole(scenario::FamilySettings::CARTPOLE.b, &opts).unwrap());
     runs.extend((1..=4).map(|k| scenario::rover(k, &opts).unwrap()));
     runs.push(scenario::rover_hw(&opts).unwrap());
     for r in &runs {

@@ -7,7 +7,9 @@
 //! faster loop dips less.
 
 use lbcbf::sim::Mismatch;
-use lbcbf::sim::scenario::{ObstacleMotion, SAMPLED_DATA_EPSILON, ScenarioOptions, rover_hw_with};
+use lbcbf::sim::scenario::{
+    HARDWARE_MISMATCH, ObstacleMotion, SAMPLED_DATA_EPSILON, ScenarioOptions, rover_hw_with,
+};
 
 #[test]
 fn sampled_data_dips_stay_inside_the_margin_and_shrink_with_the_rate() {
@@ -23,13 +25,7 @@ fn sampled_data_dips_stay_inside_the_margin_and_shrink_with_the_rate() {
     let mut dips = Vec::new();
     for (label, mismatch) in [
         ("ideal", Mismatch::default()),
-        (
-            "delay 20 ms + lag 50 ms",
-            Mismatch {
-                actuator_lag: 0.05,
-                command_delay: 0.02,
-            },
-        ),
+        ("delay 20 ms + lag 50 ms", HARDWARE_MISMATCH),
     ] {
         for rate in [100.0, 1000.0] {
             let run = rover_hw_with(&opts, still, mismatch, rate).unwrap();

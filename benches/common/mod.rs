@@ -1,5 +1,5 @@
 #![allow(dead_code)] // shared by several bench targets, each using a part
-//! The four scenario filters of design.md, built from the scenario families
+//! The four scenario filters of the paper (docs/method.md), built from the scenario families
 //! of `lbcbf-sim`, and states sampled along their closed-loop trajectories.
 
 use lbcbf::dynamics::{CartPole, PlanarMultirotor, Rover};
@@ -7,15 +7,16 @@ use lbcbf::filter::{FilterSettings, LinearAlpha, QpBackend, SwitchingFilter};
 use lbcbf::geometry::{RandomDiskWorld, RandomGridWorld, World};
 use lbcbf::grid::{MarginMap, MarginSettings};
 use lbcbf::lyapunov::{QuadraticClf, RoverClf};
-use lbcbf::sim::scenario::{self as sc, ScenarioOptions};
+use lbcbf::sim::scenario::{self as sc, FamilySettings, ScenarioOptions};
 use nalgebra::SVector;
 
-pub fn settings(gamma: f64, backend: QpBackend) -> FilterSettings<LinearAlpha> {
+/// The family's filter settings with `delta_t = 0` (every step selects)
+/// and the given backend.
+pub fn settings(family: &FamilySettings, backend: QpBackend) -> FilterSettings<LinearAlpha> {
     FilterSettings {
-        alpha: LinearAlpha { gamma },
         delta_t: 0.0,
         backend,
-        ..Default::default()
+        ..family.filter()
     }
 }
 
@@ -23,7 +24,7 @@ pub fn multirotor_parts() -> (World, QuadraticClf<6>, MarginSettings) {
     (
         RandomGridWorld::multirotor().generate(1).unwrap(),
         sc::multirotor_model().unwrap().1,
-        sc::multirotor_margin(6.0),
+        FamilySettings::MULTIROTOR.margin(),
     )
 }
 
@@ -31,12 +32,12 @@ pub fn multirotor_filter(
     backend: QpBackend,
 ) -> SwitchingFilter<PlanarMultirotor, QuadraticClf<6>, 6, 2> {
     let (world, clf, margin) = multirotor_parts();
-    let map = MarginMap::build(&world, &clf, 0.5, margin).unwrap();
+    let map = MarginMap::build(&world, &clf, FamilySettings::MULTIROTOR.grid, margin).unwrap();
     SwitchingFilter::new(
         sc::multirotor_model().unwrap().0,
         clf,
         map,
-        settings(10.0, backend),
+        settings(&FamilySettings::MULTIROTOR, backend),
     )
     .unwrap()
 }
@@ -45,18 +46,18 @@ pub fn cartpole_parts() -> (World, QuadraticClf<4>, MarginSettings) {
     (
         sc::cartpole_track().unwrap(),
         sc::cartpole_model().unwrap().1,
-        sc::cartpole_margin(0.5),
+        FamilySettings::CARTPOLE.margin(),
     )
 }
 
 pub fn cartpole_filter(backend: QpBackend) -> SwitchingFilter<CartPole, QuadraticClf<4>, 4, 1> {
     let (world, clf, margin) = cartpole_parts();
-    let map = MarginMap::build(&world, &clf, 0.01, margin).unwrap();
+    let map = MarginMap::build(&world, &clf, FamilySettings::CARTPOLE.grid, margin).unwrap();
     SwitchingFilter::new(
         sc::cartpole_model().unwrap().0,
         clf,
         map,
-        settings(2.0, backend),
+        settings(&FamilySettings::CARTPOLE, backend),
     )
     .unwrap()
 }
@@ -65,18 +66,18 @@ pub fn rover_parts() -> (World, RoverClf, MarginSettings) {
     (
         RandomGridWorld::rover().generate(101).unwrap(),
         sc::rover_model().unwrap().1,
-        sc::rover_margin(),
+        FamilySettings::ROVER.margin(),
     )
 }
 
 pub fn rover_filter(backend: QpBackend) -> SwitchingFilter<Rover, RoverClf, 4, 2> {
     let (world, clf, margin) = rover_parts();
-    let map = MarginMap::build(&world, &clf, 0.25, margin).unwrap();
+    let map = MarginMap::build(&world, &clf, FamilySettings::ROVER.grid, margin).unwrap();
     SwitchingFilter::new(
         sc::rover_model().unwrap().0,
         clf,
         map,
-        settings(1.5, backend),
+        settings(&FamilySettings::ROVER, backend),
     )
     .unwrap()
 }
@@ -85,18 +86,23 @@ pub fn rover_hw_parts() -> (World, RoverClf, MarginSettings) {
     (
         RandomDiskWorld::default().generate(200).unwrap(),
         sc::rover_hw_model().unwrap().1,
-        sc::rover_hw_margin(),
+        // the static bench world: the hull index (the scenario's moving
+        // obstacles use the branch and bound)
+        MarginSettings {
+            argmax_index: lbcbf::grid::ArgmaxIndex::Hull,
+            ..FamilySettings::ROVER_HW.margin()
+        },
     )
 }
 
 pub fn rover_hw_filter(backend: QpBackend) -> SwitchingFilter<Rover, RoverClf, 4, 2> {
     let (world, clf, margin) = rover_hw_parts();
-    let map = MarginMap::build(&world, &clf, 0.02, margin).unwrap();
+    let map = MarginMap::build(&world, &clf, FamilySettings::ROVER_HW.grid, margin).unwrap();
     SwitchingFilter::new(
         sc::rover_hw_model().unwrap().0,
         clf,
         map,
-        settings(1.0, backend),
+        settings(&FamilySettings::ROVER_HW, backend),
     )
     .unwrap()
 }
@@ -108,8 +114,8 @@ pub fn trajectory_states<const N: usize>(name: &str) -> Vec<SVector<f64, N>> {
         quick: true,
     };
     let run = match name {
-        "multirotor" => sc::multirotor(1, 6.0, &opts),
-        "cartpole" => sc::cartpole(0.5, &opts),
+        "multirotor" => sc::multirotor(1, FamilySettings::MULTIROTOR.b, &opts),
+        "cartpole" => sc::cartpole(FamilySettings::CARTPOLE.b, &opts),
         "rover" => sc::rover(1, &opts),
         _ => sc::rover_hw(&opts),
     }

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use lbcbf::lyapunov::{Certificate, RoaSettings, certify_quadratic};
-use lbcbf::sim::scenario::{self, RunOutput, ScenarioOptions};
+use lbcbf::sim::scenario::{self, FamilySettings, RunOutput, ScenarioOptions};
 use rayon::prelude::*;
 
 use crate::{figures, output};
@@ -35,9 +35,9 @@ pub struct Args {
 /// The CLF levels used, each certified by the region-of-attraction branch
 /// and bound before the runs (the experiments stop if one is not): the
 /// multirotor's Table I `b = 6` (LQR `Q = 10 I6`, `R = 10 I2`).
-pub const MULTIROTOR_B: f64 = 6.0;
+pub const MULTIROTOR_B: f64 = FamilySettings::MULTIROTOR.b;
 /// The cart-pole's `b = 0.5` (Table I; LQR `Q = I4`, `R = 1`).
-pub const CARTPOLE_B: f64 = 0.5;
+pub const CARTPOLE_B: f64 = FamilySettings::CARTPOLE.b;
 
 /// A certified CLF level the runs use.
 struct UsedLevel {

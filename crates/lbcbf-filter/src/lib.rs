@@ -27,6 +27,7 @@
 #![warn(missing_docs)]
 
 mod alpha;
+mod builder;
 mod controller;
 mod error;
 mod output;
@@ -36,6 +37,7 @@ mod settings;
 mod switching_filter;
 
 pub use alpha::{CubicAlpha, ExtendedClassK, LinearAlpha};
+pub use builder::FilterBuilder;
 pub use controller::{Controller, SafetyFiltered};
 pub use error::FilterError;
 pub use output::{FilterOutput, FilterStatus};

@@ -59,6 +59,11 @@ where
 {
     /// A filter for `model`, its CLF `clf` and the margin map `map` built for
     /// that CLF. Validates the settings; the exact backend needs `M <= 3`.
+    ///
+    /// A map built for another CLF is rejected with
+    /// `FilterError::Grid(GridError::ClfMismatch { .. })`
+    /// ([`MarginMap::check_clf`]); [`crate::FilterBuilder`] builds the map
+    /// from the filter's own CLF, so the pair always matches.
     pub fn new(
         model: S,
         clf: C,
@@ -66,14 +71,9 @@ where
         settings: FilterSettings<A>,
     ) -> Result<Self, FilterError> {
         settings.validate()?;
-        if clf.embedding().n_q() != map.grid().n_q() {
-            return Err(FilterError::Grid(
-                lbcbf_grid::GridError::EmbeddingMismatch {
-                    grid: map.grid().n_q(),
-                    clf: clf.embedding().n_q(),
-                },
-            ));
-        }
+        // the map must have been built for this very CLF (its W and argmax
+        // index are wrong for any other): a typed error, never silent
+        map.check_clf(&clf)?;
         let qp = ExactQp::new(model.input_set(), settings.qp)?;
         Ok(Self {
             model,
@@ -104,6 +104,8 @@ where
 
     /// The margin map, for obstacle updates between steps. After an update
     /// the active `h_j` may have changed: the next step re-selects `j`.
+    /// (Replacing the whole map with one built for another CLF is caught by
+    /// the per-query structure check of [`MarginMap::argmax`].)
     pub fn map_mut(&mut self) -> &mut MarginMap {
         self.next_switch = f64::NEG_INFINITY;
         &mut self.map

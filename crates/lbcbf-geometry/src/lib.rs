@@ -36,6 +36,7 @@ mod metric;
 mod obstacle;
 mod random_world;
 mod world;
+mod world_builder;
 
 pub use error::GeometryError;
 pub use gjk::{GjkSettings, gjk_distance};
@@ -44,3 +45,4 @@ pub use metric::{Metric, MetricObstacle, point_polygon_distance};
 pub use obstacle::{Obstacle, ObstacleShape};
 pub use random_world::{RandomDiskWorld, RandomGridWorld, path_exists};
 pub use world::{Boundary, World, WorldData};
+pub use world_builder::WorldBuilder;

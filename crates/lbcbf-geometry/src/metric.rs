@@ -1,5 +1,6 @@
 //! Metric distances `dist_T(q, K) = min_{p in K} |T (p - q)|` to inflated
-//! obstacles (design.md fact 1).
+//! obstacles (the margin `W(q) = min{b, phi(dist_T)} - epsilon` of
+//! `lbcbf_lyapunov::PositionBound`).
 
 use nalgebra::{Matrix2, Vector2};
 

@@ -60,15 +60,11 @@ fn check_state<const N: usize>(x: &SVector<f64, N>) -> Result<(), GridError> {
 }
 
 impl MarginMap {
-    fn check_clf<C: Clf<N>, const N: usize>(&self, clf: &C) -> Result<(), GridError> {
-        let n_q = clf.embedding().n_q();
-        if n_q != self.grid.n_q() {
-            return Err(GridError::EmbeddingMismatch {
-                grid: self.grid.n_q(),
-                clf: n_q,
-            });
-        }
-        Ok(())
+    /// The cheap per-query check that `clf` is the map's CLF (embedding,
+    /// position bound, translation form; see [`crate::ClfIdentity`]).
+    #[inline]
+    fn check_clf_structure<C: Clf<N>, const N: usize>(&self, clf: &C) -> Result<(), GridError> {
+        self.clf.check_structure(clf)
     }
 
     /// `h_q(x) = W(q) - V(x - E q)` at grid point `k` (`-inf` when dropped).
@@ -97,7 +93,7 @@ impl MarginMap {
         x: &SVector<f64, N>,
     ) -> Result<Argmax, GridError> {
         check_state(x)?;
-        self.check_clf(clf)?;
+        self.check_clf_structure(clf)?;
         let (mut best, mut arg) = (f64::NEG_INFINITY, usize::MAX);
         for k in 0..self.grid.len() {
             if !self.is_kept(k) {
@@ -186,7 +182,7 @@ impl MarginMap {
         x: &SVector<f64, N>,
     ) -> Result<(Vector2<f64>, f64), GridError> {
         check_state(x)?;
-        self.check_clf(clf)?;
+        self.check_clf_structure(clf)?;
         let (mut z, v) = clf.lifted_point_and_value(x);
         if self.grid.n_q() == 1 {
             z.y = 0.0;
@@ -221,7 +217,7 @@ impl MarginMap {
         hint: Option<usize>,
     ) -> Result<usize, GridError> {
         check_state(x)?;
-        self.check_clf(clf)?;
+        self.check_clf_structure(clf)?;
         let mut z = clf.lifted_point(x);
         if self.grid.n_q() == 1 {
             z.y = 0.0;
@@ -263,7 +259,7 @@ impl MarginMap {
         hint: Option<usize>,
     ) -> Result<usize, GridError> {
         check_state(x)?;
-        self.check_clf(clf)?;
+        self.check_clf_structure(clf)?;
         let mut z = clf.lifted_point(x);
         if self.grid.n_q() == 1 {
             z.y = 0.0;

@@ -64,6 +64,15 @@ pub enum GridError {
         /// The CLF's `n_q`.
         clf: usize,
     },
+    /// The CLF is not the one the margin map was built for: `W(q)` and the
+    /// argmax index would be wrong for it (docs/method.md, *The margin from
+    /// a position bound*).
+    #[error("the CLF does not match the margin map's CLF: its {field} differs")]
+    ClfMismatch {
+        /// What differs: `embedding E`, `position bound (T, phi)`,
+        /// `translation form P` or `V at the probe states`.
+        field: &'static str,
+    },
     /// A geometry error (invalid obstacle).
     #[error(transparent)]
     Geometry(#[from] GeometryError),

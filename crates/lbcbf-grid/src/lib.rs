@@ -10,7 +10,7 @@
 //! ```
 //!
 //! where `Vmin(dp) >= phi(|T dp|)` is the CLF's position bound
-//! (design.md fact 1) and `0 <= rho_q <= 0.01 epsilon` a tie-breaking term
+//! (docs/method.md, *The margin from a position bound*) and `0 <= rho_q <= 0.01 epsilon` a tie-breaking term
 //! ([`MarginSettings::lift_regularization`], [`MarginMap::regularization`]).
 //! Points with `W(q) <= 0` are dropped. The safe set is
 //! `C = union_q {h_q >= 0}` and `h(x) = max_q h_q(x)`.
@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 mod argmax;
+mod clf_identity;
 mod error;
 mod flip_hull;
 mod grid;
@@ -43,6 +44,7 @@ mod pyramid;
 mod settings;
 
 pub use argmax::Argmax;
+pub use clf_identity::ClfIdentity;
 pub use error::GridError;
 pub use grid::{Grid, GridAlignment};
 pub use hull_index::HullKind;

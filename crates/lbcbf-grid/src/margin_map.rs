@@ -5,6 +5,7 @@ use lbcbf_lyapunov::{Clf, PositionBound};
 use nalgebra::{Matrix2, Vector2};
 use rayon::prelude::*;
 
+use crate::clf_identity::ClfIdentity;
 use crate::error::GridError;
 use crate::grid::Grid;
 use crate::hull_index::HullIndex;
@@ -59,6 +60,8 @@ pub struct MarginMap {
     pub(crate) grid: Grid,
     pub(crate) settings: MarginSettings,
     pub(crate) bound: PositionBound,
+    /// The CLF this map was built for (checked on every use).
+    pub(crate) clf: ClfIdentity,
     pub(crate) metric: Metric,
     /// `P` of the translation structure (`diag(P00, 1)` when `n_q = 1`).
     pub(crate) p_form: Matrix2<f64>,
@@ -185,6 +188,7 @@ impl MarginMap {
             grid,
             settings,
             bound,
+            clf: ClfIdentity::of(clf),
             metric,
             p_form,
             p_inv,
@@ -573,6 +577,34 @@ impl MarginMap {
     /// The grid `Q`.
     pub fn grid(&self) -> &Grid {
         &self.grid
+    }
+
+    /// What identifies the CLF this map was built for.
+    pub fn clf_identity(&self) -> &ClfIdentity {
+        &self.clf
+    }
+
+    /// Whether `clf` is the CLF this map was built for: the same embedding,
+    /// position bound `(T, phi)` and translation form `P`, and the same `V`
+    /// at a few probe states. Any other CLF is a
+    /// [`GridError::ClfMismatch`] (or [`GridError::EmbeddingMismatch`]):
+    /// its `h` would be wrong. Queries check the structure on every call;
+    /// the filter runs this full check at construction.
+    ///
+    /// ```
+    /// use lbcbf_geometry::{Boundary, Obstacle, World};
+    /// use lbcbf_grid::{GridError, MarginMap, MarginSettings};
+    /// use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+    /// let world = World::new([0.0, 0.0], [3.0, 3.0], vec![Obstacle::ball([1.5, 1.5], 0.25)],
+    ///                        0.25, None, None, Boundary::Walls).unwrap();
+    /// let clf = RoverClf::new(RoverClfParams { a_m: 0.18, ..Default::default() }).unwrap();
+    /// let map = MarginMap::build(&world, &clf, 0.1, MarginSettings { b: 0.1, ..Default::default() }).unwrap();
+    /// assert!(map.check_clf(&clf).is_ok());
+    /// let other = RoverClf::new(RoverClfParams { a_m: 1.0, ..Default::default() }).unwrap();
+    /// assert!(matches!(map.check_clf(&other), Err(GridError::ClfMismatch { .. })));
+    /// ```
+    pub fn check_clf<C: Clf<N>, const N: usize>(&self, clf: &C) -> Result<(), GridError> {
+        self.clf.check(clf)
     }
 
     /// The settings.

@@ -24,7 +24,7 @@ pub enum ArgmaxIndex {
 /// Settings of [`crate::MarginMap`].
 ///
 /// `W(q) = min{ b, phi(dist_T(q, nearest inflated obstacle)) } - epsilon`
-/// (paper (16), (21); design.md fact 1).
+/// (paper (16), (21); see `lbcbf_lyapunov::PositionBound`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarginSettings {
     /// The CLF level `b` of the certified domain `D = {V <= b}` (may be

@@ -42,7 +42,7 @@ pub trait Clf<const N: usize> {
     /// The embedding `E` of the model this CLF belongs to.
     fn embedding(&self) -> &Embedding;
 
-    /// The position bound `Vmin(dp) >= phi(|T dp|)` (design.md, fact 1).
+    /// The position bound `Vmin(dp) >= phi(|T dp|)` (the crate docs, *The position bound*).
     fn position_bound(&self) -> &PositionBound;
 
     /// The lifted point `z(x)` of the translation structure.

@@ -12,8 +12,28 @@
 //! Vmin(dp) = inf { V(x) : position(x) = dp } >= phi(|T dp|)
 //! ```
 //!
-//! ([`PositionBound`], design.md fact 1), which for a quadratic CLF is the
-//! closed form of QP (22).
+//! ([`PositionBound`], see *The position bound* below), which for a
+//! quadratic CLF is the closed form of QP (22).
+//!
+//! # The position bound
+//!
+//! Obstacles constrain only positions, so
+//! `inf_{x in X_obs} V(x - E q) = inf_{p in O ⊕ B_r} Vmin(p - q)`. Both CLF
+//! families bound `Vmin` below by `phi(|T dp|)` with `phi` increasing and
+//! `T` linear:
+//!
+//! - quadratic `V = 1/2 x^T S x`: `Vmin(dp) = 1/2 dp^T S~ dp` exactly, with
+//!   `S~` the Schur complement of `S` onto the position block:
+//!   `T = chol(S~)^T`, `phi(s) = s^2 / 2`;
+//! - the rover's (26): minimising over `v` and `theta` gives `T = I` and
+//!   `phi = Vbar`, `Vbar(s) = s^2 / 2` for `s <= mu_v a_m`, else
+//!   `mu_v a_m s - (mu_v a_m)^2 / 2` ([`Phi::Huber`]). It is a **lower**
+//!   bound of `V` (the paper's (27) calls it an upper bound); only a lower
+//!   bound makes the margin safe.
+//!
+//! Because `phi` is increasing, `inf_{p in O} phi(|T (p - q)|) =
+//! phi(dist_T(q, O))`: the margin `W(q) = min{b, min_i phi(dist_T(q, O_i ⊕
+//! B_r))} - epsilon` needs one metric distance per (grid point, obstacle).
 //!
 //! # What is here
 //!

@@ -52,7 +52,7 @@ impl Phi {
 }
 
 /// A lower bound of `Vmin(dp) = inf { V(x) : position(x) = dp }` of the form
-/// `phi(|T dp|)` with `phi` increasing and `T` linear (design.md, fact 1).
+/// `phi(|T dp|)` with `phi` increasing and `T` linear (the crate docs, *The position bound*).
 ///
 /// Because `phi` is increasing, `inf_{p in O} phi(|T (p - q)|) = phi(dist_T(q, O))`:
 /// the margin needs one metric distance per (cell, obstacle).

@@ -12,7 +12,7 @@ use crate::position_bound::{Phi, PositionBound};
 /// usually the Riccati solution of the LQR for the linearisation at the
 /// equilibrium (`x = 0`, `u = u_eq`; the LQR acts on `du = u - u_eq`).
 ///
-/// Position bound (design.md fact 1, QP (22) in closed form): minimising `V`
+/// Position bound (QP (22) in closed form; see the crate docs, *The position bound*): minimising `V`
 /// over the non-position coordinates gives `Vmin(dp) = 1/2 dp^T S~ dp` with
 /// the Schur complement `S~ = S_pp - S_pr S_rr^{-1} S_rp`; so `phi(s) = s^2/2`
 /// and `T = chol(S~)^T` (`T^T T = S~`).

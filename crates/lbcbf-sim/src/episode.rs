@@ -5,7 +5,7 @@
 use lbcbf_dynamics::ControlAffine;
 use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
 use lbcbf_geometry::{RandomDiskWorld, RandomGridWorld, World};
-use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_grid::{ArgmaxIndex, MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 use nalgebra::SVector;
 use rand::{RngExt, SeedableRng};
@@ -16,6 +16,7 @@ use crate::closed_loop::{LoopMode, LoopSettings, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
+use crate::scenario::FamilySettings;
 
 /// A scenario family of random episodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -128,22 +129,37 @@ impl<const N: usize, const M: usize> Controller<N, M> for RandomBangBang<M> {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+impl Family {
+    /// The family's Table I values.
+    pub fn settings(&self) -> FamilySettings {
+        match self {
+            Family::Multirotor => FamilySettings::MULTIROTOR,
+            Family::CartPole => FamilySettings::CARTPOLE,
+            Family::Rover => FamilySettings::ROVER,
+            Family::RoverHw => FamilySettings::ROVER_HW,
+        }
+    }
+}
+
 fn run<S, C, const N: usize, const M: usize>(
     family: Family,
     seed: u64,
     model: S,
     clf: C,
     world: World,
-    d: f64,
-    margin: MarginSettings,
-    gamma: f64,
     settings: &EpisodeSettings,
 ) -> Result<EpisodeResult, SimError>
 where
     S: ControlAffine<N, M> + Clone,
     C: Clf<N> + Clone,
 {
+    let fam = family.settings();
+    let d = fam.episode_grid;
+    // the episodes' worlds are static: the hull index
+    let margin = MarginSettings {
+        argmax_index: ArgmaxIndex::Hull,
+        ..fam.margin()
+    };
     let map = MarginMap::build(&world, &clf, d, margin)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     // a random start in C: a random kept point, perturbed, with h(x0) >= 0
@@ -180,7 +196,7 @@ where
         .unwrap_or((SVector::repeat(-1.0), SVector::repeat(1.0)));
     let mut reference = RandomBangBang::new(lo, hi, seed.wrapping_mul(31).wrapping_add(7));
     let fs = FilterSettings {
-        alpha: LinearAlpha { gamma },
+        alpha: LinearAlpha { gamma: fam.gamma },
         delta_t: settings.delta_t,
         selection: settings.selection,
         ..Default::default()
@@ -225,61 +241,21 @@ pub fn random_episode(
         Family::Multirotor => {
             let (m, clf, _) = sc::multirotor_model()?;
             let world = RandomGridWorld::multirotor().generate(seed)?;
-            run(
-                family,
-                seed,
-                m,
-                clf,
-                world,
-                0.5,
-                sc::multirotor_margin(6.0),
-                10.0,
-                settings,
-            )
+            run(family, seed, m, clf, world, settings)
         }
         Family::CartPole => {
             let (m, clf, _) = sc::cartpole_model()?;
-            run(
-                family,
-                seed,
-                m,
-                clf,
-                sc::cartpole_track()?,
-                0.01,
-                sc::cartpole_margin(0.5),
-                2.0,
-                settings,
-            )
+            run(family, seed, m, clf, sc::cartpole_track()?, settings)
         }
         Family::Rover => {
             let (m, clf) = sc::rover_model()?;
             let world = RandomGridWorld::rover().generate(seed)?;
-            run(
-                family,
-                seed,
-                m,
-                clf,
-                world,
-                0.25,
-                sc::rover_margin(),
-                1.5,
-                settings,
-            )
+            run(family, seed, m, clf, world, settings)
         }
         Family::RoverHw => {
             let (m, clf) = sc::rover_hw_model()?;
             let world = RandomDiskWorld::default().generate(seed)?;
-            run(
-                family,
-                seed,
-                m,
-                clf,
-                world,
-                0.05,
-                sc::rover_hw_margin(),
-                1.0,
-                settings,
-            )
+            run(family, seed, m, clf, world, settings)
         }
     }
 }

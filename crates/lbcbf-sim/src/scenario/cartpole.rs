@@ -2,29 +2,35 @@
 
 use nalgebra::SVector;
 
+use super::families::FamilySettings;
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::error::SimError;
 use crate::references::CartPoleOperator;
 
 /// The cart-pole on the track `[-3, 3]` (walls are the half-lines `p < -3`,
-/// `p > 3`), CLF level `b` (paper: 0.5): LQR `Q = I4`, `R = 1`,
+/// `p > 3`), CLF level `b` (paper: 0.5) and the other values of
+/// [`FamilySettings::CARTPOLE`]: LQR `Q = I4`, `R = 1`,
 /// `gamma = 2`, 1-D grid `d = 0.01` (601 points), `delta_t = 0.01 s`, an
 /// aggressive seeded operator `±2 N`.
 pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
     let (model, clf, care) = super::families::cartpole_model()?;
     let world = super::families::cartpole_track()?;
     let reference = CartPoleOperator::new(model.params().f_m, opts.seed.wrapping_add(17));
-    let margin = super::families::cartpole_margin(b);
-    let filter = super::run::filter_settings(2.0, 0.01);
-    let loop_settings =
-        super::run::continuous_loop(0.05, if opts.quick { 5.0 } else { 30.0 }, None);
-    let settings = serde_json::json!({
-        "model": "cart-pole (24)", "m1": 0.3, "m2": 0.1, "l": 0.5, "g": 9.81, "f_m": 2.0,
-        "lqr_q": 1.0, "lqr_r": 1.0, "b": b, "care_residual": care.residual, "gamma": 2.0,
-        "epsilon": 1e-6, "grid": 0.01, "delta_t": 0.01, "reference_hold": 0.05,
-        "horizon": loop_settings.horizon, "operator_seed": opts.seed.wrapping_add(17),
-        "mode": "continuous",
-    });
+    let family = FamilySettings {
+        b,
+        ..FamilySettings::CARTPOLE
+    };
+    let loop_settings = super::run::continuous_loop(
+        family.reference_hold,
+        if opts.quick { 5.0 } else { 30.0 },
+        None,
+    );
+    let p = model.params();
+    let settings = family.record(serde_json::json!({
+        "model": "cart-pole (24)", "m1": p.m1, "m2": p.m2, "l": p.l, "g": p.g, "f_m": p.f_m,
+        "care_residual": care.residual, "horizon": loop_settings.horizon,
+        "operator_seed": opts.seed.wrapping_add(17), "mode": "continuous",
+    }));
     run_parts(
         Parts {
             name: "cartpole".to_string(),
@@ -32,9 +38,9 @@ pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
             model,
             clf,
             world,
-            d: 0.01,
-            margin,
-            filter,
+            d: family.grid,
+            margin: family.margin(),
+            filter: family.filter(),
             reference: reference.clone(),
             unfiltered_reference: Some(reference),
             x0: SVector::<f64, 4>::zeros(),

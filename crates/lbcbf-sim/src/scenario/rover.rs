@@ -3,12 +3,14 @@
 use lbcbf_geometry::RandomGridWorld;
 use nalgebra::Vector4;
 
+use super::families::FamilySettings;
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::error::SimError;
 use crate::planner::{Connectivity, GridPlanner};
 use crate::references::RoverPathTracker;
 
-/// The rover in random world `world_index` (1..=4): CLF (26) with
+/// The rover in random world `world_index` (1..=4) with the values of
+/// [`FamilySettings::ROVER`]: CLF (26) with
 /// `mu_v = 1`, `mu_theta = 1e-3`, `a_m = 1`, `b = ∞`, `gamma = 1.5`, grid
 /// `0.25`, squares `1 x 1` inflated by `r = 0.3` in the inf-norm,
 /// `delta_t = 0`, an aggressive P-tracker of the A* path held `0.05 s`.
@@ -22,18 +24,18 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let planner = GridPlanner::new(&world, 1.0, 0.1, Connectivity::Eight)?;
     let path = planner.plan(&start, &goal)?;
     let reference = RoverPathTracker::new(path);
-    let margin = super::families::rover_margin();
-    let filter = super::run::filter_settings(1.5, 0.0);
-    let loop_settings =
-        super::run::continuous_loop(0.05, if opts.quick { 6.0 } else { 60.0 }, Some(0.3));
-    let settings = serde_json::json!({
-        "model": "ground rover (25)", "a_m": 1.0, "omega_m": 1.0, "clf": "(26)",
-        "mu_v": 1.0, "mu_theta": 1e-3, "b": "inf", "gamma": 1.5, "epsilon": 1e-6,
-        "grid": 0.25, "grid_alignment": "nodes", "obstacle_size": 1.0, "robot_radius": 0.3, "inflation": "inf_norm_box",
-        "delta_t": 0.0, "reference_hold": 0.05, "horizon": loop_settings.horizon,
-        "world_seed": opts.seed * 1000 + 100 + world_index, "tracker_v_max": 1.5,
-        "mode": "continuous",
-    });
+    let family = FamilySettings::ROVER;
+    let loop_settings = super::run::continuous_loop(
+        family.reference_hold,
+        if opts.quick { 6.0 } else { 60.0 },
+        Some(0.3),
+    );
+    let settings = family.record(serde_json::json!({
+        "model": "ground rover (25)", "clf": "(26)",
+        "obstacle_size": RandomGridWorld::rover().obstacle_size, "robot_radius": world.robot_radius(),
+        "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 100 + world_index,
+        "tracker_v_max": reference.v_max, "mode": "continuous",
+    }));
     run_parts(
         Parts {
             name: format!("rover-{world_index}"),
@@ -41,9 +43,9 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             model,
             clf,
             world,
-            d: 0.25,
-            margin,
-            filter,
+            d: family.grid,
+            margin: family.margin(),
+            filter: family.filter(),
             reference: reference.clone(),
             unfiltered_reference: Some(reference),
             x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),

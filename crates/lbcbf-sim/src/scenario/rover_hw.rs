@@ -2,22 +2,18 @@
 
 use std::time::Instant;
 
-use lbcbf_dynamics::{Rover, RoverParams};
+use lbcbf_dynamics::Rover;
 use lbcbf_filter::{LinearAlpha, SwitchingFilter};
 use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
 use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
 
+use super::families::{FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ};
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::closed_loop::{LoopMode, LoopSettings, Mismatch};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::references::RoverOperator;
-
-/// The margin `epsilon` of `W(q)` in the rover hardware scenario: larger
-/// than the paper's `1e-6` so that the sampled-data dips of `h` (a few
-/// `1e-4` at 100 Hz with a 20 ms delay) stay inside the margin.
-pub const SAMPLED_DATA_EPSILON: f64 = 2e-3;
 
 /// How the obstacles move (as if pushed around under motion capture).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,7 +41,8 @@ impl Default for ObstacleMotion {
     }
 }
 
-/// The rover hardware scenario: a 3 m x 3 m arena with 5 disk obstacles of
+/// The rover hardware scenario ([`FamilySettings::ROVER_HW`],
+/// [`HARDWARE_MISMATCH`], [`HARDWARE_RATE_HZ`]): a 3 m x 3 m arena with 5 disk obstacles of
 /// radius 0.25 that move (10 Hz updates, each an incremental `W(q)`
 /// update), `r = 0.25`, `a_m = 0.18`, `omega_m = 1.4`, `b = 0.1`,
 /// `gamma = 1`, grid 0.02 (about 22,000 points), `delta_t = 0.01 s`, a
@@ -55,11 +52,8 @@ pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
     rover_hw_with(
         opts,
         ObstacleMotion::default(),
-        Mismatch {
-            actuator_lag: 0.05,
-            command_delay: 0.02,
-        },
-        100.0,
+        HARDWARE_MISMATCH,
+        HARDWARE_RATE_HZ,
     )
 }
 
@@ -71,8 +65,9 @@ pub fn rover_hw_with(
     mismatch: Mismatch,
     rate_hz: f64,
 ) -> Result<RunOutput, SimError> {
-    let params = RoverParams::HARDWARE;
+    let family = FamilySettings::ROVER_HW;
     let (model, clf) = super::families::rover_hw_model()?;
+    let params = *model.params();
     let world = RandomDiskWorld::default().generate(opts.seed * 1000 + 200)?;
     let start = world.start().unwrap_or_default();
     let centers: Vec<Vector2<f64>> = world
@@ -88,14 +83,10 @@ pub fn rover_hw_with(
     );
     // epsilon is the sampled-data margin: h >= -epsilon still implies no
     // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
-    // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md)
-    // the obstacles move every mocap tick: keep the argmax index cheap to
-    // update (the hull would be rebuilt after each of the 5 moves)
-    let margin = lbcbf_grid::MarginSettings {
-        argmax_index: lbcbf_grid::ArgmaxIndex::BranchAndBound,
-        ..super::families::rover_hw_margin()
-    };
-    let filter = super::run::filter_settings(1.0, 0.01);
+    // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md);
+    // the obstacles move every mocap tick: the family's argmax index is the
+    // branch and bound, cheap to update (the hull would be repaired after
+    // each of the 5 moves)
     let loop_settings = LoopSettings {
         mode: LoopMode::SampledData { rate_hz },
         horizon: if opts.quick { 5.0 } else { 60.0 },
@@ -109,17 +100,16 @@ pub fn rover_hw_with(
         hook_period: Some(motion.update_period),
         ..Default::default()
     };
-    let settings = serde_json::json!({
-        "model": "ground rover (25), hardware parameters", "a_m": params.a_m,
-        "omega_m": params.omega_m, "clf": "(26)", "mu_v": 1.0, "mu_theta": 1e-3, "b": 0.1,
-        "gamma": 1.0, "epsilon": SAMPLED_DATA_EPSILON, "grid": 0.02, "obstacles": "5 disks r = 0.25, moving",
-        "robot_radius": 0.25, "inflation": "exact", "delta_t": 0.01, "rate_hz": rate_hz,
+    let settings = family.record(serde_json::json!({
+        "model": "ground rover (25), hardware parameters", "clf": "(26)",
+        "obstacles": "5 disks r = 0.25, moving",
+        "robot_radius": world.robot_radius(), "rate_hz": rate_hz,
         "command_delay": mismatch.command_delay, "actuator_lag": mismatch.actuator_lag,
         "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,
         "mocap_rate_hz": 1.0 / motion.update_period, "keep_away": motion.keep_away,
         "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 200,
         "mode": "sampled_data",
-    });
+    }));
     let base: Vec<[f64; 2]> = world.obstacles().iter().map(|o| o.center).collect();
     let radius = RandomDiskWorld::default().radius;
     let (lo, hi) = world.bounds();
@@ -158,9 +148,9 @@ pub fn rover_hw_with(
             model,
             clf,
             world,
-            d: 0.02,
-            margin,
-            filter,
+            d: family.grid,
+            margin: family.margin(),
+            filter: family.filter(),
             reference,
             unfiltered_reference: None,
             x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),

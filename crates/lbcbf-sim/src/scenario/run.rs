@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 use lbcbf_dynamics::ControlAffine;
-use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, SwitchingFilter};
 use lbcbf_geometry::World;
 use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
@@ -29,16 +29,6 @@ pub(crate) fn scenario_integrator() -> Dopri5Settings {
         atol: 1e-10,
         h_max: 0.01,
         h_floor: H_FLOOR,
-        ..Default::default()
-    }
-}
-
-/// `alpha(h) = gamma h`, the switching interval `delta_t`, the paper's `MaxH`.
-pub(crate) fn filter_settings(gamma: f64, delta_t: f64) -> FilterSettings<LinearAlpha> {
-    FilterSettings {
-        alpha: LinearAlpha { gamma },
-        delta_t,
-        selection: Selection::MaxH,
         ..Default::default()
     }
 }
