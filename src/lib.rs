@@ -22,3 +22,5 @@ pub use lbcbf_geometry as geometry;
 pub use lbcbf_grid as grid;
 pub use lbcbf_lyapunov as lyapunov;
 pub use lbcbf_sim as sim;
+
+pub mod prelude;
