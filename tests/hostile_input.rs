@@ -21,35 +21,13 @@ use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector1, Vector2, Vector4};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-fn rover_hw_filter() -> SwitchingFilter<Rover, RoverClf, 4, 2> {
-    let world = RandomDiskWorld::default().generate(0).unwrap();
-    let clf = RoverClf::new(RoverClfParams {
-        a_m: 0.18,
-        ..Default::default()
-    })
-    .unwrap();
-    let map = MarginMap::build(
-        &world,
-        &clf,
-        0.05,
-        MarginSettings {
-            b: 0.1,
-            ..Default::default()
-        },
+fn rover_hw_filter() -> lbcbf_testkit::RoverFilter {
+    lbcbf_testkit::rover_hw_filter(
+        &lbcbf_testkit::rover_hw_disks(0),
+        0.01,
+        Selection::MaxH,
+        lbcbf::filter::QpBackend::Exact,
     )
-    .unwrap();
-    let settings = FilterSettings {
-        alpha: LinearAlpha { gamma: 1.0 },
-        delta_t: 0.01,
-        ..Default::default()
-    };
-    SwitchingFilter::new(
-        Rover::new(RoverParams::HARDWARE).unwrap(),
-        clf,
-        map,
-        settings,
-    )
-    .unwrap()
 }
 
 /// Each case returns the error's message; the expected fragment must appear in it.
@@ -66,9 +44,32 @@ fn rover_map_err(d: f64, settings: MarginSettings) -> Option<String> {
     err(MarginMap::build(&w, &c, d, settings))
 }
 
+/// Runs each case: it must return an error naming its fragment, not
+/// accept the input and not panic.
+fn check_cases(cases: Vec<Case>) {
+    let mut failures = Vec::new();
+    for (name, fragment, case) in &cases {
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(case)) {
+            Ok(Some(msg)) if msg.contains(fragment) => {}
+            Ok(Some(msg)) => {
+                failures.push(format!("{name}: error `{msg}` does not name `{fragment}`"))
+            }
+            Ok(None) => failures.push(format!("{name}: accepted")),
+            Err(_) => failures.push(format!("{name}: panicked")),
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases failed:\n{}",
+        failures.len(),
+        cases.len(),
+        failures.join("\n")
+    );
+}
+
 #[test]
-fn every_hostile_input_is_a_typed_error() {
-    let cases: Vec<Case> = vec![
+fn hostile_models_inputs_are_typed_errors() {
+    check_cases(vec![
         (
             "cart-pole negative mass",
             "m1",
@@ -115,6 +116,12 @@ fn every_hostile_input_is_a_typed_error() {
                 ))
             }),
         ),
+    ]);
+}
+
+#[test]
+fn hostile_lyapunov_inputs_are_typed_errors() {
+    check_cases(vec![
         (
             "CARE infinite A",
             "not finite",
@@ -182,6 +189,52 @@ fn every_hostile_input_is_a_typed_error() {
                 ))
             }),
         ),
+        (
+            "CARE settings zero sign tolerance",
+            "sign_tolerance",
+            Box::new(|| {
+                err(solve_care(
+                    &Matrix1::new(1.0),
+                    &Matrix1::new(1.0),
+                    &Matrix1::new(1.0),
+                    &Matrix1::new(1.0),
+                    &CareSettings {
+                        sign_tolerance: 0.0,
+                        ..Default::default()
+                    },
+                ))
+            }),
+        ),
+        (
+            "certificate settings NaN budget",
+            "time_budget",
+            Box::new(|| {
+                let cp = CartPole::new(Default::default()).unwrap();
+                let (clf, care) = QuadraticClf::from_lqr(
+                    &cp,
+                    &SMatrix::identity(),
+                    &SMatrix::identity(),
+                    &CareSettings::default(),
+                )
+                .unwrap();
+                err(certify_quadratic(
+                    &cp,
+                    &clf,
+                    &care,
+                    0.1,
+                    &RoaSettings {
+                        time_budget: f64::NAN,
+                        ..Default::default()
+                    },
+                ))
+            }),
+        ),
+    ]);
+}
+
+#[test]
+fn hostile_geometry_inputs_are_typed_errors() {
+    check_cases(vec![
         (
             "world NaN bounds",
             "not finite",
@@ -277,6 +330,12 @@ fn every_hostile_input_is_a_typed_error() {
             "invalid world JSON",
             Box::new(|| err(World::from_json("{\"bounds_min\": [0, \"x\"]}"))),
         ),
+    ]);
+}
+
+#[test]
+fn hostile_grid_inputs_are_typed_errors() {
+    check_cases(vec![
         (
             "grid spacing zero",
             "spacing",
@@ -341,6 +400,12 @@ fn every_hostile_input_is_a_typed_error() {
                 )
             }),
         ),
+    ]);
+}
+
+#[test]
+fn hostile_filter_inputs_are_typed_errors() {
+    check_cases(vec![
         (
             "filter NaN state",
             "state[2]",
@@ -443,6 +508,55 @@ fn every_hostile_input_is_a_typed_error() {
             }),
         ),
         (
+            "filter QP tolerance negative",
+            "kkt_tolerance",
+            Box::new(|| {
+                let (model, clf) = lbcbf_testkit::rover_hw_model();
+                err(lbcbf::filter::FilterBuilder::new(model, clf)
+                    .spacing(0.05)
+                    .level(0.1)
+                    .settings(FilterSettings {
+                        qp: lbcbf::filter::ExactQpSettings {
+                            kkt_tolerance: -1.0,
+                            ..Default::default()
+                        },
+                        ..Default::default()
+                    })
+                    .build::<4, 2>(&lbcbf_testkit::rover_hw_arena()))
+            }),
+        ),
+        (
+            "filter map built for another CLF",
+            "CLF does not match",
+            Box::new(|| {
+                let (model, _) = lbcbf_testkit::rover_hw_model();
+                let sim_clf = RoverClf::new(Default::default()).unwrap();
+                let (_, hw_clf) = lbcbf_testkit::rover_hw_model();
+                let map = MarginMap::build(
+                    &lbcbf_testkit::rover_hw_arena(),
+                    &sim_clf,
+                    0.05,
+                    MarginSettings {
+                        b: 0.1,
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+                err(SwitchingFilter::new(
+                    model,
+                    hw_clf,
+                    map,
+                    FilterSettings::default(),
+                ))
+            }),
+        ),
+    ]);
+}
+
+#[test]
+fn hostile_sim_inputs_are_typed_errors() {
+    check_cases(vec![
+        (
             "integrator rtol zero",
             "rtol",
             Box::new(|| {
@@ -464,25 +578,34 @@ fn every_hostile_input_is_a_typed_error() {
                 ))
             }),
         ),
-    ];
-    let mut failures = Vec::new();
-    for (name, fragment, case) in &cases {
-        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(case)) {
-            Ok(Some(msg)) if msg.contains(fragment) => {}
-            Ok(Some(msg)) => {
-                failures.push(format!("{name}: error `{msg}` does not name `{fragment}`"))
-            }
-            Ok(None) => failures.push(format!("{name}: accepted")),
-            Err(_) => failures.push(format!("{name}: panicked")),
-        }
-    }
-    assert!(
-        failures.is_empty(),
-        "{} of {} cases failed:\n{}",
-        failures.len(),
-        cases.len(),
-        failures.join("\n")
-    );
+        (
+            "loop negative command delay",
+            "command_delay",
+            Box::new(|| {
+                let mut f = rover_hw_filter();
+                let (model, _) = lbcbf_testkit::rover_hw_model();
+                let mut world = lbcbf_testkit::rover_hw_disks(0);
+                let mut reference = |_t: f64, _x: &SVector<f64, 4>| Vector2::new(0.1, 0.0);
+                let settings = lbcbf::sim::LoopSettings {
+                    mismatch: lbcbf::sim::Mismatch {
+                        command_delay: -0.01,
+                        ..Default::default()
+                    },
+                    ..Default::default()
+                };
+                let x0 = Vector4::new(0.5, 0.5, 0.0, 0.0);
+                err(lbcbf::sim::simulate(
+                    &model,
+                    Some(&mut f),
+                    &mut reference,
+                    &mut world,
+                    &x0,
+                    &settings,
+                    None,
+                ))
+            }),
+        ),
+    ]);
 }
 
 #[test]

@@ -35,6 +35,27 @@ pub struct ExactQpSettings {
     pub zero_row_tolerance: f64,
 }
 
+impl ExactQpSettings {
+    /// Checks every tolerance against its documented range (called by
+    /// [`ExactQp::new`] and [`crate::FilterSettings::validate`]).
+    pub fn validate(&self) -> Result<(), FilterError> {
+        for (name, value) in [
+            ("feasibility_tolerance", self.feasibility_tolerance),
+            ("kkt_tolerance", self.kkt_tolerance),
+            ("zero_row_tolerance", self.zero_row_tolerance),
+        ] {
+            if !(value >= 0.0 && value < 1e-3) {
+                return Err(FilterError::InvalidSetting {
+                    name,
+                    value,
+                    expected: "0 <= tolerance < 1e-3",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for ExactQpSettings {
     fn default() -> Self {
         Self {
@@ -118,6 +139,7 @@ impl<const M: usize> ExactQp<M> {
     /// vertices of `U` once (for the infeasible-QP fallback); `U` must be
     /// non-empty and bounded (a box always is).
     pub fn new(u_set: &InputPolytope<M>, settings: ExactQpSettings) -> Result<Self, FilterError> {
+        settings.validate()?;
         if M > 3 || M == 0 {
             return Err(FilterError::TooManyInputs { m: M });
         }

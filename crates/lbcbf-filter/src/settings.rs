@@ -75,6 +75,7 @@ impl<A: ExtendedClassK> FilterSettings<A> {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), FilterError> {
         self.alpha.validate()?;
+        self.qp.validate()?;
         if !(self.delta_t >= 0.0 && self.delta_t.is_finite()) {
             return Err(FilterError::InvalidSetting {
                 name: "delta_t",

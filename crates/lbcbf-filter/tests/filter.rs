@@ -6,58 +6,22 @@ use lbcbf_filter::{
     Controller, FilterError, FilterSettings, FilterStatus, LinearAlpha, QpBackend, SafetyFiltered,
     Selection, SwitchingFilter,
 };
-use lbcbf_geometry::{Boundary, Inflation, Obstacle, RandomGridWorld, World};
+use lbcbf_geometry::{Inflation, RandomGridWorld};
 use lbcbf_grid::{MarginMap, MarginSettings};
-use lbcbf_lyapunov::{CareSettings, QuadraticClf, RoverClf, RoverClfParams};
+use lbcbf_lyapunov::{CareSettings, QuadraticClf, RoverClf};
 use nalgebra::{SMatrix, SVector, Vector2, Vector4};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
-type RoverFilter = SwitchingFilter<Rover, RoverClf, 4, 2>;
+use lbcbf_testkit::RoverFilter;
 
 fn rover_hw_filter(delta_t: f64, selection: Selection, backend: QpBackend) -> RoverFilter {
-    let world = World::new(
-        [0.0, 0.0],
-        [3.0, 3.0],
-        vec![
-            Obstacle::ball([1.5, 1.5], 0.25),
-            Obstacle::ball([2.3, 0.7], 0.25),
-        ],
-        0.25,
-        None,
-        None,
-        Boundary::Walls,
-    )
-    .unwrap();
-    let clf = RoverClf::new(RoverClfParams {
-        a_m: 0.18,
-        ..Default::default()
-    })
-    .unwrap();
-    let map = MarginMap::build(
-        &world,
-        &clf,
-        0.05,
-        MarginSettings {
-            b: 0.1,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let settings = FilterSettings {
-        alpha: LinearAlpha { gamma: 1.0 },
+    lbcbf_testkit::rover_hw_filter(
+        &lbcbf_testkit::rover_hw_arena(),
         delta_t,
         selection,
         backend,
-        ..Default::default()
-    };
-    SwitchingFilter::new(
-        Rover::new(RoverParams::HARDWARE).unwrap(),
-        clf,
-        map,
-        settings,
     )
-    .unwrap()
 }
 
 #[test]

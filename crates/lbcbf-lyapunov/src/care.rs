@@ -30,6 +30,45 @@ pub struct CareSettings {
     pub stability_margin: f64,
 }
 
+impl CareSettings {
+    /// Checks every field against its documented range (called by
+    /// [`solve_care`]).
+    pub fn validate(&self) -> Result<(), LyapunovError> {
+        let bad = |name, value, expected| {
+            Err(LyapunovError::InvalidSetting {
+                name,
+                value,
+                expected,
+            })
+        };
+        if !(self.sign_tolerance > 0.0 && self.sign_tolerance < 1.0) {
+            return bad(
+                "sign_tolerance",
+                self.sign_tolerance,
+                "0 < sign_tolerance < 1",
+            );
+        }
+        if self.max_sign_iterations == 0 {
+            return bad("max_sign_iterations", 0.0, "max_sign_iterations >= 1");
+        }
+        if !(self.symmetry_tolerance >= 0.0 && self.symmetry_tolerance.is_finite()) {
+            return bad(
+                "symmetry_tolerance",
+                self.symmetry_tolerance,
+                "symmetry_tolerance >= 0, finite",
+            );
+        }
+        if !(self.stability_margin >= 0.0 && self.stability_margin.is_finite()) {
+            return bad(
+                "stability_margin",
+                self.stability_margin,
+                "stability_margin >= 0, finite",
+            );
+        }
+        Ok(())
+    }
+}
+
 impl Default for CareSettings {
     fn default() -> Self {
         Self {
@@ -117,6 +156,7 @@ pub fn solve_care<const N: usize, const M: usize>(
     r: &SMatrix<f64, M, M>,
     settings: &CareSettings,
 ) -> Result<CareSolution<N, M>, LyapunovError> {
+    settings.validate()?;
     check_finite_slice("A", a.as_slice())?;
     check_finite_slice("B", b.as_slice())?;
     let ad = DMatrix::from_column_slice(N, N, a.as_slice());

@@ -65,6 +65,7 @@ where
     S: ControlAffine<N, M> + Sync,
     C: Clf<N> + Sync,
 {
+    settings.validate()?;
     if let Some(i) = (0..N).find(|&i| !(lo[i].is_finite() && hi[i].is_finite() && lo[i] <= hi[i])) {
         return Err(LyapunovError::InvalidSetting {
             name: "state box",

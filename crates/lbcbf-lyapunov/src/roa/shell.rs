@@ -199,6 +199,7 @@ pub fn certify_quadratic<S, const N: usize, const M: usize>(
 where
     S: ControlAffine<N, M> + Sync,
 {
+    settings.validate()?;
     if !(b > 0.0 && b.is_finite()) {
         return Err(LyapunovError::InvalidSetting {
             name: "b",

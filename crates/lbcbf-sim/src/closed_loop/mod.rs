@@ -93,6 +93,64 @@ impl Default for LoopSettings {
     }
 }
 
+impl LoopSettings {
+    /// Checks every field against its documented range (called by
+    /// [`simulate`]): positive finite periods, a non-negative horizon, delay
+    /// and lag, and the integrator's own settings.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |name, value, expected| {
+            Err(SimError::InvalidSetting {
+                name,
+                value,
+                expected,
+            })
+        };
+        let period = match self.mode {
+            LoopMode::Continuous { reference_hold } => reference_hold,
+            LoopMode::SampledData { rate_hz } => 1.0 / rate_hz,
+        };
+        if !(period > 0.0 && period.is_finite()) {
+            return bad(
+                "reference_hold / rate_hz",
+                period,
+                "a positive, finite period",
+            );
+        }
+        if !(self.horizon >= 0.0 && self.horizon.is_finite()) {
+            return bad("horizon", self.horizon, "horizon >= 0, finite [s]");
+        }
+        if !(self.record_dt >= 0.0 && self.record_dt.is_finite()) {
+            return bad("record_dt", self.record_dt, "record_dt >= 0, finite [s]");
+        }
+        let m = self.mismatch;
+        if !(m.actuator_lag >= 0.0 && m.actuator_lag.is_finite()) {
+            return bad(
+                "actuator_lag",
+                m.actuator_lag,
+                "actuator_lag >= 0, finite [s]",
+            );
+        }
+        if !(m.command_delay >= 0.0 && m.command_delay.is_finite()) {
+            return bad(
+                "command_delay",
+                m.command_delay,
+                "command_delay >= 0, finite [s]",
+            );
+        }
+        if let Some(r) = self.goal_radius
+            && !(r >= 0.0 && r.is_finite())
+        {
+            return bad("goal_radius", r, "goal_radius >= 0, finite [m]");
+        }
+        if let Some(p) = self.hook_period
+            && !(p > 0.0 && p.is_finite())
+        {
+            return bad("hook_period", p, "hook_period > 0, finite [s]");
+        }
+        self.integrator.validate()
+    }
+}
+
 /// A hook called every `hook_period` (moving obstacles): it may change the
 /// world and the filter's margin map; returns the time it spent updating
 /// the map \[ns\], if it did.
@@ -125,6 +183,7 @@ where
     A: ExtendedClassK,
     K: Controller<N, M>,
 {
+    settings.validate()?;
     let mut hook = hook;
     let mut ode = Dopri5::new(settings.integrator)?;
     let u_set = model.input_set().clone();
@@ -144,13 +203,6 @@ where
         ),
         LoopMode::SampledData { rate_hz } => (1.0 / rate_hz, 0.0),
     };
-    if !(tick > 0.0 && tick.is_finite()) {
-        return Err(SimError::InvalidSetting {
-            name: "reference_hold / rate_hz",
-            value: tick,
-            expected: "a positive, finite period",
-        });
-    }
     let sampled = matches!(settings.mode, LoopMode::SampledData { .. });
     // the naive (14): the index may change inside a segment
     let naive = delta_t == 0.0 && !sampled;

@@ -1,0 +1,77 @@
+//! Shared fixtures of the lbcbf test suites: the rover hardware filter on a
+//! small arena or a random disk world, built one way for every test.
+//!
+//! Not published; the crates' own tests and the workspace tests depend on
+//! it as a dev-dependency.
+#![warn(missing_docs)]
+
+use lbcbf_dynamics::{Rover, RoverParams};
+use lbcbf_filter::{
+    FilterBuilder, FilterSettings, LinearAlpha, QpBackend, Selection, SwitchingFilter,
+};
+use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
+use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+
+/// The rover hardware filter type.
+pub type RoverFilter = SwitchingFilter<Rover, RoverClf, 4, 2>;
+
+/// The rover hardware CLF level `b` of the fixtures.
+pub const ROVER_HW_B: f64 = 0.1;
+
+/// The fixtures' grid spacing \[m\] (coarser than the scenario's 0.02 so
+/// that tests build their maps in milliseconds).
+pub const ROVER_HW_SPACING: f64 = 0.05;
+
+/// The rover hardware model and its CLF (26) (`a_m = 0.18`).
+pub fn rover_hw_model() -> (Rover, RoverClf) {
+    let params = RoverParams::HARDWARE;
+    let model = Rover::new(params).expect("hardware parameters are valid");
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: params.a_m,
+        ..Default::default()
+    })
+    .expect("the default CLF weights are valid");
+    (model, clf)
+}
+
+/// A 3 m x 3 m arena with two disks of radius 0.25 and the robot radius
+/// 0.25.
+pub fn rover_hw_arena() -> World {
+    World::builder([0.0, 0.0], [3.0, 3.0])
+        .obstacle(Obstacle::ball([1.5, 1.5], 0.25))
+        .obstacle(Obstacle::ball([2.3, 0.7], 0.25))
+        .robot_radius(0.25)
+        .build()
+        .expect("the arena is valid")
+}
+
+/// Random disk world `seed` of the rover hardware family.
+pub fn rover_hw_disks(seed: u64) -> World {
+    RandomDiskWorld::default()
+        .generate(seed)
+        .expect("the random disk generator succeeds")
+}
+
+/// The rover hardware filter on `world` (`b = 0.1`, `gamma = 1`, grid
+/// [`ROVER_HW_SPACING`]) with the switching interval, selection rule and
+/// QP backend given.
+pub fn rover_hw_filter(
+    world: &World,
+    delta_t: f64,
+    selection: Selection,
+    backend: QpBackend,
+) -> RoverFilter {
+    let (model, clf) = rover_hw_model();
+    FilterBuilder::new(model, clf)
+        .spacing(ROVER_HW_SPACING)
+        .level(ROVER_HW_B)
+        .settings(FilterSettings {
+            alpha: LinearAlpha { gamma: 1.0 },
+            delta_t,
+            selection,
+            backend,
+            ..Default::default()
+        })
+        .build(world)
+        .expect("the rover hardware fixture builds")
+}
