@@ -10,6 +10,7 @@ use lbcbf::geometry::{Obstacle, ObstacleShape, World};
 use lbcbf::sim::Trajectory;
 use lbcbf::sim::scenario::RunOutput;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::{FontStyle, register_font};
 
@@ -52,6 +53,117 @@ type Res = Result<(), String>;
 
 fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plotting: {e:?}")
+}
+
+type TimeChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One time-series panel: caption, `t` on the x axis up to `t_max`, the
+/// y range and its label, the mesh drawn.
+fn time_panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    caption_size: u32,
+    y_desc: &str,
+    t_max: f64,
+    y: std::ops::Range<f64>,
+) -> Result<TimeChart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", caption_size))
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_max, y)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc(y_desc)
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
+/// Dashed horizontal lines at `levels` over `[0, t_max]` (bounds, walls).
+fn dashed_levels<DB: DrawingBackend>(
+    chart: &mut TimeChart<'_, DB>,
+    levels: [f64; 2],
+    t_max: f64,
+) -> Res {
+    for b in levels {
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(0.0, b), (t_max, b)],
+                5,
+                4,
+                BLACK.stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The legend box of a chart, in the corner where it hides the least.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Res {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
+}
+
+/// A vertical colour bar for the speed, `0` to `vmax`, with ticks, and a
+/// legend drawn below it (outside the map, so it hides nothing).
+fn speed_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    vmax: f64,
+    entries: &[(&str, RGBColor)],
+) -> Res {
+    let (w, h) = area.dim_in_pixel();
+    let (top, bottom) = (40i32, (h as i32 * 55) / 100);
+    let (x0, x1) = (12i32, 34i32);
+    area.draw(&Text::new("speed [m/s]", (6, 14), ("sans-serif", 15)))
+        .map_err(err)?;
+    let span = (bottom - top).max(1);
+    for k in 0..span {
+        let s = 1.0 - k as f64 / span as f64;
+        area.draw(&Rectangle::new(
+            [(x0, top + k), (x1, top + k + 1)],
+            speed_color(s).filled(),
+        ))
+        .map_err(err)?;
+    }
+    area.draw(&Rectangle::new(
+        [(x0, top), (x1, bottom)],
+        BLACK.stroke_width(1),
+    ))
+    .map_err(err)?;
+    for i in 0..=4 {
+        let f = i as f64 / 4.0;
+        let y = bottom - (f * span as f64).round() as i32;
+        area.draw(&PathElement::new(vec![(x1, y), (x1 + 5, y)], BLACK))
+            .map_err(err)?;
+        area.draw(&Text::new(
+            format!("{:.2}", f * vmax),
+            (x1 + 8, y - 7),
+            ("sans-serif", 13),
+        ))
+        .map_err(err)?;
+    }
+    let mut y = bottom + 30;
+    for (label, color) in entries {
+        area.draw(&Circle::new((x0 + 6, y + 6), 5, color.filled()))
+            .map_err(err)?;
+        area.draw(&Text::new(*label, (x0 + 18, y), ("sans-serif", 13)))
+            .map_err(err)?;
+        y += 22;
+    }
+    let _ = w;
+    Ok(())
 }
 
 fn obstacle_polygon(o: &Obstacle) -> Vec<(f64, f64)> {
@@ -109,12 +221,11 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
     root.fill(&WHITE).map_err(err)?;
     let (lo, hi) = run.world.bounds();
     let vmax = run.speed.iter().cloned().fold(1e-9, f64::max);
-    let mut chart = ChartBuilder::on(&root)
+    let (w, _) = root.dim_in_pixel();
+    let (map_area, side) = root.split_horizontally(w.saturating_sub(150));
+    let mut chart = ChartBuilder::on(&map_area)
         .caption(
-            format!(
-                "{}: trajectory coloured by speed (max {vmax:.2} m/s)",
-                run.name
-            ),
+            format!("{}: trajectory coloured by speed", run.name),
             ("sans-serif", 20),
         )
         .margin(10)
@@ -130,6 +241,7 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
         .draw()
         .map_err(err)?;
     draw_obstacles(&mut chart, &run.world, RGBColor(150, 150, 150))?;
+    let mut entries: Vec<(&str, RGBColor)> = vec![("obstacle", RGBColor(150, 150, 150))];
     if let Some(u) = &run.unfiltered {
         let pts = xy(run, u);
         chart
@@ -138,9 +250,8 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
                     .step_by(3)
                     .map(|p| Circle::new(*p, 1, RED.filled())),
             )
-            .map_err(err)?
-            .label("unfiltered (same reference)")
-            .legend(|(x, y)| Circle::new((x + 10, y), 3, RED.filled()));
+            .map_err(err)?;
+        entries.push(("unfiltered", RED));
     }
     let pts = xy(run, &run.filtered);
     for (k, w) in pts.windows(2).enumerate() {
@@ -152,14 +263,11 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
             )))
             .map_err(err)?;
     }
-    let r = run.world.robot_radius();
     if let Some(s) = pts.first() {
         chart
             .draw_series(std::iter::once(Circle::new(*s, 6, GREEN.filled())))
-            .map_err(err)?
-            .label("start")
-            .legend(|(x, y)| Circle::new((x + 10, y), 4, GREEN.filled()));
-        let _ = r;
+            .map_err(err)?;
+        entries.push(("start", GREEN));
     }
     if let Some(g) = run.world.goal() {
         chart
@@ -168,16 +276,10 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
                 8,
                 BLUE.filled(),
             )))
-            .map_err(err)?
-            .label("goal")
-            .legend(|(x, y)| TriangleMarker::new((x + 10, y), 5, BLUE.filled()));
+            .map_err(err)?;
+        entries.push(("goal", BLUE));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    speed_bar(&side, vmax, &entries)?;
     root.present().map_err(err)
 }
 
@@ -192,25 +294,17 @@ fn series_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutp
     let ha: Vec<(f64, f64)> = traj.samples.iter().map(|s| (s.t, s.h_active)).collect();
     let hmax = hs.iter().map(|p| p.1).fold(1e-9, f64::max);
     let hmin = hs.iter().map(|p| p.1).fold(0.0, f64::min);
-    let mut chart = ChartBuilder::on(&panels[0])
-        .caption(
-            format!(
-                "{}: h = max_q h_q (min {:.2e})",
-                run.name, run.metrics.min_h
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(8)
-        .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_max, (hmin - 0.05 * hmax)..(1.05 * hmax))
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("h")
-        .draw()
-        .map_err(err)?;
+    let mut chart = time_panel(
+        &panels[0],
+        &format!(
+            "{}: h = max_q h_q (min {:.2e})",
+            run.name, run.metrics.min_h
+        ),
+        18,
+        "h",
+        t_max,
+        (hmin - 0.05 * hmax)..(1.05 * hmax),
+    )?;
     chart
         .draw_series(LineSeries::new(ha, RGBColor(255, 160, 0).stroke_width(1)))
         .map_err(err)?
@@ -227,12 +321,7 @@ fn series_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutp
             BLACK.stroke_width(1),
         ))
         .map_err(err)?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     // inputs
     for k in 0..m {
         let (lo, hi) = (
@@ -240,22 +329,14 @@ fn series_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutp
             run.input_upper.get(k).copied().unwrap_or(1.0),
         );
         let pad = 0.15 * (hi - lo);
-        let mut chart = ChartBuilder::on(&panels[1 + k])
-            .caption(
-                format!("input {} (bounds dashed)", run.input_names[k]),
-                ("sans-serif", 16),
-            )
-            .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_max, (lo - pad)..(hi + pad))
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc(run.input_names[k].as_str())
-            .draw()
-            .map_err(err)?;
+        let mut chart = time_panel(
+            &panels[1 + k],
+            &format!("input {} (bounds dashed)", run.input_names[k]),
+            16,
+            run.input_names[k].as_str(),
+            t_max,
+            (lo - pad)..(hi + pad),
+        )?;
         let uref: Vec<(f64, f64)> = traj
             .samples
             .iter()
@@ -275,40 +356,21 @@ fn series_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutp
             .map_err(err)?
             .label("filtered")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-        for b in [lo, hi] {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(0.0, b), (t_max, b)],
-                    5,
-                    4,
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(err)?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        dashed_levels(&mut chart, [lo, hi], t_max)?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     // 1-D scenarios: the position against time with the walls (Fig. 6)
     if run.position_indices.len() == 1 {
         let (lo, hi) = run.world.bounds();
         let i = run.position_indices[0];
-        let mut chart = ChartBuilder::on(&panels[1 + m])
-            .caption("position (walls dashed)", ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(0.0..t_max, (lo.x - 0.5)..(hi.x + 0.5))
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t [s]")
-            .y_desc("p [m]")
-            .draw()
-            .map_err(err)?;
+        let mut chart = time_panel(
+            &panels[1 + m],
+            "position (walls dashed)",
+            16,
+            "p [m]",
+            t_max,
+            (lo.x - 0.5)..(hi.x + 0.5),
+        )?;
         if let Some(u) = &run.unfiltered {
             chart
                 .draw_series(LineSeries::new(
@@ -327,22 +389,8 @@ fn series_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutp
             .map_err(err)?
             .label("filtered")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-        for b in [lo.x, hi.x] {
-            chart
-                .draw_series(DashedLineSeries::new(
-                    vec![(0.0, b), (t_max, b)],
-                    5,
-                    4,
-                    BLACK.stroke_width(1),
-                ))
-                .map_err(err)?;
-        }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        dashed_levels(&mut chart, [lo.x, hi.x], t_max)?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
     }
     root.present().map_err(err)
 }
@@ -406,12 +454,7 @@ fn snapshot_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOu
         .map_err(err)?
         .label("active q (dark: C_q, light: C at this v, theta)")
         .legend(|(x, y)| Cross::new((x + 10, y), 4, BLACK));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
+    legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(err)
 }
 

@@ -45,33 +45,7 @@ pub fn workspace_root() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from("."))
 }
 
-/// A debug build of the xtask re-runs itself in release (timings and the
-/// two-minute budget are for optimised code). `LBCBF_XTASK_DEBUG=1` keeps
-/// the debug build.
-fn reexec_in_release() -> Option<ExitCode> {
-    if !cfg!(debug_assertions) || std::env::var_os("LBCBF_XTASK_DEBUG").is_some() {
-        return None;
-    }
-    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    let status = std::process::Command::new(cargo)
-        .args(["run", "--quiet", "--release", "--package", "xtask", "--"])
-        .args(std::env::args_os().skip(1))
-        .current_dir(workspace_root())
-        .status();
-    Some(match status {
-        Ok(s) if s.success() => ExitCode::SUCCESS,
-        Ok(s) => ExitCode::from(s.code().unwrap_or(1).clamp(1, 255) as u8),
-        Err(e) => {
-            eprintln!("error: could not re-run in release: {e}");
-            ExitCode::FAILURE
-        }
-    })
-}
-
 fn main() -> ExitCode {
-    if let Some(code) = reexec_in_release() {
-        return code;
-    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Experiments(args) => experiments::run(&args),
