@@ -24,3 +24,8 @@ pub use lbcbf_lyapunov as lyapunov;
 pub use lbcbf_sim as sim;
 
 pub mod prelude;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

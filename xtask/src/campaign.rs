@@ -13,15 +13,19 @@ use rayon::prelude::*;
 
 /// Options of `cargo xtask campaign`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct Args {
+    /// `summarize DIR...`: merge shard outputs into one summary.
+    #[command(subcommand)]
+    pub action: Option<Action>,
     /// `multirotor`, `cartpole`, `rover` or `rover-hw`.
-    #[arg(long)]
-    pub scenario: String,
+    #[arg(long, required = true)]
+    pub scenario: Option<String>,
     /// Episodes in the whole campaign.
     #[arg(long, default_value_t = 1000)]
     pub episodes: u64,
-    /// Run only shard `K/N` (episodes `i` with `i % N == K - 1`); shards
-    /// merge by concatenating their `episodes.jsonl`.
+    /// Run only shard `K/N` (episodes `i` with `i % N == K - 1`); merge the
+    /// shards' outputs with `campaign summarize DIR...`.
     #[arg(long)]
     pub shard: Option<String>,
     /// Output directory.
@@ -38,6 +42,198 @@ pub struct Args {
     pub delta_t: f64,
 }
 
+/// What `cargo xtask campaign` can do besides running episodes.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum Action {
+    /// Merge the `*-episodes.jsonl` of shard runs (every file found in the
+    /// directories given) into one summary per scenario, written to
+    /// `--out` (default: the first directory). Fails on duplicate seeds,
+    /// and, like a campaign, on any unsafe episode.
+    Summarize {
+        /// Directories holding shard outputs.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Where to write `<scenario>-summary.json`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The per-episode numbers a summary needs (from a run or a shard's JSON).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Row {
+    seed: u64,
+    min_h: f64,
+    collided: bool,
+    input_violations: usize,
+    median_us: f64,
+    p99_us: f64,
+    fallbacks: usize,
+    forced_steps: usize,
+}
+
+impl Row {
+    fn of(e: &EpisodeResult) -> Self {
+        let m = &e.metrics;
+        Self {
+            seed: e.seed,
+            min_h: m.min_h,
+            collided: m.collided,
+            input_violations: m.input_violations,
+            median_us: m.filter_time_us.median,
+            p99_us: m.filter_time_us.p99,
+            fallbacks: m.fallbacks,
+            forced_steps: m.forced_steps,
+        }
+    }
+
+    /// From one line of an `episodes.jsonl` (the serialised [`EpisodeResult`]).
+    fn parse(line: &str) -> Result<Self, String> {
+        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
+        let m = &v["metrics"];
+        let f = |x: &serde_json::Value, what: &str| {
+            x.as_f64()
+                .ok_or_else(|| format!("field `{what}` missing or not a number"))
+        };
+        let u = |x: &serde_json::Value, what: &str| {
+            x.as_u64()
+                .map(|n| n as usize)
+                .ok_or_else(|| format!("field `{what}` missing or not a count"))
+        };
+        Ok(Self {
+            seed: v["seed"].as_u64().ok_or("field `seed` missing")?,
+            // serde_json writes a non-finite min_h as null
+            min_h: m["min_h"].as_f64().unwrap_or(f64::NAN),
+            collided: m["collided"]
+                .as_bool()
+                .ok_or("field `metrics.collided` missing")?,
+            input_violations: u(&m["input_violations"], "metrics.input_violations")?,
+            median_us: f(
+                &m["filter_time_us"]["median"],
+                "metrics.filter_time_us.median",
+            )?,
+            p99_us: f(&m["filter_time_us"]["p99"], "metrics.filter_time_us.p99")?,
+            fallbacks: u(&m["fallbacks"], "metrics.fallbacks")?,
+            forced_steps: u(&m["forced_steps"], "metrics.forced_steps")?,
+        })
+    }
+
+    fn is_unsafe(&self) -> bool {
+        self.collided || self.input_violations > 0 || self.min_h < -1e-6
+    }
+}
+
+/// The summary of a set of episodes, with the run's own fields (`extra`).
+fn summary(
+    scenario: &str,
+    rows: &[Row],
+    errors: &[String],
+    extra: serde_json::Value,
+) -> serde_json::Value {
+    let sorted = |f: fn(&Row) -> f64| {
+        let mut v: Vec<f64> = rows.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let (min_h, times, p99) = (
+        sorted(|r| r.min_h),
+        sorted(|r| r.median_us),
+        sorted(|r| r.p99_us),
+    );
+    let mut s = serde_json::json!({
+        "scenario": scenario,
+        "episodes": rows.len(),
+        "errors": errors,
+        "collisions": rows.iter().filter(|r| r.collided).count(),
+        "input_violations": rows.iter().map(|r| r.input_violations).sum::<usize>(),
+        "h_below_minus_1e-6": rows.iter().filter(|r| r.min_h < -1e-6).count(),
+        "min_h": { "min": quantile(&min_h, 0.0), "p01": quantile(&min_h, 0.01), "p50": quantile(&min_h, 0.5), "p99": quantile(&min_h, 0.99) },
+        "filter_time_us": { "median_of_medians": quantile(&times, 0.5), "p99_of_p99": quantile(&p99, 0.99) },
+        "fallbacks": rows.iter().map(|r| r.fallbacks).sum::<usize>(),
+        "forced_steps": rows.iter().map(|r| r.forced_steps).sum::<usize>(),
+    });
+    if let (Some(o), serde_json::Value::Object(more)) = (s.as_object_mut(), extra) {
+        o.extend(more);
+    }
+    s
+}
+
+/// Fails when an episode collided, left `U` or had `h < -1e-6`.
+fn check_safe(rows: &[Row]) -> Result<(), String> {
+    let unsafe_episodes = rows.iter().filter(|r| r.is_unsafe()).count();
+    if unsafe_episodes > 0 {
+        return Err(format!(
+            "{unsafe_episodes} episodes collided, left U or had h < -1e-6"
+        ));
+    }
+    Ok(())
+}
+
+/// `cargo xtask campaign summarize DIR...`.
+fn summarize(dirs: &[PathBuf], out: Option<&PathBuf>) -> Result<(), String> {
+    use std::collections::{BTreeMap, BTreeSet};
+    let mut by_scenario: BTreeMap<String, (Vec<Row>, Vec<String>)> = BTreeMap::new();
+    for dir in dirs {
+        let entries = fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.to_string_lossy().ends_with("-episodes.jsonl"))
+            .collect();
+        files.sort();
+        for file in files {
+            let name = file
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let scenario = name
+                .trim_end_matches("-episodes.jsonl")
+                .split("-shard")
+                .next()
+                .unwrap_or_default()
+                .to_string();
+            let text = fs::read_to_string(&file).map_err(|e| format!("{}: {e}", file.display()))?;
+            let entry = by_scenario.entry(scenario).or_default();
+            for (i, line) in text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| !l.trim().is_empty())
+            {
+                let row =
+                    Row::parse(line).map_err(|e| format!("{}:{}: {e}", file.display(), i + 1))?;
+                entry.0.push(row);
+            }
+            entry.1.push(file.display().to_string());
+        }
+    }
+    if by_scenario.is_empty() {
+        return Err("no *-episodes.jsonl in the directories given".into());
+    }
+    let out = out.cloned().unwrap_or_else(|| dirs[0].clone());
+    fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut all = Vec::new();
+    for (scenario, (rows, files)) in &by_scenario {
+        let mut seen = BTreeSet::new();
+        if let Some(dup) = rows.iter().find(|r| !seen.insert(r.seed)) {
+            return Err(format!(
+                "{scenario}: seed {} appears in more than one shard",
+                dup.seed
+            ));
+        }
+        let s = summary(
+            scenario,
+            rows,
+            &[],
+            serde_json::json!({ "merged_from": files }),
+        );
+        let text = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
+        fs::write(out.join(format!("{scenario}-summary.json")), &text)
+            .map_err(|e| e.to_string())?;
+        println!("{text}");
+        all.extend_from_slice(rows);
+    }
+    check_safe(&all)
+}
+
 fn quantile(v: &[f64], p: f64) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -47,8 +243,11 @@ fn quantile(v: &[f64], p: f64) -> f64 {
 
 /// Runs the campaign.
 pub fn run(args: &Args) -> Result<(), String> {
-    let family = Family::parse(&args.scenario)
-        .ok_or_else(|| format!("unknown scenario `{}`", args.scenario))?;
+    if let Some(Action::Summarize { dirs, out }) = &args.action {
+        return summarize(dirs, out.as_ref());
+    }
+    let scenario = args.scenario.as_deref().ok_or("--scenario is required")?;
+    let family = Family::parse(scenario).ok_or_else(|| format!("unknown scenario `{scenario}`"))?;
     let (k, n) = match &args.shard {
         Some(s) => {
             let (a, b) = s.split_once('/').ok_or("--shard takes K/N")?;
@@ -84,7 +283,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} {eta}")
             .map_err(|e| e.to_string())?,
     );
-    bar.set_prefix(args.scenario.clone());
+    bar.set_prefix(scenario.to_string());
     let t0 = Instant::now();
     let results: Vec<Result<EpisodeResult, String>> = seeds
         .par_iter()
@@ -116,52 +315,24 @@ pub fn run(args: &Args) -> Result<(), String> {
         .shard
         .as_ref()
         .map_or(String::new(), |s| format!("-shard{}", s.replace('/', "of")));
-    fs::write(
-        out.join(format!("{}{tag}-episodes.jsonl", args.scenario)),
-        &lines,
-    )
-    .map_err(|e| e.to_string())?;
-    let mut min_h: Vec<f64> = ok.iter().map(|e| e.metrics.min_h).collect();
-    min_h.sort_by(f64::total_cmp);
-    let mut times: Vec<f64> = ok.iter().map(|e| e.metrics.filter_time_us.median).collect();
-    times.sort_by(f64::total_cmp);
-    let mut p99: Vec<f64> = ok.iter().map(|e| e.metrics.filter_time_us.p99).collect();
-    p99.sort_by(f64::total_cmp);
-    let summary = serde_json::json!({
-        "scenario": args.scenario,
-        "episodes": ok.len(),
-        "errors": errors,
-        "shard": args.shard,
-        "seed": args.seed,
-        "horizon": args.horizon,
-        "delta_t": args.delta_t,
-        "collisions": ok.iter().filter(|e| e.metrics.collided).count(),
-        "input_violations": ok.iter().map(|e| e.metrics.input_violations).sum::<usize>(),
-        "h_below_minus_1e-6": ok.iter().filter(|e| e.metrics.min_h < -1e-6).count(),
-        "min_h": { "min": quantile(&min_h, 0.0), "p01": quantile(&min_h, 0.01), "p50": quantile(&min_h, 0.5), "p99": quantile(&min_h, 0.99) },
-        "filter_time_us": { "median_of_medians": quantile(&times, 0.5), "p99_of_p99": quantile(&p99, 0.99) },
-        "fallbacks": ok.iter().map(|e| e.metrics.fallbacks).sum::<usize>(),
-        "forced_steps": ok.iter().map(|e| e.metrics.forced_steps).sum::<usize>(),
-        "wall_seconds": wall,
-    });
+    fs::write(out.join(format!("{scenario}{tag}-episodes.jsonl")), &lines)
+        .map_err(|e| e.to_string())?;
+    let rows: Vec<Row> = ok.iter().map(Row::of).collect();
+    let summary = summary(
+        scenario,
+        &rows,
+        &errors,
+        serde_json::json!({
+            "shard": args.shard, "seed": args.seed, "horizon": args.horizon,
+            "delta_t": args.delta_t, "wall_seconds": wall,
+        }),
+    );
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
-    fs::write(
-        out.join(format!("{}{tag}-summary.json", args.scenario)),
-        &text,
-    )
-    .map_err(|e| e.to_string())?;
+    fs::write(out.join(format!("{scenario}{tag}-summary.json")), &text)
+        .map_err(|e| e.to_string())?;
     println!("{text}");
     if !errors.is_empty() {
         return Err(format!("{} episodes failed", errors.len()));
     }
-    let unsafe_episodes = ok
-        .iter()
-        .filter(|e| e.metrics.collided || e.metrics.input_violations > 0 || e.metrics.min_h < -1e-6)
-        .count();
-    if unsafe_episodes > 0 {
-        return Err(format!(
-            "{unsafe_episodes} episodes collided, left U or had h < -1e-6"
-        ));
-    }
-    Ok(())
+    check_safe(&rows)
 }

@@ -340,3 +340,55 @@ fn cartpole_lqr_is_stabilising() {
     assert!(care.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
     let _ = m.name();
 }
+
+/// A CARE of 12 states (six decoupled double integrators, `Q = I`,
+/// `R = I`) against its closed form: each block is
+/// `S = [[sqrt(3), 1], [1, sqrt(3)]]`, `K = [1, sqrt(3)]`. This is the size
+/// where one would reach for another dense linear-algebra crate; nalgebra
+/// solves it offline.
+#[test]
+fn care_of_twelve_states_matches_the_closed_form() {
+    use nalgebra::SMatrix;
+    let mut a = SMatrix::<f64, 12, 12>::zeros();
+    let mut b = SMatrix::<f64, 12, 6>::zeros();
+    for k in 0..6 {
+        a[(2 * k, 2 * k + 1)] = 1.0;
+        b[(2 * k + 1, k)] = 1.0;
+    }
+    let t0 = std::time::Instant::now();
+    let sol = solve_care(
+        &a,
+        &b,
+        &SMatrix::<f64, 12, 12>::identity(),
+        &SMatrix::<f64, 6, 6>::identity(),
+        &CareSettings::default(),
+    )
+    .unwrap();
+    println!(
+        "12-state CARE: {:?} (residual {:.1e})",
+        t0.elapsed(),
+        sol.residual
+    );
+    let r3 = 3f64.sqrt();
+    for i in 0..12 {
+        for j in 0..12 {
+            let (bi, bj) = (i / 2, j / 2);
+            let expected = if bi != bj {
+                0.0
+            } else if i == j {
+                r3
+            } else {
+                1.0
+            };
+            assert!(
+                (sol.s[(i, j)] - expected).abs() < 1e-9,
+                "S[{i},{j}] = {} vs {expected}",
+                sol.s[(i, j)]
+            );
+        }
+    }
+    for k in 0..6 {
+        assert!((sol.k[(k, 2 * k)] - 1.0).abs() < 1e-9);
+        assert!((sol.k[(k, 2 * k + 1)] - r3).abs() < 1e-9);
+    }
+}
