@@ -1,14 +1,12 @@
 //! A user's own model, defined outside the workspace crates, taken end to end
-//! through the public API: model -> LQR CLF -> world -> MarginMap ->
-//! SwitchingFilter -> a short closed loop that prints min h.
+//! through the public API: model -> LQR CLF -> world -> FilterBuilder (which
+//! builds the margin map from the filter's own CLF) -> a short closed loop
+//! that prints min h.
 //!
 //! Run: `cargo run --example custom_model`
 
-use lbcbf::dynamics::{ControlAffine, Embedding, InputPolytope, Real, matrix_from_rows};
-use lbcbf::filter::{FilterSettings, LinearAlpha, SwitchingFilter};
-use lbcbf::geometry::{Boundary, Obstacle, World};
-use lbcbf::grid::{MarginMap, MarginSettings};
-use lbcbf::lyapunov::QuadraticClf;
+use lbcbf::dynamics::matrix_from_rows;
+use lbcbf::prelude::*;
 use nalgebra::{SMatrix, SVector, Vector2, Vector4};
 
 /// A planar double integrator: x = [px, py, vx, vy], u = [ax, ay] in [-1, 1]^2.
@@ -51,29 +49,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &SMatrix::identity(),
         &Default::default(),
     )?;
-    let world = World::new(
-        [0.0, 0.0],
-        [6.0, 6.0],
-        vec![Obstacle::ball([3.0, 3.0], 0.7)],
-        0.2,
-        None,
-        None,
-        Boundary::Walls,
-    )?;
-    let map = MarginMap::build(
-        &world,
-        &clf,
-        0.1,
-        MarginSettings {
-            b: 2.0,
-            ..Default::default()
-        },
-    )?;
-    let settings = FilterSettings {
-        alpha: LinearAlpha { gamma: 2.0 },
-        ..Default::default()
-    };
-    let mut filter = SwitchingFilter::new(model, clf, map, settings)?;
+    let world = World::builder([0.0, 0.0], [6.0, 6.0])
+        .obstacle(Obstacle::ball([3.0, 3.0], 0.7))
+        .robot_radius(0.2)
+        .build()?;
+    let mut filter = FilterBuilder::new(model, clf)
+        .spacing(0.1)
+        .level(2.0)
+        .gamma(2.0)
+        .build(&world)?;
 
     // full thrust straight at the obstacle; explicit Euler at 1 kHz
     let (mut x, dt) = (Vector4::new(0.8, 0.8, 0.0, 0.0), 1e-3);
