@@ -44,7 +44,7 @@ impl ExactQpSettings {
             ("kkt_tolerance", self.kkt_tolerance),
             ("zero_row_tolerance", self.zero_row_tolerance),
         ] {
-            if !(value >= 0.0 && value < 1e-3) {
+            if !(0.0..1e-3).contains(&value) {
                 return Err(FilterError::InvalidSetting {
                     name,
                     value,
