@@ -20,7 +20,7 @@ const PROBES: usize = 6;
 
 /// The CLF a [`crate::MarginMap`] was built for: its state dimension,
 /// embedding `E`, position bound `(T, phi)`, translation form `P` and `V`
-/// at [`PROBES`] fixed probe states.
+/// at six fixed probe states.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClfIdentity {
     state_dim: usize,
