@@ -23,7 +23,7 @@ pub struct FilterOutput<const M: usize> {
     pub index: usize,
     /// The active grid point `q_j`.
     pub q: Vector2<f64>,
-    /// `h_j(x)`.
+    /// `h_j(x)`; with a command delay, at the predicted state at `t + delay`.
     pub h_active: f64,
     /// `h(x) = max_q h_q(x)` when the argmax was evaluated in this step
     /// (every step for `delta_t = 0`, at switching instants otherwise).
@@ -32,4 +32,13 @@ pub struct FilterOutput<const M: usize> {
     pub status: FilterStatus,
     /// `true` when `j` changed in this step.
     pub switched: bool,
+    /// The sampled-data tightening `nu = M T / 2` imposed in this step
+    /// (`0` in continuous time; see [`crate::TimingSettings`]).
+    pub nu: f64,
+    /// Whether this step's guarantee holds over the next hold interval: the
+    /// QP was feasible and, with an actuator lag, the input already applied
+    /// at the effect instant also meets the tightened condition (the lag
+    /// keeps it in effect for a while). `true` in continuous time when
+    /// the QP was feasible.
+    pub guaranteed: bool,
 }

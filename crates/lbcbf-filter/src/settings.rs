@@ -3,6 +3,7 @@
 use crate::alpha::{ExtendedClassK, LinearAlpha};
 use crate::error::FilterError;
 use crate::qp_exact::ExactQpSettings;
+use crate::timing::TimingSettings;
 
 /// How the active CBF index `j` is chosen at a switching instant.
 ///
@@ -57,6 +58,10 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     pub backend: QpBackend,
     /// Tolerances of the exact solver.
     pub qp: ExactQpSettings,
+    /// The controller's timing (hold period, command delay, actuator lag).
+    /// Default [`TimingSettings::CONTINUOUS`]: the paper's continuous-time
+    /// filter.
+    pub timing: TimingSettings,
 }
 
 impl Default for FilterSettings<LinearAlpha> {
@@ -67,6 +72,7 @@ impl Default for FilterSettings<LinearAlpha> {
             selection: Selection::MaxH,
             backend: QpBackend::Exact,
             qp: ExactQpSettings::default(),
+            timing: TimingSettings::CONTINUOUS,
         }
     }
 }
@@ -76,6 +82,7 @@ impl<A: ExtendedClassK> FilterSettings<A> {
     pub fn validate(&self) -> Result<(), FilterError> {
         self.alpha.validate()?;
         self.qp.validate()?;
+        self.timing.validate()?;
         if !(self.delta_t >= 0.0 && self.delta_t.is_finite()) {
             return Err(FilterError::InvalidSetting {
                 name: "delta_t",

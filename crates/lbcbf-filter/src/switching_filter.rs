@@ -2,12 +2,14 @@
 
 use lbcbf_dynamics::ControlAffine;
 use lbcbf_grid::MarginMap;
-use lbcbf_lyapunov::Clf;
+use lbcbf_lyapunov::{Clf, Interval};
 use nalgebra::SVector;
 
 use crate::alpha::{ExtendedClassK, LinearAlpha};
 use crate::error::{FilterError, check_finite};
+use crate::hold_margin::{HoldMarginCache, input_box};
 use crate::output::{FilterOutput, FilterStatus};
+use crate::predictor::Predictor;
 use crate::qp_clarabel::solve_cbf_clarabel;
 use crate::qp_exact::{ExactQp, QpSolution};
 use crate::settings::{FilterSettings, QpBackend, Selection};
@@ -49,7 +51,15 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     active: Option<usize>,
     last_t: Option<f64>,
     next_switch: f64,
+    predictor: Predictor<M>,
+    hold: HoldMarginCache<N>,
+    /// `U` as intervals (sampled data needs a box).
+    u_box: SVector<Interval, M>,
 }
+
+/// How far the cached hold-margin box reaches beyond one period's reach
+/// (a relative widening): bigger reuses the bound longer, smaller is tighter.
+const HOLD_BOX_GROW: f64 = 2.0;
 
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
@@ -75,7 +85,22 @@ where
         // index are wrong for any other): a typed error, never silent
         map.check_clf(&clf)?;
         let qp = ExactQp::new(model.input_set(), settings.qp)?;
+        let u_box = match model.input_set().bounds() {
+            Some((lo, hi)) => input_box(lo, hi),
+            None if settings.timing.is_sampled() => {
+                return Err(FilterError::InvalidSetting {
+                    name: "timing.period",
+                    value: settings.timing.period,
+                    expected: "0 (continuous) unless the input set is a box",
+                });
+            }
+            None => SVector::from_element(Interval::entire()),
+        };
+        let predictor = Predictor::new(settings.timing, model.equilibrium_input());
         Ok(Self {
+            predictor,
+            hold: HoldMarginCache::default(),
+            u_box,
             model,
             clf,
             map,
@@ -126,6 +151,13 @@ where
         self.active = None;
         self.last_t = None;
         self.next_switch = 0.0;
+        self.predictor.reset(self.model.equilibrium_input());
+        self.hold.clear();
+    }
+
+    /// The delay predictor (the commands sent and not yet in effect).
+    pub fn predictor(&self) -> &Predictor<M> {
+        &self.predictor
     }
 
     /// `h(x) = max_q h_q(x)` and its maximiser (exact).
@@ -137,8 +169,14 @@ where
     fn row(&self, x: &SVector<f64, N>, k: usize) -> CbfRow<M> {
         let q = self.map.q(k);
         let y = self.clf.embedding().translate(x, &q);
+        self.row_at(x, &y, k)
+    }
+
+    /// The row of `h_k` at `x`, with `y = x - E q_k`.
+    #[inline]
+    fn row_at(&self, x: &SVector<f64, N>, y: &SVector<f64, N>, k: usize) -> CbfRow<M> {
         // dh/dx = -dV/dx (x - E q)
-        let (v, dv) = self.clf.value_and_gradient(&y);
+        let (v, dv) = self.clf.value_and_gradient(y);
         let h = self.map.w(k) - v;
         let f = self.model.drift(x);
         let g = self.model.input_matrix(x);
@@ -149,6 +187,38 @@ where
             c,
             d: -(lf + self.settings.alpha.alpha(h)),
         }
+    }
+
+    /// The tightened rows of `h_k` at `x` for a zero-order hold of period
+    /// `T` (the crate docs, *Sampled data, delay and lag*), and `nu = M T / 2`:
+    /// the preferred one, `hdot >= -min(alpha(h), h / T) + nu` (the user's
+    /// rate of approach), and the loosest one that still keeps `h_k >= 0`
+    /// over the hold, `hdot >= -h / T + nu`.
+    fn held_rows(&mut self, x: &SVector<f64, N>, k: usize) -> (CbfRow<M>, CbfRow<M>, f64) {
+        let period = self.settings.timing.period;
+        let q = self.map.q(k);
+        let y = self.clf.embedding().translate(x, &q);
+        let row = self.row_at(x, &y, k);
+        let m = self.hold.rate_bound(
+            &self.model,
+            &self.clf,
+            &y,
+            &self.u_box,
+            period,
+            HOLD_BOX_GROW,
+        );
+        let nu = 0.5 * m * period;
+        let alpha = self.settings.alpha.alpha(row.h);
+        let cap = row.h / period;
+        let preferred = CbfRow {
+            d: row.d + alpha - alpha.min(cap) + nu,
+            ..row
+        };
+        let loosest = CbfRow {
+            d: row.d + alpha - cap + nu,
+            ..row
+        };
+        (preferred, loosest, nu)
     }
 
     #[inline]
@@ -273,6 +343,24 @@ where
         {
             return Err(FilterError::TimeWentBackwards { t, previous: prev });
         }
+        let sampled = self.settings.timing.is_sampled();
+        // with a delay, the condition is imposed where the command takes
+        // effect: the predicted state at t + delay (the actuator model
+        // moves to t whatever the outcome of this call: time has passed)
+        let (x_eff, u_applied) = if sampled {
+            self.predictor.advance_to(t);
+            if self.predictor.is_full() {
+                return Err(FilterError::InvalidSetting {
+                    name: "timing.period",
+                    value: self.settings.timing.period,
+                    expected: "calls at most once per period (pending-command buffer full)",
+                });
+            }
+            self.predictor.predict(&self.model, t, x)
+        } else {
+            (*x, SVector::zeros())
+        };
+        let x = &x_eff;
         // the clock: t = k delta_t up to rounding of k delta_t
         let reselect = self.active.is_none()
             || self.settings.delta_t == 0.0
@@ -283,7 +371,21 @@ where
         } else {
             (self.active.unwrap_or_default(), None)
         };
-        let mut out = self.solve_for(x, u_ref, j);
+        let mut out = if sampled {
+            let (preferred, loosest, nu) = self.held_rows(x, j);
+            let mut out = self.output_of(u_ref, j, &preferred);
+            let mut row = preferred;
+            if out.status == FilterStatus::Fallback && loosest.d < preferred.d {
+                out = self.output_of(u_ref, j, &loosest);
+                row = loosest;
+            }
+            out.nu = nu;
+            // with a lag, the input still applied must meet the row too
+            out.guaranteed &= self.settings.timing.lag == 0.0 || row.c.dot(&u_applied) >= row.d;
+            out
+        } else {
+            self.solve_for(x, u_ref, j)
+        };
         out.h_max = best.map(|k| {
             if k == j {
                 out.h_active
@@ -305,6 +407,10 @@ where
             self.next_switch = (k + 1.0) * self.settings.delta_t;
         }
         out.switched = switched;
+        if sampled {
+            // room was checked above
+            self.predictor.push(t, out.u)?;
+        }
         Ok(out)
     }
 
@@ -354,7 +460,12 @@ where
         j: usize,
     ) -> FilterOutput<M> {
         let row = self.row(x, j);
-        let sol = self.solve(u_ref, &row);
+        self.output_of(u_ref, j, &row)
+    }
+
+    /// The QP of `row` (index `j`) and its output.
+    fn output_of(&self, u_ref: &SVector<f64, M>, j: usize, row: &CbfRow<M>) -> FilterOutput<M> {
+        let sol = self.solve(u_ref, row);
         let status = if !sol.feasible {
             FilterStatus::Fallback
         } else if sol.u == *u_ref {
@@ -370,6 +481,8 @@ where
             h_max: None,
             status,
             switched: false,
+            nu: 0.0,
+            guaranteed: sol.feasible,
         }
     }
 

@@ -1,0 +1,130 @@
+//! The controller's timing: zero-order-hold period, command delay and
+//! actuator lag, as the filter is told them.
+
+use crate::error::FilterError;
+
+/// The timing of a digital controller, as known to the filter
+/// ([`crate::FilterSettings::timing`]).
+///
+/// With `period = 0` (the default) the filter is a continuous-time one (the
+/// paper's setting): the CBF condition is imposed at the state it is given.
+/// With `period = T > 0` the filter assumes that its output is held
+/// (zero-order hold) for `T`, that it takes effect `delay` seconds after the
+/// call, and that the actuator follows its command with a first-order lag of
+/// time constant `lag`. It then
+///
+/// 1. **predicts** the state (and the lagged applied input) at the instant
+///    `t + delay` the new command takes effect, from the commands already
+///    sent but not yet applied ([`crate::Predictor`]);
+/// 2. imposes the CBF condition there, **tightened** so that `h_j` stays
+///    nonnegative between samples, not only at them:
+///
+/// ```text
+/// dh_j/dx (f + g u) >= -min(alpha(h_j), h_j / T) + nu,   nu = M T / 2
+/// ```
+///
+/// with `M` a rigorous bound (interval arithmetic) on `|d/dt hdot_j|` at a
+/// fixed input over the box the state can reach in `T`.
+///
+/// The guarantee and its assumptions are in the crate docs (*Sampled data,
+/// delay and lag*).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimingSettings {
+    /// The hold period `T >= 0` \[s\] (`1 / rate`). `0`: continuous time.
+    /// Default `0`.
+    pub period: f64,
+    /// The command delay `tau >= 0` \[s\] from the call to the instant the
+    /// command takes effect. Only with `period > 0`. Default `0`.
+    pub delay: f64,
+    /// The actuator's first-order lag time constant `lambda >= 0` \[s\]
+    /// (`0`: none). Only with `period > 0`. Default `0`.
+    pub lag: f64,
+    /// The longest integration step of the predictor \[s\] (classical
+    /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.0025`.
+    pub predictor_step: f64,
+}
+
+impl Default for TimingSettings {
+    fn default() -> Self {
+        Self::CONTINUOUS
+    }
+}
+
+impl TimingSettings {
+    /// Continuous time: no hold, no delay, no lag.
+    pub const CONTINUOUS: Self = Self {
+        period: 0.0,
+        delay: 0.0,
+        lag: 0.0,
+        predictor_step: 0.0025,
+    };
+
+    /// A zero-order hold at `rate_hz` with `delay` and `lag` \[s\].
+    pub fn sampled(rate_hz: f64, delay: f64, lag: f64) -> Self {
+        Self {
+            period: 1.0 / rate_hz,
+            delay,
+            lag,
+            ..Self::CONTINUOUS
+        }
+    }
+
+    /// Whether this is a sampled-data setting (`period > 0`).
+    pub fn is_sampled(&self) -> bool {
+        self.period > 0.0
+    }
+
+    /// How many commands can be pending (sent, not yet in effect) when the
+    /// calls come every `period`: `ceil(delay / period) + 2` (one for rounding of the call times).
+    pub fn pending_capacity(&self) -> usize {
+        if self.is_sampled() {
+            (self.delay / self.period - 1e-9).ceil().max(0.0) as usize + 2
+        } else {
+            1
+        }
+    }
+
+    /// Checks every field against its documented range. A delay or lag
+    /// without a period is rejected (they have no meaning in continuous
+    /// time); more than 1000 pending commands too (`delay / period`).
+    pub fn validate(&self) -> Result<(), FilterError> {
+        let bad = |name, value, expected| {
+            Err(FilterError::InvalidSetting {
+                name,
+                value,
+                expected,
+            })
+        };
+        for (name, v) in [
+            ("timing.period", self.period),
+            ("timing.delay", self.delay),
+            ("timing.lag", self.lag),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(name, v, ">= 0, finite [s]");
+            }
+        }
+        if !(self.predictor_step > 0.0 && self.predictor_step.is_finite()) {
+            return bad(
+                "timing.predictor_step",
+                self.predictor_step,
+                "> 0, finite [s]",
+            );
+        }
+        if !self.is_sampled() && (self.delay > 0.0 || self.lag > 0.0) {
+            return bad(
+                "timing.period",
+                self.period,
+                "> 0 when a delay or a lag is given",
+            );
+        }
+        if self.is_sampled() && self.delay / self.period > 1000.0 {
+            return bad(
+                "timing.delay",
+                self.delay,
+                "delay <= 1000 periods (the pending-command buffer)",
+            );
+        }
+        Ok(())
+    }
+}

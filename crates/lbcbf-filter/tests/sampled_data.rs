@@ -1,0 +1,268 @@
+//! The sampled-data filter: the delay predictor against an independent
+//! fine simulation of the actuator and the plant, and the guarantee
+//! `h_j >= 0` between samples (checked on a fine grid inside every hold
+//! interval), for zero-order hold, command delay and actuator lag.
+
+use lbcbf_dynamics::{ControlAffine, Rover};
+use lbcbf_filter::{
+    FilterBuilder, FilterSettings, LinearAlpha, Predictor, SwitchingFilter, TimingSettings,
+};
+use lbcbf_lyapunov::{Clf, RoverClf};
+use lbcbf_testkit::{ROVER_HW_B, ROVER_HW_SPACING, rover_hw_arena, rover_hw_model};
+use nalgebra::{Vector2, Vector4};
+
+/// A seeded generator in `[0, 1)` (SplitMix64).
+fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// The true plant of these tests, written independently of the predictor:
+/// a queue of `(t_effect, command)`, the lag integrated by explicit Euler
+/// with the state (fine steps), the state by RK4 with the input frozen per
+/// fine step.
+struct Plant {
+    x: Vector4<f64>,
+    ua: Vector2<f64>,
+    uc: Vector2<f64>,
+    queue: Vec<(f64, Vector2<f64>, usize)>,
+    index: usize,
+    t: f64,
+    delay: f64,
+    lag: f64,
+}
+
+impl Plant {
+    fn send(&mut self, t: f64, u: Vector2<f64>, index: usize) {
+        self.queue.push((t + self.delay, u, index));
+    }
+
+    /// Runs to `t1` in steps of `dt`; calls `each(t, x, index in effect)`.
+    fn run(
+        &mut self,
+        model: &Rover,
+        t1: f64,
+        dt: f64,
+        mut each: impl FnMut(f64, &Vector4<f64>, usize),
+    ) {
+        while self.t < t1 - 1e-12 {
+            while let Some(k) = self
+                .queue
+                .iter()
+                .position(|(te, _, _)| *te <= self.t + 1e-12)
+            {
+                let (_, u, j) = self.queue.remove(k);
+                self.uc = u;
+                self.index = j;
+            }
+            let next_event = self.queue.iter().map(|(te, _, _)| *te).fold(t1, f64::min);
+            let h = dt.min(next_event - self.t).max(1e-12);
+            // the plant and the lag as one ODE in (x, u_a), RK4
+            let (uc, lag) = (self.uc, self.lag);
+            let f = |z: &(Vector4<f64>, Vector2<f64>)| {
+                let ud = if lag > 0.0 {
+                    (uc - z.1) / lag
+                } else {
+                    Vector2::zeros()
+                };
+                (model.dynamics(&z.0, &z.1), ud)
+            };
+            let add = |z: &(Vector4<f64>, Vector2<f64>),
+                       k: &(Vector4<f64>, Vector2<f64>),
+                       c: f64| { (z.0 + k.0 * c, z.1 + k.1 * c) };
+            if lag == 0.0 {
+                self.ua = uc;
+            }
+            let z = (self.x, self.ua);
+            let k1 = f(&z);
+            let k2 = f(&add(&z, &k1, 0.5 * h));
+            let k3 = f(&add(&z, &k2, 0.5 * h));
+            let k4 = f(&add(&z, &k3, h));
+            self.x += (k1.0 + (k2.0 + k3.0) * 2.0 + k4.0) * (h / 6.0);
+            self.ua += (k1.1 + (k2.1 + k3.1) * 2.0 + k4.1) * (h / 6.0);
+            self.t += h;
+            each(self.t, &self.x, self.index);
+        }
+    }
+}
+
+fn plant(x: Vector4<f64>, delay: f64, lag: f64, u0: Vector2<f64>) -> Plant {
+    Plant {
+        x,
+        ua: u0,
+        uc: u0,
+        queue: Vec::new(),
+        index: usize::MAX,
+        t: 0.0,
+        delay,
+        lag,
+    }
+}
+
+#[test]
+fn predictor_matches_a_fine_simulation() {
+    let (model, _) = rover_hw_model();
+    let (lo, hi) = {
+        let (a, b) = model.input_set().bounds().unwrap();
+        (*a, *b)
+    };
+    let mut s = 11;
+    for (rate, delay, lag) in [
+        (100.0, 0.02, 0.05),
+        (50.0, 0.03, 0.08),
+        (200.0, 0.0, 0.1),
+        (100.0, 0.037, 0.0),
+    ] {
+        let timing = TimingSettings::sampled(rate, delay, lag);
+        let period = 1.0 / rate;
+        let u0 = model.equilibrium_input();
+        let mut pred = Predictor::<2>::new(timing, u0);
+        let mut p = plant(Vector4::new(1.0, 1.0, 0.1, 0.3), delay, lag, u0);
+        let mut worst = 0.0f64;
+        for k in 0..100 {
+            let t = k as f64 * period;
+            p.run(&model, t, 1e-5, |_, _, _| {});
+            pred.advance_to(t);
+            let (xp, _) = pred.predict(&model, t, &p.x);
+            // the truth: a copy of the plant run to t + delay
+            let mut ahead = Plant {
+                queue: p.queue.clone(),
+                ..plant(p.x, delay, lag, u0)
+            };
+            ahead.ua = p.ua;
+            ahead.uc = p.uc;
+            ahead.t = p.t;
+            ahead.run(&model, t + delay, 1e-5, |_, _, _| {});
+            worst = worst.max((xp - ahead.x).norm());
+            let u = Vector2::from_fn(|j, _| lo[j] + uniform(&mut s) * (hi[j] - lo[j]));
+            pred.push(t, u).unwrap();
+            p.send(t, u, 0);
+        }
+        assert!(
+            worst < 1e-7,
+            "rate {rate}, delay {delay}, lag {lag}: prediction error {worst}"
+        );
+    }
+}
+
+fn filter_with(timing: TimingSettings) -> SwitchingFilter<Rover, RoverClf, 4, 2> {
+    let (model, clf) = rover_hw_model();
+    FilterBuilder::new(model, clf)
+        .spacing(ROVER_HW_SPACING)
+        .level(ROVER_HW_B)
+        .settings(FilterSettings {
+            alpha: LinearAlpha { gamma: 1.0 },
+            delta_t: 0.0,
+            timing,
+            ..Default::default()
+        })
+        .build(&rover_hw_arena())
+        .unwrap()
+}
+
+/// What the closed loops of [`closed_loops`] saw.
+#[derive(Debug, Default)]
+struct Seen {
+    /// `min h_j` of the CBF in effect, over the fine points of intervals
+    /// whose command was `guaranteed`.
+    min_guaranteed: f64,
+    /// The same over all fine points.
+    min_all: f64,
+    /// Steps whose output was `guaranteed`, of all steps.
+    guaranteed: usize,
+    steps: usize,
+}
+
+/// Closed loops from random safe states with an aggressive reference
+/// (full speed at the obstacle in the middle): the plant runs with the true
+/// timing, the filter is told `told`.
+fn closed_loops(told: TimingSettings, rate: f64, delay: f64, lag: f64, seed: u64) -> Seen {
+    let (model, clf) = rover_hw_model();
+    let mut filter = filter_with(told);
+    let period = 1.0 / rate;
+    let mut s = seed;
+    let mut seen = Seen {
+        min_guaranteed: f64::INFINITY,
+        min_all: f64::INFINITY,
+        ..Default::default()
+    };
+    for _ in 0..6 {
+        filter.reset();
+        // a random safe start: inside C, moving
+        let x0 = loop {
+            let x = Vector4::new(
+                0.4 + 2.2 * uniform(&mut s),
+                0.4 + 2.2 * uniform(&mut s),
+                0.15 * uniform(&mut s),
+                std::f64::consts::TAU * uniform(&mut s),
+            );
+            if filter.h_max(&x).is_ok_and(|a| a.h > 0.0) {
+                break x;
+            }
+        };
+        let mut p = plant(x0, delay, lag, model.equilibrium_input());
+        let target = Vector2::new(1.5, 1.5);
+        // per command sent: (its index j, guaranteed)
+        let mut sent: Vec<(usize, bool)> = Vec::new();
+        for k in 0..400 {
+            let t = k as f64 * period;
+            let map = filter.map();
+            p.run(&model, t, period / 50.0, |_, x, tag| {
+                let Some(&(j, ok)) = sent.get(tag) else {
+                    return;
+                };
+                let h = map.w(j) - clf.value_at(x, &map.q(j));
+                seen.min_all = seen.min_all.min(h);
+                if ok {
+                    seen.min_guaranteed = seen.min_guaranteed.min(h);
+                }
+            });
+            let x = p.x;
+            let bearing = (target.y - x[1]).atan2(target.x - x[0]);
+            let turn = (bearing - x[3]).sin() * 3.0;
+            let out = filter.step(t, &x, &Vector2::new(0.18, turn)).unwrap();
+            seen.steps += 1;
+            seen.guaranteed += usize::from(out.guaranteed);
+            sent.push((out.index, out.guaranteed));
+            p.send(t, out.u, sent.len() - 1);
+        }
+    }
+    seen
+}
+
+#[test]
+fn hold_and_delay_keep_h_nonnegative_between_samples() {
+    for (rate, delay) in [(100.0, 0.0), (100.0, 0.02), (50.0, 0.03), (50.0, 0.0)] {
+        let told = TimingSettings::sampled(rate, delay, 0.0);
+        let seen = closed_loops(told, rate, delay, 0.0, 21);
+        assert_eq!(
+            seen.guaranteed, seen.steps,
+            "{rate} Hz, {delay} s: {seen:?}"
+        );
+        assert!(seen.min_all >= 0.0, "{rate} Hz, {delay} s: {seen:?}");
+    }
+}
+
+#[test]
+fn with_lag_h_stays_nonnegative_where_guaranteed() {
+    for (rate, delay, lag) in [(100.0, 0.02, 0.05), (50.0, 0.03, 0.08)] {
+        let told = TimingSettings::sampled(rate, delay, lag);
+        let seen = closed_loops(told, rate, delay, lag, 23);
+        // claimed: where the precondition held
+        assert!(seen.min_guaranteed >= 0.0, "{rate} Hz: {seen:?}");
+        // observed (not claimed): everywhere on these seeded runs
+        assert!(seen.min_all >= 0.0, "{rate} Hz: {seen:?}");
+        assert!(seen.guaranteed > seen.steps / 4, "{seen:?}");
+    }
+}
+
+/// The check can fail: the continuous-time filter under the same delay
+/// leaves `C` between (or at) samples.
+#[test]
+fn the_untightened_filter_dips_below_zero() {
+    let seen = closed_loops(TimingSettings::CONTINUOUS, 50.0, 0.03, 0.0, 21);
+    assert!(seen.min_all < 0.0, "{seen:?}");
+}
