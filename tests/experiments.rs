@@ -26,17 +26,10 @@ fn check_metrics(name: &str, mode: &str, m: &serde_json::Value) {
     assert_eq!(m["input_violations"], 0, "{name}: inputs outside U");
     let min_h = m["min_h"].as_f64().unwrap_or(f64::NAN);
     assert!(min_h.is_finite(), "{name}: min h not finite");
-    if mode == "continuous" {
-        assert!(min_h >= -1e-6, "{name}: min h = {min_h}");
-    } else {
-        // sampled-data: the documented known limitation, inside the margin epsilon
-        let eps = scenario::SAMPLED_DATA_EPSILON;
-        assert!(
-            min_h >= -eps,
-            "{name}: min h = {min_h} beyond -epsilon = {}",
-            -eps
-        );
-    }
+    // continuous time and sampled data alike (the filter is told the
+    // timing): h >= 0 on the dense trajectory, up to rounding
+    let _ = mode;
+    assert!(min_h >= -1e-9, "{name}: min h = {min_h}");
     assert!(
         m["samples"].as_u64().unwrap_or(0) > 10,
         "{name}: too few samples"

@@ -39,6 +39,7 @@ pub struct Predictor<const M: usize> {
     u_cmd: SVector<f64, M>,
     /// The applied (lagged) input at `clock`.
     u_applied: SVector<f64, M>,
+    last_sent: Option<SVector<f64, M>>,
 }
 
 /// `u_a(dt)` of the lag from `u_a(0) = from` towards `target`.
@@ -68,6 +69,7 @@ impl<const M: usize> Predictor<M> {
             clock: f64::NEG_INFINITY,
             u_cmd: u0,
             u_applied: u0,
+            last_sent: None,
         }
     }
 
@@ -77,6 +79,7 @@ impl<const M: usize> Predictor<M> {
         self.clock = f64::NEG_INFINITY;
         self.u_cmd = u0;
         self.u_applied = u0;
+        self.last_sent = None;
     }
 
     /// The timing this predictor models.
@@ -87,6 +90,11 @@ impl<const M: usize> Predictor<M> {
     /// The number of commands sent and not yet in effect.
     pub fn pending(&self) -> usize {
         self.pending.len()
+    }
+
+    /// The last command sent (none after a reset).
+    pub fn last_sent(&self) -> Option<SVector<f64, M>> {
+        self.last_sent
     }
 
     /// Whether no further command fits in the buffer.
@@ -141,6 +149,7 @@ impl<const M: usize> Predictor<M> {
             });
         }
         self.pending.push_back((t + self.timing.delay, u));
+        self.last_sent = Some(u);
         Ok(())
     }
 

@@ -346,6 +346,24 @@ impl<const M: usize> ExactQp<M> {
         (phi_prev >= d - tol).then_some(u_prev)
     }
 
+    /// The CBF-QP over the box `[lo, hi]` (inside a box `U`, e.g. `U`
+    /// intersected with a rate limit around the previous input): `None`
+    /// when the box has no input with `c . u >= d`, or `U` is not a box.
+    pub fn solve_cbf_in_box(
+        &self,
+        u_ref: &SVector<f64, M>,
+        c: &SVector<f64, M>,
+        d: f64,
+        lo: &SVector<f64, M>,
+        hi: &SVector<f64, M>,
+    ) -> Option<SVector<f64, M>> {
+        self.bounds.as_ref()?;
+        if c.norm() <= self.settings.zero_row_tolerance {
+            return (d <= 0.0).then(|| u_ref.zip_zip_map(lo, hi, |u, l, h| u.clamp(l, h)));
+        }
+        self.project_box(u_ref, c, d, lo, hi)
+    }
+
     /// `max_{u in U} c . u` (over the vertices).
     pub fn maximize(&self, c: &SVector<f64, M>) -> f64 {
         self.vertices

@@ -221,6 +221,30 @@ where
         (preferred, loosest, nu)
     }
 
+    /// With a slew limit, re-solves `row` in `U` intersected with the slew
+    /// box around the last command; keeps the unlimited solution when
+    /// the box has no safe input.
+    fn slew_limit(&self, out: &mut FilterOutput<M>, u_ref: &SVector<f64, M>, row: &CbfRow<M>) {
+        let timing = &self.settings.timing;
+        let (Some(last), Some((lo, hi))) =
+            (self.predictor.last_sent(), self.model.input_set().bounds())
+        else {
+            return;
+        };
+        if timing.slew == 0.0 || out.status == FilterStatus::Fallback {
+            return;
+        }
+        let step = (hi - lo) * (timing.slew * timing.period);
+        let blo = (last - step).sup(lo);
+        let bhi = (last + step).inf(hi);
+        if let Some(u) = self.qp.solve_cbf_in_box(u_ref, &row.c, row.d, &blo, &bhi) {
+            if u != out.u {
+                out.status = FilterStatus::Modified;
+            }
+            out.u = u;
+        }
+    }
+
     #[inline]
     fn solve(&self, u_ref: &SVector<f64, M>, row: &CbfRow<M>) -> QpSolution<M> {
         match self.settings.backend {
@@ -379,6 +403,7 @@ where
                 out = self.output_of(u_ref, j, &loosest);
                 row = loosest;
             }
+            self.slew_limit(&mut out, u_ref, &row);
             out.nu = nu;
             // with a lag, the input still applied must meet the row too
             out.guaranteed &= self.settings.timing.lag == 0.0 || row.c.dot(&u_applied) >= row.d;

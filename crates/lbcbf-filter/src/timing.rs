@@ -39,6 +39,12 @@ pub struct TimingSettings {
     /// The actuator's first-order lag time constant `lambda >= 0` \[s\]
     /// (`0`: none). Only with `period > 0`. Default `0`.
     pub lag: f64,
+    /// A slew limit on the command (`0`: none): between two calls the
+    /// command moves by at most `slew * (u_max - u_min) * period` per
+    /// component, a box kept inside the exact QP. Smoothness is second to
+    /// safety: when no input in the slew box meets the CBF condition, the
+    /// limit is dropped for that call. Default `0`.
+    pub slew: f64,
     /// The longest integration step of the predictor \[s\] (classical
     /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.0025`.
     pub predictor_step: f64,
@@ -56,6 +62,7 @@ impl TimingSettings {
         period: 0.0,
         delay: 0.0,
         lag: 0.0,
+        slew: 0.0,
         predictor_step: 0.0025,
     };
 
@@ -99,6 +106,7 @@ impl TimingSettings {
             ("timing.period", self.period),
             ("timing.delay", self.delay),
             ("timing.lag", self.lag),
+            ("timing.slew", self.slew),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(name, v, ">= 0, finite [s]");

@@ -69,7 +69,7 @@ mod references;
 pub mod scenario;
 mod trajectory;
 
-pub use closed_loop::{Hook, LoopMode, LoopSettings, Mismatch, simulate};
+pub use closed_loop::{Hook, LoopMode, LoopSettings, Mismatch, PositionNoise, simulate};
 pub use error::SimError;
 pub use integrator::{Dopri5, Dopri5Settings, Dopri5Stats};
 pub use metrics::{Metrics, TimeStats};

@@ -41,11 +41,13 @@ impl TimeStats {
 /// What a run achieved (paper Section V and Table II, and more).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
-    /// `min_t h(x(t))` with `h = max_q h_q` (exact argmax at every sample).
+    /// `min_t h(x(t))` with `h = max_q h_q` (exact argmax) on the
+    /// continuous trajectory: every accepted integrator step and three
+    /// cubic-Hermite points between consecutive steps.
     pub min_h: f64,
     /// `min_t h_j(x(t))` of the active index.
     pub min_h_active: f64,
-    /// Time spent with `h < 0` \[s\].
+    /// Time spent with `h < 0` \[s\] (on the same dense points).
     pub time_h_negative: f64,
     /// The most negative `h` (`0` if never negative).
     pub most_negative_h: f64,
@@ -67,6 +69,16 @@ pub struct Metrics {
     pub switches: usize,
     /// Infeasible-QP fallbacks.
     pub fallbacks: usize,
+    /// Input variation per second: `sum_k |u_k - u_(k-1)|_1 / duration`
+    /// over the commands (per controller tick in sampled data, per
+    /// recorded sample in continuous time).
+    pub input_variation_per_s: f64,
+    /// Sign changes of each input component around `u_eq` along the same
+    /// sequence.
+    pub sign_changes: Vec<usize>,
+    /// Sampled data: the fraction of controller ticks whose guarantee held
+    /// over the next hold (`NaN` in continuous time).
+    pub guaranteed_fraction: f64,
     /// Filter time per call \[µs\].
     pub filter_time_us: TimeStats,
     /// Margin-map update time \[ms\] (moving obstacles).
@@ -93,12 +105,12 @@ impl Metrics {
                 .filter(|v| !v.is_nan())
                 .fold(f64::INFINITY, f64::min)
         };
-        let min_h = min(|x| x.h_max);
+        let min_h = min(|x| x.h_max).min(traj.dense_min_h);
         let mut time_neg = 0.0;
         let mut intervention = 0.0;
         for w in s.windows(2) {
             let dt = w[1].t - w[0].t;
-            if w[1].h_max < 0.0 {
+            if w[1].h_max < 0.0 && traj.steps == 0 {
                 time_neg += dt;
             }
             let du = |x: &crate::Sample| {
@@ -110,6 +122,10 @@ impl Metrics {
             };
             intervention += 0.5 * dt * (du(&w[0]) + du(&w[1]));
         }
+        if traj.steps > 0 {
+            time_neg = traj.dense_time_h_negative;
+        }
+        let duration = s.last().map_or(0.0, |x| x.t);
         Self {
             min_h,
             min_h_active: min(|x| x.h_active),
@@ -124,10 +140,21 @@ impl Metrics {
             intervention,
             switches: traj.switches,
             fallbacks: traj.fallbacks,
+            input_variation_per_s: if duration > 0.0 {
+                traj.input_variation / duration
+            } else {
+                0.0
+            },
+            sign_changes: traj.sign_changes.clone(),
+            guaranteed_fraction: if traj.filter_steps > 0 {
+                traj.guaranteed_steps as f64 / traj.filter_steps as f64
+            } else {
+                f64::NAN
+            },
             filter_time_us: TimeStats::of(&traj.filter_times_ns, 1e-3),
             map_update_ms: TimeStats::of(&traj.map_update_times_ns, 1e-6),
             offline_ms,
-            duration: s.last().map_or(0.0, |x| x.t),
+            duration,
             samples: s.len(),
             steps: traj.steps,
             forced_steps: traj.forced_steps,

@@ -46,4 +46,23 @@ pub struct Trajectory {
     pub steps: usize,
     /// Integrator steps accepted by force (sliding modes).
     pub forced_steps: usize,
+    /// `min h` over the continuous trajectory: every accepted integrator
+    /// step and three cubic-Hermite points between consecutive ones
+    /// (`inf` until a step was taken; `NaN` entries, unfiltered runs, are
+    /// skipped).
+    pub dense_min_h: f64,
+    /// Time with `h < 0` on the same dense points \[s\].
+    pub dense_time_h_negative: f64,
+    /// The commands as the actuator received them, one per controller
+    /// tick (sampled data) or per recorded sample (continuous time): their
+    /// total variation `sum_k |u_k - u_(k-1)|_1`.
+    pub input_variation: f64,
+    /// Per input component: sign changes of `u_k - u_eq` along the same
+    /// sequence (a limit cycle around `u_eq` shows here).
+    pub sign_changes: Vec<usize>,
+    /// Sampled data: the filter steps whose guarantee held over the next
+    /// hold (`FilterOutput::guaranteed`), of `filter_steps`.
+    pub guaranteed_steps: usize,
+    /// Sampled data: the filter steps (controller ticks).
+    pub filter_steps: usize,
 }

@@ -11,6 +11,9 @@ mod sampled;
 
 use std::time::Instant;
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use lbcbf_dynamics::{ControlAffine, InputPolytope};
 use lbcbf_filter::{Controller, ExtendedClassK, FilterStatus, SwitchingFilter};
 use lbcbf_geometry::World;
@@ -55,6 +58,16 @@ pub struct Mismatch {
     pub command_delay: f64,
 }
 
+/// Gaussian noise on the measured position (the state the filter and the
+/// reference see; the plant is not disturbed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionNoise {
+    /// Standard deviation per position coordinate \[m\].
+    pub std: f64,
+    /// The seed of its generator.
+    pub seed: u64,
+}
+
 /// Settings of a closed-loop run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoopSettings {
@@ -74,6 +87,8 @@ pub struct LoopSettings {
     pub stop_on_collision: bool,
     /// Call the hook every `hook_period` seconds (moving obstacles).
     pub hook_period: Option<f64>,
+    /// Noise on the measured position. Default `None`.
+    pub position_noise: Option<PositionNoise>,
 }
 
 impl Default for LoopSettings {
@@ -89,6 +104,7 @@ impl Default for LoopSettings {
             goal_radius: None,
             stop_on_collision: true,
             hook_period: None,
+            position_noise: None,
         }
     }
 }
@@ -147,6 +163,11 @@ impl LoopSettings {
         {
             return bad("hook_period", p, "hook_period > 0, finite [s]");
         }
+        if let Some(n) = self.position_noise
+            && !(n.std >= 0.0 && n.std.is_finite())
+        {
+            return bad("position_noise.std", n.std, "std >= 0, finite [m]");
+        }
         self.integrator.validate()
     }
 }
@@ -157,6 +178,17 @@ impl LoopSettings {
 /// Its arguments: the time, the robot position, the world, the filter.
 pub type Hook<'a, F> =
     dyn FnMut(f64, &Vector2<f64>, &mut World, Option<&mut F>) -> Result<Option<f64>, SimError> + 'a;
+
+/// A zero-mean normal of standard deviation `.0` (Box–Muller).
+struct Gaussian(f64);
+
+impl Gaussian {
+    fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
+        let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+        let u2: f64 = rng.random::<f64>();
+        self.0 * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+}
 
 fn saturate<const M: usize>(u_set: &InputPolytope<M>, u: &SVector<f64, M>) -> SVector<f64, M> {
     match u_set.bounds() {
@@ -187,12 +219,15 @@ where
     let mut hook = hook;
     let mut ode = Dopri5::new(settings.integrator)?;
     let u_set = model.input_set().clone();
-    let mut rec = Recorder::new(
+    let sampled = matches!(settings.mode, LoopMode::SampledData { .. });
+    let mut rec = Recorder::<N, M>::new(
         *model.embedding(),
         u_set.clone(),
+        model.equilibrium_input(),
         world.goal(),
         settings.goal_radius,
         settings.record_dt,
+        !sampled,
     );
     let mut x = *x0;
     let mut t = 0.0;
@@ -203,11 +238,14 @@ where
         ),
         LoopMode::SampledData { rate_hz } => (1.0 / rate_hz, 0.0),
     };
-    let sampled = matches!(settings.mode, LoopMode::SampledData { .. });
     // the naive (14): the index may change inside a segment
     let naive = delta_t == 0.0 && !sampled;
-    let mut stepper = SampledStepper::new(settings.mismatch, model.equilibrium_input());
+    let mut stepper = SampledStepper::new(settings.mismatch, model.equilibrium_input(), tick);
     let mut next_hook = 0.0;
+    let mut noise = match settings.position_noise {
+        Some(n) if n.std > 0.0 => Some((ChaCha8Rng::seed_from_u64(n.seed), Gaussian(n.std))),
+        _ => None,
+    };
     // allocated once, reused by every segment
     let mut steps: Vec<Step<N, M>> = Vec::new();
 
@@ -229,17 +267,32 @@ where
             }
             te.min(settings.horizon)
         };
-        let u_ref = reference.control(t, &x);
+        // what the controller measures
+        let x_meas = match noise.as_mut() {
+            Some((rng, normal)) => {
+                let mut y = x;
+                for &i in model.embedding().indices() {
+                    y[i] += normal.sample(rng);
+                }
+                y
+            }
+            None => x,
+        };
+        let u_ref = reference.control(t, &x_meas);
         // the filter at the segment start (its clock decides switching)
         let start_eval = match filter.as_deref_mut() {
             Some(f) => {
                 let t0 = Instant::now();
-                let out = f.step(t, &x, &u_ref)?;
+                let out = f.step(t, &x_meas, &u_ref)?;
                 rec.traj
                     .filter_times_ns
                     .push(t0.elapsed().as_nanos() as f64);
                 if out.switched {
                     rec.traj.switches += 1;
+                }
+                if sampled {
+                    rec.traj.filter_steps += 1;
+                    rec.traj.guaranteed_steps += usize::from(out.guaranteed);
                 }
                 Some(Eval {
                     u: out.u,
@@ -265,6 +318,7 @@ where
         x = if sampled {
             let cmd = start_eval.map_or(saturate(&u_set, &u_ref), |e| e.u);
             let start = start_eval.unwrap_or(Eval::unfiltered(cmd));
+            rec.command(&cmd);
             stepper.advance(&mut ode, model, t, t_end, &x, cmd, start, &mut steps)?
         } else {
             // the active index: fixed for delta_t > 0, re-selected after
@@ -284,7 +338,15 @@ where
                 &mut rec.traj.filter_times_ns,
             )?
         };
-        rec.segment(world, &u_ref, start_eval.as_ref(), &steps, naive, h_max);
+        rec.segment(
+            world,
+            &u_ref,
+            start_eval.as_ref(),
+            &steps,
+            naive,
+            h_max,
+            |y, u| model.dynamics(y, u),
+        );
         t = t_end;
         if rec.traj.goal_time.is_some() && settings.goal_radius.is_some() {
             break;

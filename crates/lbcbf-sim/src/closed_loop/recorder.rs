@@ -34,7 +34,7 @@ impl<const M: usize> Eval<M> {
 pub(super) type Step<const N: usize, const M: usize> = (f64, SVector<f64, N>, Eval<M>);
 
 /// Builds the [`Trajectory`] of a run.
-pub(super) struct Recorder<const M: usize> {
+pub(super) struct Recorder<const N: usize, const M: usize> {
     pub traj: Trajectory,
     emb: Embedding,
     u_set: InputPolytope<M>,
@@ -43,18 +43,35 @@ pub(super) struct Recorder<const M: usize> {
     record_dt: f64,
     last_record: f64,
     last_index: Option<usize>,
+    /// The last accepted step `(t, x, xdot, h)`, for the dense check.
+    prev: Option<(f64, SVector<f64, N>, SVector<f64, N>, f64)>,
+    /// The input the sign changes are counted around.
+    u_eq: SVector<f64, M>,
+    last_command: Option<SVector<f64, M>>,
+    /// Continuous time: the commands are the recorded samples' inputs.
+    commands_from_samples: bool,
 }
 
-impl<const M: usize> Recorder<M> {
+/// The interior points of the dense check between two accepted steps.
+const DENSE_POINTS: [f64; 3] = [0.25, 0.5, 0.75];
+
+impl<const N: usize, const M: usize> Recorder<N, M> {
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         emb: Embedding,
         u_set: InputPolytope<M>,
+        u_eq: SVector<f64, M>,
         goal: Option<Vector2<f64>>,
         goal_radius: Option<f64>,
         record_dt: f64,
+        commands_from_samples: bool,
     ) -> Self {
         Self {
-            traj: Trajectory::default(),
+            traj: Trajectory {
+                dense_min_h: f64::INFINITY,
+                sign_changes: vec![0; M],
+                ..Default::default()
+            },
             emb,
             u_set,
             goal,
@@ -62,11 +79,77 @@ impl<const M: usize> Recorder<M> {
             record_dt,
             last_record: f64::NEG_INFINITY,
             last_index: None,
+            prev: None,
+            u_eq,
+            last_command: None,
+            commands_from_samples,
         }
     }
 
+    /// One command as the actuator receives it: its variation from the
+    /// previous one and the sign changes of `u - u_eq`.
+    pub fn command(&mut self, u: &SVector<f64, M>) {
+        if let Some(p) = self.last_command {
+            self.traj.input_variation += (u - p).abs().sum();
+            for j in 0..M {
+                let (a, b) = (p[j] - self.u_eq[j], u[j] - self.u_eq[j]);
+                if (a > 1e-12 && b < -1e-12) || (a < -1e-12 && b > 1e-12) {
+                    self.traj.sign_changes[j] += 1;
+                }
+            }
+        }
+        // a zero (within 1e-12) keeps the previous sign
+        let keep = self.last_command.unwrap_or(*u);
+        self.last_command = Some(SVector::from_fn(|j, _| {
+            if (u[j] - self.u_eq[j]).abs() <= 1e-12 {
+                keep[j]
+            } else {
+                u[j]
+            }
+        }));
+    }
+
+    /// The dense check at one accepted step `(t, x, xdot)`: `h` there and
+    /// at the cubic-Hermite points between it and the previous step.
+    fn dense(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, N>,
+        xdot: SVector<f64, N>,
+        h_max: &impl Fn(&SVector<f64, N>) -> f64,
+    ) {
+        let h1 = h_max(x);
+        if let Some((t0, x0, d0, h0)) = self.prev {
+            let dt = t - t0;
+            let mut last = (0.0, h0);
+            for s in DENSE_POINTS.into_iter().chain([1.0]) {
+                let h = if s == 1.0 {
+                    h1
+                } else {
+                    // the cubic Hermite interpolant of (x0, d0), (x, xdot)
+                    let (s2, s3) = (s * s, s * s * s);
+                    let y = x0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+                        + d0 * ((s3 - 2.0 * s2 + s) * dt)
+                        + x * (-2.0 * s3 + 3.0 * s2)
+                        + xdot * ((s3 - s2) * dt);
+                    h_max(&y)
+                };
+                if !h.is_nan() {
+                    self.traj.dense_min_h = self.traj.dense_min_h.min(h);
+                    if h < 0.0 {
+                        self.traj.dense_time_h_negative += (s - last.0) * dt;
+                    }
+                }
+                last = (s, h);
+            }
+        } else if !h1.is_nan() {
+            self.traj.dense_min_h = self.traj.dense_min_h.min(h1);
+        }
+        self.prev = Some((t, *x, xdot, h1));
+    }
+
     /// Records one sample (and the first collision and goal times).
-    pub fn sample<const N: usize>(
+    pub fn sample(
         &mut self,
         world: &World,
         t: f64,
@@ -114,7 +197,7 @@ impl<const M: usize> Recorder<M> {
     /// `h_max` evaluated for the recorded ones. `count_switches`: the index
     /// may change inside the segment (the naive (14)).
     #[allow(clippy::too_many_arguments)]
-    pub fn segment<const N: usize>(
+    pub fn segment(
         &mut self,
         world: &World,
         u_ref: &SVector<f64, M>,
@@ -122,6 +205,7 @@ impl<const M: usize> Recorder<M> {
         steps: &[Step<N, M>],
         count_switches: bool,
         h_max: impl Fn(&SVector<f64, N>) -> f64,
+        xdot: impl Fn(&SVector<f64, N>, &SVector<f64, M>) -> SVector<f64, N>,
     ) {
         if let Some(e) = start {
             self.count(e);
@@ -136,9 +220,14 @@ impl<const M: usize> Recorder<M> {
                 self.traj.switches += 1;
             }
             self.last_index = Some(e.index);
+            self.dense(*tt, y, xdot(y, &e.u), &h_max);
             if tt - self.last_record >= self.record_dt - 1e-12 || i + 1 == steps.len() {
-                self.sample(world, *tt, y, u_ref, e, h_max(y));
+                let h = self.prev.map_or(f64::NAN, |p| p.3);
+                self.sample(world, *tt, y, u_ref, e, h);
                 self.last_record = *tt;
+                if self.commands_from_samples {
+                    self.command(&e.u);
+                }
             }
         }
     }

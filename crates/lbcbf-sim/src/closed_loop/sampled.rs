@@ -1,5 +1,8 @@
 //! The sampled-data stepper: a digital controller with zero-order hold,
-//! command delay and first-order actuator lag.
+//! command delay (any length, also beyond one period) and first-order
+//! actuator lag.
+
+use std::collections::VecDeque;
 
 use lbcbf_dynamics::ControlAffine;
 use nalgebra::SVector;
@@ -9,27 +12,35 @@ use super::recorder::{Eval, Step};
 use crate::error::SimError;
 use crate::integrator::Dopri5;
 
-/// The actuator's memory between ticks.
+/// The actuator's memory between ticks: the true plant side of the
+/// timing (the filter's own model of it is `lbcbf_filter::Predictor`).
 pub(super) struct SampledStepper<const M: usize> {
     mismatch: Mismatch,
-    /// The command sent at the previous tick (still applied during the delay).
-    u_prev_cmd: SVector<f64, M>,
+    /// `(t_effect, command, its evaluation)`, in increasing `t_effect`.
+    pending: VecDeque<(f64, SVector<f64, M>, Eval<M>)>,
+    /// The command in effect and the evaluation that produced it.
+    in_effect: (SVector<f64, M>, Option<Eval<M>>),
     /// The input the actuator delivers now (lags its command).
     u_applied: SVector<f64, M>,
 }
 
 impl<const M: usize> SampledStepper<M> {
-    pub fn new(mismatch: Mismatch, u_eq: SVector<f64, M>) -> Self {
+    /// An actuator at rest on `u_eq`; `period` sizes the pending buffer.
+    pub fn new(mismatch: Mismatch, u_eq: SVector<f64, M>, period: f64) -> Self {
+        let capacity = (mismatch.command_delay / period).ceil() as usize + 2;
         Self {
             mismatch,
-            u_prev_cmd: u_eq,
+            pending: VecDeque::with_capacity(capacity),
+            in_effect: (u_eq, None),
             u_applied: u_eq,
         }
     }
 
-    /// Holds `cmd` from `t` to `t_end`: the previous command for the delay,
-    /// then `cmd`, each through the lag. Appends the accepted steps (with
-    /// the applied input) to `steps`; returns the state at `t_end`.
+    /// Sends `cmd` (evaluated as `start`) at `t`, in effect from
+    /// `t + delay`, and integrates the plant to `t_end` with the commands in
+    /// effect on the way, each through the lag. Appends the accepted steps
+    /// (with the applied input and the evaluation of the command in effect)
+    /// to `steps`; returns the state at `t_end`.
     #[allow(clippy::too_many_arguments)]
     pub fn advance<S: ControlAffine<N, M>, const N: usize>(
         &mut self,
@@ -42,14 +53,26 @@ impl<const M: usize> SampledStepper<M> {
         start: Eval<M>,
         steps: &mut Vec<Step<N, M>>,
     ) -> Result<SVector<f64, N>, SimError> {
-        let delay = self.mismatch.command_delay.clamp(0.0, t_end - t);
         let lag = self.mismatch.actuator_lag;
+        self.pending
+            .push_back((t + self.mismatch.command_delay, cmd, start));
         let mut x = *x;
         let mut seg_t = t;
-        for (seg_end, target) in [(t + delay, self.u_prev_cmd), (t_end, cmd)] {
-            if seg_end <= seg_t {
-                continue;
+        while seg_t < t_end {
+            // the commands due by now take effect
+            while let Some(&(te, u, e)) = self.pending.front() {
+                if te > seg_t + 1e-12 {
+                    break;
+                }
+                self.in_effect = (u, Some(e));
+                self.pending.pop_front();
             }
+            let seg_end = self
+                .pending
+                .front()
+                .map_or(t_end, |&(te, _, _)| te.min(t_end));
+            let (target, eval) = self.in_effect;
+            let eval = eval.unwrap_or(start);
             let ua0 = self.u_applied;
             let ts = seg_t;
             let applied = move |tt: f64| -> SVector<f64, M> {
@@ -70,7 +93,7 @@ impl<const M: usize> SampledStepper<M> {
                         *y,
                         Eval {
                             u: applied(tt),
-                            ..start
+                            ..eval
                         },
                     ));
                     false
@@ -79,7 +102,6 @@ impl<const M: usize> SampledStepper<M> {
             self.u_applied = applied(seg_end);
             seg_t = seg_end;
         }
-        self.u_prev_cmd = cmd;
         Ok(x)
     }
 }

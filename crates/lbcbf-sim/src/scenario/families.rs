@@ -16,11 +16,6 @@ use serde::{Serialize, Serializer};
 use crate::closed_loop::Mismatch;
 use crate::error::SimError;
 
-/// The margin `epsilon` of `W(q)` in the rover hardware scenario: larger
-/// than the paper's `1e-6` so that the sampled-data dips of `h` (a few
-/// `1e-4` at 100 Hz with a 20 ms delay) stay inside the margin.
-pub const SAMPLED_DATA_EPSILON: f64 = 2e-3;
-
 /// The simulated hardware's timing (paper V-D): the controller rate
 /// \[Hz\].
 pub const HARDWARE_RATE_HZ: f64 = 100.0;
@@ -31,6 +26,14 @@ pub const HARDWARE_MISMATCH: Mismatch = Mismatch {
     actuator_lag: 0.05,
     command_delay: 0.02,
 };
+
+/// The rover hardware filter's slew limit ([`lbcbf_filter::TimingSettings::slew`]):
+/// the command crosses `U` in no less than 2 s (`0.18 m/s^3` on `a`,
+/// `1.4 rad/s^2` on `omega`). Measured on rover-hw seed 0
+/// (`docs/experiments.md`): the input variation is 2.1/s against 10.6/s
+/// without the limit (11.3/s for the continuous-time filter); the
+/// intervention `∫|u - u_ref|` rises from 30 to 44.
+pub const HARDWARE_SLEW: f64 = 0.5;
 
 /// The Table I values of one scenario family.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -168,12 +171,13 @@ impl FamilySettings {
 
     /// The rover hardware (V-D): (26) with `a_m = 0.18`, `omega_m = 1.4`,
     /// `b = 0.1`, `gamma = 1`, grid 0.02, exact inflation of the disks,
-    /// `delta_t = 0.01 s`, `epsilon` = [`SAMPLED_DATA_EPSILON`].
+    /// `delta_t = 0.01 s`, the paper's `epsilon = 1e-6` (the filter is told
+    /// the timing: no dips to hide).
     pub const ROVER_HW: Self = Self {
         family: "rover-hw",
         b: 0.1,
         gamma: 1.0,
-        epsilon: SAMPLED_DATA_EPSILON,
+        epsilon: 1e-6,
         grid: 0.02,
         episode_grid: 0.05,
         inflation: Inflation::Exact,

@@ -9,10 +9,10 @@ mod run;
 
 pub use cartpole::cartpole;
 pub use families::{
-    FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, SAMPLED_DATA_EPSILON, cartpole_model,
+    FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW, cartpole_model,
     cartpole_track, multirotor_model, rover_hw_model, rover_model,
 };
 pub use multirotor::multirotor;
 pub use rover::rover;
-pub use rover_hw::{ObstacleMotion, rover_hw, rover_hw_with};
+pub use rover_hw::{HardwareTiming, ObstacleMotion, rover_hw, rover_hw_with};
 pub use run::{RunOutput, ScenarioOptions, Snapshot};

@@ -3,14 +3,14 @@
 use std::time::Instant;
 
 use lbcbf_dynamics::Rover;
-use lbcbf_filter::{LinearAlpha, SwitchingFilter};
+use lbcbf_filter::{FilterSettings, LinearAlpha, SwitchingFilter, TimingSettings};
 use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
 use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
 
-use super::families::{FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ};
+use super::families::{FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW};
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
-use crate::closed_loop::{LoopMode, LoopSettings, Mismatch};
+use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, PositionNoise};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::references::RoverOperator;
@@ -41,6 +41,53 @@ impl Default for ObstacleMotion {
     }
 }
 
+/// The timing of a rover hardware run: the true one of the simulated
+/// robot, and what the filter is told.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HardwareTiming {
+    /// The controller rate \[Hz\]. Default [`HARDWARE_RATE_HZ`].
+    pub rate_hz: f64,
+    /// The robot's true command delay and actuator lag. Default
+    /// [`HARDWARE_MISMATCH`].
+    pub truth: Mismatch,
+    /// What the filter is told (its predictor and hold tightening), `None`
+    /// for the continuous-time filter of the paper (no prediction, no
+    /// tightening: the "before" of `docs/experiments.md`). Default
+    /// `Some(truth)`.
+    pub told: Option<Mismatch>,
+    /// Standard deviation of the position noise on the measured state
+    /// \[m\] (`0`: none). Default `0`.
+    pub noise_std: f64,
+    /// The filter's slew limit ([`TimingSettings::slew`]; only with
+    /// `told`). Default [`HARDWARE_SLEW`].
+    pub slew: f64,
+}
+
+impl Default for HardwareTiming {
+    fn default() -> Self {
+        Self {
+            rate_hz: HARDWARE_RATE_HZ,
+            truth: HARDWARE_MISMATCH,
+            told: Some(HARDWARE_MISMATCH),
+            noise_std: 0.0,
+            slew: HARDWARE_SLEW,
+        }
+    }
+}
+
+impl HardwareTiming {
+    /// The filter's timing settings.
+    pub fn filter_timing(&self) -> TimingSettings {
+        match self.told {
+            Some(m) => TimingSettings {
+                slew: self.slew,
+                ..TimingSettings::sampled(self.rate_hz, m.command_delay, m.actuator_lag)
+            },
+            None => TimingSettings::CONTINUOUS,
+        }
+    }
+}
+
 /// The rover hardware scenario ([`FamilySettings::ROVER_HW`],
 /// [`HARDWARE_MISMATCH`], [`HARDWARE_RATE_HZ`]): a 3 m x 3 m arena with 5 disk obstacles of
 /// radius 0.25 that move (10 Hz updates, each an incremental `W(q)`
@@ -49,22 +96,16 @@ impl Default for ObstacleMotion {
 /// 100 Hz sampled-data controller with a 20 ms command delay and a 50 ms
 /// actuator lag, an aggressive operator driving at the obstacles.
 pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
-    rover_hw_with(
-        opts,
-        ObstacleMotion::default(),
-        HARDWARE_MISMATCH,
-        HARDWARE_RATE_HZ,
-    )
+    rover_hw_with(opts, ObstacleMotion::default(), &HardwareTiming::default())
 }
 
-/// [`rover_hw`] with the obstacle motion, the model mismatch and the
-/// controller rate \[Hz\] given.
+/// [`rover_hw`] with the obstacle motion and the timing given.
 pub fn rover_hw_with(
     opts: &ScenarioOptions,
     motion: ObstacleMotion,
-    mismatch: Mismatch,
-    rate_hz: f64,
+    timing: &HardwareTiming,
 ) -> Result<RunOutput, SimError> {
+    let (rate_hz, mismatch) = (timing.rate_hz, timing.truth);
     let family = FamilySettings::ROVER_HW;
     let (model, clf) = super::families::rover_hw_model()?;
     let params = *model.params();
@@ -81,10 +122,8 @@ pub fn rover_hw_with(
         params.omega_m,
         opts.seed.wrapping_add(29),
     );
-    // epsilon is the sampled-data margin: h >= -epsilon still implies no
-    // collision (W(q) + epsilon < inf V on the obstacles), and the 100 Hz
-    // zero-order hold with delay dips h by a few 1e-4 (see docs/method.md);
-    // the obstacles move every mocap tick: the family's argmax index is the
+    // the filter is told the timing (predictor and hold tightening, see
+    // docs/method.md); the obstacles move every mocap tick: the family's argmax index is the
     // branch and bound, cheap to update (the hull would be repaired after
     // each of the 5 moves)
     let loop_settings = LoopSettings {
@@ -98,6 +137,10 @@ pub fn rover_hw_with(
         mismatch,
         goal_radius: None,
         hook_period: Some(motion.update_period),
+        position_noise: (timing.noise_std > 0.0).then_some(PositionNoise {
+            std: timing.noise_std,
+            seed: opts.seed.wrapping_add(31),
+        }),
         ..Default::default()
     };
     let settings = family.record(serde_json::json!({
@@ -105,6 +148,9 @@ pub fn rover_hw_with(
         "obstacles": "5 disks r = 0.25, moving",
         "robot_radius": world.robot_radius(), "rate_hz": rate_hz,
         "command_delay": mismatch.command_delay, "actuator_lag": mismatch.actuator_lag,
+        "told_delay": timing.told.map(|m| m.command_delay),
+        "told_lag": timing.told.map(|m| m.actuator_lag),
+        "noise_std": timing.noise_std, "slew": timing.told.map(|_| timing.slew),
         "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,
         "mocap_rate_hz": 1.0 / motion.update_period, "keep_away": motion.keep_away,
         "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 200,
@@ -150,7 +196,10 @@ pub fn rover_hw_with(
             world,
             d: family.grid,
             margin: family.margin(),
-            filter: family.filter(),
+            filter: FilterSettings {
+                timing: timing.filter_timing(),
+                ..family.filter()
+            },
             reference,
             unfiltered_reference: None,
             x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),
