@@ -78,6 +78,7 @@ fn experiment_outputs_are_safe_and_complete() {
     let opts = ScenarioOptions {
         seed: 0,
         quick: true,
+        ..Default::default()
     };
     let mut runs: Vec<RunOutput> = (1..=4)
         .map(|k| scenario::multirotor(k, scenario::FamilySettings::MULTIROTOR.b, &opts).unwrap())

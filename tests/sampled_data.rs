@@ -12,6 +12,7 @@ fn run(timing: HardwareTiming) -> lbcbf::sim::Metrics {
     let opts = ScenarioOptions {
         seed: 0,
         quick: false,
+        ..Default::default()
     };
     rover_hw_with(&opts, ObstacleMotion::default(), &timing)
         .unwrap()

@@ -112,6 +112,7 @@ pub fn trajectory_states<const N: usize>(name: &str) -> Vec<SVector<f64, N>> {
     let opts = ScenarioOptions {
         seed: 0,
         quick: true,
+        ..Default::default()
     };
     let run = match name {
         "multirotor" => sc::multirotor(1, FamilySettings::MULTIROTOR.b, &opts),

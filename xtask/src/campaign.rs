@@ -70,6 +70,15 @@ struct Row {
     p99_us: f64,
     fallbacks: usize,
     forced_steps: usize,
+    /// The guarantee covers `h >= 0` (no actuator lag: `docs/method.md`,
+    /// *Sampled data, delay and lag*); with a lag `h < 0` is reported, not
+    /// a failure.
+    claims_h: bool,
+}
+
+/// Whether an episode's timing `[rate, delay, lag]` is one the guarantee covers.
+fn claims_h(timing: Option<[f64; 3]>) -> bool {
+    timing.is_none_or(|t| t[2] == 0.0)
 }
 
 impl Row {
@@ -84,6 +93,7 @@ impl Row {
             p99_us: m.filter_time_us.p99,
             fallbacks: m.fallbacks,
             forced_steps: m.forced_steps,
+            claims_h: claims_h(e.timing),
         }
     }
 
@@ -115,11 +125,17 @@ impl Row {
             p99_us: f(&m["filter_time_us"]["p99"], "metrics.filter_time_us.p99")?,
             fallbacks: u(&m["fallbacks"], "metrics.fallbacks")?,
             forced_steps: u(&m["forced_steps"], "metrics.forced_steps")?,
+            claims_h: claims_h(
+                v["timing"]
+                    .as_array()
+                    .filter(|a| a.len() == 3)
+                    .map(|a| core::array::from_fn(|i| a[i].as_f64().unwrap_or(f64::NAN))),
+            ),
         })
     }
 
     fn is_unsafe(&self) -> bool {
-        self.collided || self.input_violations > 0 || self.min_h < -1e-6
+        self.collided || self.input_violations > 0 || (self.claims_h && self.min_h < -1e-6)
     }
 }
 
@@ -147,6 +163,8 @@ fn summary(
         "collisions": rows.iter().filter(|r| r.collided).count(),
         "input_violations": rows.iter().map(|r| r.input_violations).sum::<usize>(),
         "h_below_minus_1e-6": rows.iter().filter(|r| r.min_h < -1e-6).count(),
+        "h_negative_episodes": rows.iter().filter(|r| r.min_h < 0.0).count(),
+        "h_negative_fraction": rows.iter().filter(|r| r.min_h < 0.0).count() as f64 / rows.len().max(1) as f64,
         "min_h": { "min": quantile(&min_h, 0.0), "p01": quantile(&min_h, 0.01), "p50": quantile(&min_h, 0.5), "p99": quantile(&min_h, 0.99) },
         "filter_time_us": { "median_of_medians": quantile(&times, 0.5), "p99_of_p99": quantile(&p99, 0.99) },
         "fallbacks": rows.iter().map(|r| r.fallbacks).sum::<usize>(),
@@ -163,7 +181,7 @@ fn check_safe(rows: &[Row]) -> Result<(), String> {
     let unsafe_episodes = rows.iter().filter(|r| r.is_unsafe()).count();
     if unsafe_episodes > 0 {
         return Err(format!(
-            "{unsafe_episodes} episodes collided, left U or had h < -1e-6"
+            "{unsafe_episodes} episodes collided, left U or had h < -1e-6 where the guarantee claims it"
         ));
     }
     Ok(())

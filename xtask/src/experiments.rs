@@ -30,6 +30,62 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// rover-hw: the controller rate [Hz] (default 100).
+    #[arg(long)]
+    pub rate_hz: Option<f64>,
+    /// rover-hw: the command delay [ms] (default 20).
+    #[arg(long)]
+    pub delay_ms: Option<f64>,
+    /// rover-hw: the actuator lag time constant [ms] (default 50).
+    #[arg(long)]
+    pub lag_ms: Option<f64>,
+    /// rover-hw: standard deviation of the position noise [m] (default 0).
+    #[arg(long)]
+    pub noise_std: Option<f64>,
+    /// rover-hw: the filter is not told the timing (the continuous-time
+    /// filter of the paper: no prediction, no hold tightening).
+    #[arg(long)]
+    pub untold: bool,
+    /// Scales the integrator's rtol and atol of every run (0.001: 1000x tighter).
+    #[arg(long, default_value_t = 1.0)]
+    pub tolerance_scale: f64,
+    /// multirotor, cartpole, rover: run as a sampled-data loop at this rate [Hz].
+    #[arg(long)]
+    pub sampled_hz: Option<f64>,
+}
+
+impl Args {
+    /// The rover hardware timing the flags give (defaults elsewhere).
+    pub fn hardware(&self) -> Result<scenario::HardwareTiming, String> {
+        let mut t = scenario::HardwareTiming::default();
+        for (name, v) in [
+            ("--rate-hz", self.rate_hz),
+            ("--delay-ms", self.delay_ms),
+            ("--lag-ms", self.lag_ms),
+            ("--noise-std", self.noise_std),
+        ] {
+            if let Some(v) = v
+                && !(v >= 0.0 && v.is_finite())
+            {
+                return Err(format!("{name} {v}: expected a finite value >= 0"));
+            }
+        }
+        if let Some(r) = self.rate_hz {
+            if r <= 0.0 {
+                return Err(format!("--rate-hz {r}: expected > 0"));
+            }
+            t.rate_hz = r;
+        }
+        if let Some(d) = self.delay_ms {
+            t.truth.command_delay = d * 1e-3;
+        }
+        if let Some(l) = self.lag_ms {
+            t.truth.actuator_lag = l * 1e-3;
+        }
+        t.noise_std = self.noise_std.unwrap_or(0.0);
+        t.told = (!self.untold).then_some(t.truth);
+        Ok(t)
+    }
 }
 
 /// The CLF levels used, each certified by the region-of-attraction branch
@@ -178,9 +234,23 @@ pub fn run(args: &Args) -> Result<(), String> {
         crate::workspace_root().join(&args.out)
     };
     fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    if !(args.tolerance_scale > 0.0 && args.tolerance_scale.is_finite()) {
+        return Err(format!(
+            "--tolerance-scale {}: expected a finite value > 0",
+            args.tolerance_scale
+        ));
+    }
+    if let Some(r) = args.sampled_hz
+        && !(r > 0.0 && r.is_finite())
+    {
+        return Err(format!("--sampled-hz {r}: expected a finite value > 0"));
+    }
     let opts = ScenarioOptions {
         seed: args.seed,
         quick: args.quick,
+        tolerance_scale: args.tolerance_scale,
+        hardware: Some(args.hardware()?),
+        sampled_rate_hz: args.sampled_hz,
     };
     let revision = output::git_revision();
     let t_cert = Instant::now();
@@ -264,6 +334,29 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or("—".to_string(), |t| format!("{t:.2}"))
 }
 
+/// The timing flags given, as on the command line.
+fn timing_flags(args: &Args) -> String {
+    let mut s = String::new();
+    for (name, v) in [
+        ("--rate-hz", args.rate_hz),
+        ("--delay-ms", args.delay_ms),
+        ("--lag-ms", args.lag_ms),
+        ("--noise-std", args.noise_std),
+        ("--sampled-hz", args.sampled_hz),
+    ] {
+        if let Some(v) = v {
+            let _ = write!(s, " {name} {v}");
+        }
+    }
+    if args.untold {
+        s.push_str(" --untold");
+    }
+    if args.tolerance_scale != 1.0 {
+        let _ = write!(s, " --tolerance-scale {}", args.tolerance_scale);
+    }
+    s
+}
+
 fn results_markdown(
     runs: &[(RunOutput, f64)],
     levels: &[UsedLevel],
@@ -275,11 +368,12 @@ fn results_markdown(
     let _ = writeln!(s, "# Results: the paper's Section V reproduced\n");
     let _ = writeln!(
         s,
-        "Command: `cargo xtask experiments{}{}` (seed {}), git `{revision}`, total {total:.1} s.  \nMachine: {}.\n",
+        "Command: `cargo xtask experiments{}{}{}` (seed {}), git `{revision}`, total {total:.1} s.  \nMachine: {}.\n",
         if args.quick { " --quick" } else { "" },
         args.only
             .as_ref()
             .map_or(String::new(), |o| format!(" --only {o}")),
+        timing_flags(args),
         args.seed,
         machine()
     );
@@ -293,9 +387,12 @@ fn results_markdown(
         let _ = writeln!(s, "## {family}\n");
         let _ = writeln!(
             s,
-            "| run | min h | time h<0 [s] | collided | min clearance [m] | inputs outside U | goal [s] | intervention | switches | fallbacks | filter median / p99 / max [µs] | unfiltered: collided at [s] | wall [s] |"
+            "| run | min h | time h<0 [s] | collided | min clearance [m] | inputs outside U | goal [s] | intervention | input variation [1/s] | sign changes | switches | fallbacks | filter median / p99 / max [µs] | unfiltered: collided at [s] | wall [s] |"
         );
-        let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
         for (r, secs) in &rs {
             let m = &r.metrics;
             let unf = r.unfiltered_metrics.as_ref().map_or("—".to_string(), |u| {
@@ -307,7 +404,7 @@ fn results_markdown(
             });
             let _ = writeln!(
                 s,
-                "| {} | {:.3e} | {:.3} | {} | {:.3} | {} | {} | {:.2} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} |",
+                "| {} | {:.3e} | {:.3} | {} | {:.3} | {} | {} | {:.2} | {:.2} | {:?} | {} | {} | {:.2} / {:.2} / {:.2} | {} | {:.1} |",
                 r.name,
                 m.min_h,
                 m.time_h_negative,
@@ -316,6 +413,8 @@ fn results_markdown(
                 m.input_violations,
                 fmt_opt(m.goal_time),
                 m.intervention,
+                m.input_variation_per_s,
+                m.sign_changes,
                 m.switches,
                 m.fallbacks,
                 m.filter_time_us.median,

@@ -3,7 +3,9 @@
 //! property tests and `cargo xtask campaign` are built on these.
 
 use lbcbf_dynamics::ControlAffine;
-use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_filter::{
+    Controller, FilterSettings, LinearAlpha, Selection, SwitchingFilter, TimingSettings,
+};
 use lbcbf_geometry::{RandomDiskWorld, RandomGridWorld, World};
 use lbcbf_grid::{ArgmaxIndex, MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
@@ -12,7 +14,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::closed_loop::{LoopMode, LoopSettings, simulate};
+use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
@@ -85,6 +87,20 @@ pub struct EpisodeResult {
     pub h0: f64,
     /// The metrics of the filtered run.
     pub metrics: Metrics,
+    /// rover-hw: the drawn timing `[rate Hz, delay s, lag s]` (the filter
+    /// is told it); `None` for the continuous-time families.
+    pub timing: Option<[f64; 3]>,
+}
+
+/// The rover-hw episodes' timing: the rate from {50, 100, 200} Hz, the
+/// command delay uniform in [0, 40] ms and the actuator lag in [0, 100] ms.
+fn draw_timing(rng: &mut ChaCha8Rng) -> [f64; 3] {
+    let rate = [50.0, 100.0, 200.0][rng.random_range(0..3)];
+    [
+        rate,
+        rng.random_range(0.0..=0.04),
+        rng.random_range(0.0..=0.1),
+    ]
 }
 
 /// A seeded aggressive reference: full-bound inputs in random directions,
@@ -162,6 +178,25 @@ where
     };
     let map = MarginMap::build(&world, &clf, d, margin)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    // rover-hw: a random hardware timing, told to the filter
+    let timing = (family == Family::RoverHw).then(|| draw_timing(&mut rng));
+    // with a delay the first command takes effect at t = delay: the start
+    // must still be in C after coasting on u_eq until then
+    let coast = timing.map(|[r, d, l]| {
+        lbcbf_filter::Predictor::<M>::new(
+            TimingSettings::sampled(r, d, l),
+            model.equilibrium_input(),
+        )
+    });
+    let safe_after_coast = |x: &SVector<f64, N>| -> Result<bool, SimError> {
+        Ok(match &coast {
+            Some(p) => {
+                let (xp, _) = p.predict(&model, 0.0, x);
+                map.argmax(&clf, &xp, None)?.h >= 0.0
+            }
+            None => true,
+        })
+    };
     // a random start in C: a random kept point, perturbed, with h(x0) >= 0
     let kept = map.kept_indices();
     let emb = *model.embedding();
@@ -179,7 +214,7 @@ where
             }
         }
         let h = map.argmax(&clf, &x, None)?.h;
-        if h >= 0.0 {
+        if h >= 0.0 && safe_after_coast(&x)? {
             x0 = x;
             h0 = h;
             break;
@@ -199,16 +234,35 @@ where
         alpha: LinearAlpha { gamma: fam.gamma },
         delta_t: settings.delta_t,
         selection: settings.selection,
+        timing: timing.map_or(TimingSettings::CONTINUOUS, |[r, d, l]| TimingSettings {
+            slew: crate::scenario::HARDWARE_SLEW,
+            ..TimingSettings::sampled(r, d, l)
+        }),
         ..Default::default()
     };
     let mut filter = SwitchingFilter::new(model.clone(), clf, map, fs)?;
     let mut w = world;
     let ls = LoopSettings {
-        mode: LoopMode::Continuous {
-            reference_hold: 0.05,
+        mode: match timing {
+            Some([rate_hz, ..]) => LoopMode::SampledData { rate_hz },
+            None => LoopMode::Continuous {
+                reference_hold: 0.05,
+            },
         },
+        mismatch: timing.map_or(Mismatch::default(), |[_, d, l]| Mismatch {
+            command_delay: d,
+            actuator_lag: l,
+        }),
         horizon: settings.horizon,
-        integrator: settings.integrator,
+        // sampled data: no forced acceptance (smooth between ticks)
+        integrator: if timing.is_some() {
+            Dopri5Settings {
+                h_floor: 0.0,
+                ..settings.integrator
+            }
+        } else {
+            settings.integrator
+        },
         record_dt: 0.0,
         stop_on_collision: true,
         ..Default::default()
@@ -227,6 +281,7 @@ where
         seed,
         h0,
         metrics: Metrics::of(&traj, 0.0),
+        timing,
     })
 }
 

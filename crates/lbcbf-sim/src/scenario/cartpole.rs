@@ -21,6 +21,7 @@ pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
         ..FamilySettings::CARTPOLE
     };
     let loop_settings = super::run::continuous_loop(
+        opts,
         family.reference_hold,
         if opts.quick { 5.0 } else { 30.0 },
         None,
@@ -40,7 +41,10 @@ pub fn cartpole(b: f64, opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
             world,
             d: family.grid,
             margin: family.margin(),
-            filter: family.filter(),
+            filter: lbcbf_filter::FilterSettings {
+                timing: opts.filter_timing(),
+                ..family.filter()
+            },
             reference: reference.clone(),
             unfiltered_reference: Some(reference),
             x0: SVector::<f64, 4>::zeros(),

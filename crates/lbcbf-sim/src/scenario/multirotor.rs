@@ -27,6 +27,7 @@ pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<Ru
     let planner = GridPlanner::new(&world, family.grid, 0.0, Connectivity::Four)?;
     let reference = MultirotorBangBang::new(planner, goal, model.params().thrust_max);
     let loop_settings = super::run::continuous_loop(
+        opts,
         family.reference_hold,
         if opts.quick { 6.0 } else { 60.0 },
         Some(0.5),
@@ -48,7 +49,10 @@ pub fn multirotor(world_index: u64, b: f64, opts: &ScenarioOptions) -> Result<Ru
             world,
             d: family.grid,
             margin: family.margin(),
-            filter: family.filter(),
+            filter: lbcbf_filter::FilterSettings {
+                timing: opts.filter_timing(),
+                ..family.filter()
+            },
             reference: reference.clone(),
             unfiltered_reference: Some(reference),
             x0,

@@ -26,6 +26,7 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
     let reference = RoverPathTracker::new(path);
     let family = FamilySettings::ROVER;
     let loop_settings = super::run::continuous_loop(
+        opts,
         family.reference_hold,
         if opts.quick { 6.0 } else { 60.0 },
         Some(0.3),
@@ -45,7 +46,10 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             world,
             d: family.grid,
             margin: family.margin(),
-            filter: family.filter(),
+            filter: lbcbf_filter::FilterSettings {
+                timing: opts.filter_timing(),
+                ..family.filter()
+            },
             reference: reference.clone(),
             unfiltered_reference: Some(reference),
             x0: Vector4::new(start.x, start.y, 0.0, std::f64::consts::FRAC_PI_4),

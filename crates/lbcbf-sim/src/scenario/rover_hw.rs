@@ -96,7 +96,11 @@ impl HardwareTiming {
 /// 100 Hz sampled-data controller with a 20 ms command delay and a 50 ms
 /// actuator lag, an aggressive operator driving at the obstacles.
 pub fn rover_hw(opts: &ScenarioOptions) -> Result<RunOutput, SimError> {
-    rover_hw_with(opts, ObstacleMotion::default(), &HardwareTiming::default())
+    rover_hw_with(
+        opts,
+        ObstacleMotion::default(),
+        &opts.hardware.unwrap_or_default(),
+    )
 }
 
 /// [`rover_hw`] with the obstacle motion and the timing given.
@@ -132,7 +136,7 @@ pub fn rover_hw_with(
         // sampled data: no forced acceptance (the right-hand side is smooth between ticks)
         integrator: Dopri5Settings {
             h_floor: 0.0,
-            ..super::run::scenario_integrator()
+            ..opts.integrator()
         },
         mismatch,
         goal_radius: None,

@@ -3,13 +3,14 @@
 use std::time::Instant;
 
 use lbcbf_dynamics::ControlAffine;
-use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, SwitchingFilter};
+use lbcbf_filter::{Controller, FilterSettings, LinearAlpha, SwitchingFilter, TimingSettings};
 use lbcbf_geometry::World;
 use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 use nalgebra::{SVector, Vector2};
 use serde::Serialize;
 
+use super::rover_hw::HardwareTiming;
 use crate::closed_loop::{Hook, LoopMode, LoopSettings, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
@@ -36,26 +37,73 @@ pub(crate) fn scenario_integrator() -> Dopri5Settings {
 /// A continuous-mode loop with reference hold `Delta_t`, a horizon and an
 /// optional goal radius.
 pub(crate) fn continuous_loop(
+    opts: &ScenarioOptions,
     reference_hold: f64,
     horizon: f64,
     goal_radius: Option<f64>,
 ) -> LoopSettings {
     LoopSettings {
-        mode: LoopMode::Continuous { reference_hold },
+        mode: match opts.sampled_rate_hz {
+            Some(rate_hz) => LoopMode::SampledData { rate_hz },
+            None => LoopMode::Continuous { reference_hold },
+        },
         horizon,
-        integrator: scenario_integrator(),
+        integrator: opts.integrator(),
         goal_radius,
         ..Default::default()
     }
 }
 
 /// Options shared by every scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScenarioOptions {
     /// The seed (worlds, operators). Default `0`.
     pub seed: u64,
     /// Short horizons (CI). Default `false`.
     pub quick: bool,
+    /// Scales the integrator's `rtol` and `atol` (`0.001`: 1000x tighter).
+    /// Default `1`.
+    pub tolerance_scale: f64,
+    /// The rover hardware timing (`None`: [`HardwareTiming::default`]).
+    /// Default `None`.
+    pub hardware: Option<HardwareTiming>,
+    /// Run the continuous-time scenarios (multirotor, cart-pole, rover)
+    /// as a sampled-data loop at this rate \[Hz\] instead (zero-order
+    /// hold, no delay; the filter told the period). Default `None`.
+    pub sampled_rate_hz: Option<f64>,
+}
+
+impl Default for ScenarioOptions {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            quick: false,
+            tolerance_scale: 1.0,
+            hardware: None,
+            sampled_rate_hz: None,
+        }
+    }
+}
+
+impl ScenarioOptions {
+    /// The filter's timing in the continuous-time scenarios: the hold of
+    /// [`ScenarioOptions::sampled_rate_hz`], if set.
+    pub fn filter_timing(&self) -> TimingSettings {
+        self.sampled_rate_hz
+            .map_or(TimingSettings::CONTINUOUS, |r| {
+                TimingSettings::sampled(r, 0.0, 0.0)
+            })
+    }
+
+    /// The scenarios' integrator with the tolerances scaled.
+    pub(crate) fn integrator(&self) -> Dopri5Settings {
+        let base = scenario_integrator();
+        Dopri5Settings {
+            rtol: base.rtol * self.tolerance_scale,
+            atol: base.atol * self.tolerance_scale,
+            ..base
+        }
+    }
 }
 
 /// The sets `C_q` at one instant (paper Fig. 9, middle): `h_q(p, v, theta)`
