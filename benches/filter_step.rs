@@ -76,5 +76,43 @@ fn filter_step(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, filter_step);
+/// The rover hardware step at 100 Hz: the continuous-time filter (the
+/// baseline) against the one told the hardware timing (prediction over
+/// the 20 ms delay with the 50 ms lag, hold tightening, slew box).
+fn timed_step(c: &mut Criterion) {
+    use lbcbf::filter::TimingSettings;
+    use lbcbf::sim::scenario::{HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW};
+    let states = common::trajectory_states::<4>("rover-hw");
+    let p = lbcbf::dynamics::RoverParams::HARDWARE;
+    let u_ref = SVector::<f64, 2>::new(p.a_m, p.omega_m);
+    let told = TimingSettings {
+        slew: HARDWARE_SLEW,
+        ..TimingSettings::sampled(
+            HARDWARE_RATE_HZ,
+            HARDWARE_MISMATCH.command_delay,
+            HARDWARE_MISMATCH.actuator_lag,
+        )
+    };
+    let mut g = c.benchmark_group("filter_step/rover_hw_100hz");
+    for (label, timing) in [
+        ("continuous", TimingSettings::CONTINUOUS),
+        ("predicted", told),
+    ] {
+        let mut f = common::rover_hw_filter_timed(timing);
+        let mut t = 0.0;
+        let mut k = 0;
+        g.bench_function(label, |b| {
+            b.iter(|| {
+                t += 1.0 / HARDWARE_RATE_HZ;
+                k += 1;
+                f.step(t, black_box(&states[k % states.len()]), black_box(&u_ref))
+                    .map(|o| o.u[0])
+                    .unwrap_or(f64::NAN)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, filter_step, timed_step);
 criterion_main!(benches);

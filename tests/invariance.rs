@@ -63,7 +63,12 @@ proptest! {
         let r = random_episode(FAMILIES[family], seed, &settings).unwrap();
         let m = &r.metrics;
         prop_assert!(r.h0 >= 0.0, "start outside C: {}", r.h0);
-        prop_assert!(m.min_h >= -1e-6, "{:?} seed {seed}: min h = {}", FAMILIES[family], m.min_h);
+        // rover-hw draws a hardware timing: with an actuator lag the
+        // guarantee makes no claim on h (docs/method.md), only on collisions
+        // and U; without one it does
+        if r.timing.is_none_or(|t| t[2] == 0.0) {
+            prop_assert!(m.min_h >= -1e-6, "{:?} seed {seed}: min h = {}", FAMILIES[family], m.min_h);
+        }
         prop_assert!(!m.collided, "{:?} seed {seed}: collision at {:?}", FAMILIES[family], m.collision_time);
         prop_assert_eq!(m.input_violations, 0);
         prop_assert!(m.duration >= 2.0 - 1e-9 && m.samples > 100, "short run: {} s, {} samples", m.duration, m.samples);

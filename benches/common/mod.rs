@@ -107,6 +107,25 @@ pub fn rover_hw_filter(backend: QpBackend) -> SwitchingFilter<Rover, RoverClf, 4
     .unwrap()
 }
 
+/// The rover hardware filter (exact backend, `delta_t` of the family) told
+/// the `timing` (the scenario's: predictor, hold tightening, slew).
+pub fn rover_hw_filter_timed(
+    timing: lbcbf::filter::TimingSettings,
+) -> SwitchingFilter<Rover, RoverClf, 4, 2> {
+    let (world, clf, margin) = rover_hw_parts();
+    let map = MarginMap::build(&world, &clf, FamilySettings::ROVER_HW.grid, margin).unwrap();
+    SwitchingFilter::new(
+        sc::rover_hw_model().unwrap().0,
+        clf,
+        map,
+        FilterSettings {
+            timing,
+            ..FamilySettings::ROVER_HW.filter()
+        },
+    )
+    .unwrap()
+}
+
 /// States along the (quick) closed-loop trajectory of a scenario.
 pub fn trajectory_states<const N: usize>(name: &str) -> Vec<SVector<f64, N>> {
     let opts = ScenarioOptions {

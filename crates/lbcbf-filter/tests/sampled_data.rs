@@ -266,3 +266,64 @@ fn the_untightened_filter_dips_below_zero() {
     let seen = closed_loops(TimingSettings::CONTINUOUS, 50.0, 0.03, 0.0, 21);
     assert!(seen.min_all < 0.0, "{seen:?}");
 }
+
+#[test]
+fn bad_timing_settings_are_typed_errors() {
+    use lbcbf_filter::FilterError;
+    let bad = [
+        TimingSettings::sampled(f64::NAN, 0.0, 0.0),
+        TimingSettings::sampled(100.0, -0.01, 0.0),
+        TimingSettings::sampled(100.0, 0.0, f64::INFINITY),
+        TimingSettings {
+            slew: -1.0,
+            ..TimingSettings::sampled(100.0, 0.0, 0.0)
+        },
+        TimingSettings {
+            predictor_step: 0.0,
+            ..TimingSettings::sampled(100.0, 0.02, 0.0)
+        },
+        // a delay without a period
+        TimingSettings {
+            delay: 0.02,
+            ..TimingSettings::CONTINUOUS
+        },
+        // more than 1000 pending commands
+        TimingSettings::sampled(1000.0, 2.0, 0.0),
+    ];
+    for timing in bad {
+        let (model, clf) = rover_hw_model();
+        let err = FilterBuilder::new(model, clf)
+            .spacing(ROVER_HW_SPACING)
+            .level(ROVER_HW_B)
+            .settings(FilterSettings {
+                timing,
+                ..Default::default()
+            })
+            .build(&rover_hw_arena())
+            .unwrap_err();
+        assert!(
+            matches!(err, FilterError::InvalidSetting { name, .. } if name.starts_with("timing.")),
+            "{timing:?}: {err:?}"
+        );
+    }
+    // calls more often than the period fill the pending buffer: a typed error
+    let mut f = filter_with(TimingSettings::sampled(100.0, 0.05, 0.0));
+    let x = Vector4::new(0.5, 0.5, 0.0, 0.0);
+    let mut err = None;
+    for k in 0..20 {
+        if let Err(e) = f.step(k as f64 * 1e-4, &x, &Vector2::zeros()) {
+            err = Some(e);
+            break;
+        }
+    }
+    assert!(
+        matches!(
+            err,
+            Some(FilterError::InvalidSetting {
+                name: "timing.period",
+                ..
+            })
+        ),
+        "{err:?}"
+    );
+}
