@@ -30,16 +30,16 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_figures: bool,
-    /// rover-hw: the controller rate [Hz] (default 100).
+    /// rover-hw: the controller rate in Hz (default 100).
     #[arg(long)]
     pub rate_hz: Option<f64>,
-    /// rover-hw: the command delay [ms] (default 20).
+    /// rover-hw: the command delay in ms (default 20).
     #[arg(long)]
     pub delay_ms: Option<f64>,
-    /// rover-hw: the actuator lag time constant [ms] (default 50).
+    /// rover-hw: the actuator lag time constant in ms (default 50).
     #[arg(long)]
     pub lag_ms: Option<f64>,
-    /// rover-hw: standard deviation of the position noise [m] (default 0).
+    /// rover-hw: standard deviation of the position noise in m (default 0).
     #[arg(long)]
     pub noise_std: Option<f64>,
     /// rover-hw: the filter is not told the timing (the continuous-time
@@ -49,7 +49,7 @@ pub struct Args {
     /// Scales the integrator's rtol and atol of every run (0.001: 1000x tighter).
     #[arg(long, default_value_t = 1.0)]
     pub tolerance_scale: f64,
-    /// multirotor, cartpole, rover: run as a sampled-data loop at this rate [Hz].
+    /// multirotor, cartpole, rover: run as a sampled-data loop at this rate (Hz).
     #[arg(long)]
     pub sampled_hz: Option<f64>,
 }
