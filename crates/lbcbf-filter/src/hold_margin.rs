@@ -182,16 +182,8 @@ mod tests {
     use super::*;
     use lbcbf_dynamics::{PlanarMultirotor, Rover, RoverParams};
     use lbcbf_lyapunov::{CareSettings, QuadraticClf, RoverClf, RoverClfParams};
+    use lbcbf_testkit::uniform;
     use nalgebra::SMatrix;
-
-    /// A seeded generator in `[0, 1)` (SplitMix64).
-    fn uniform(state: &mut u64) -> f64 {
-        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = *state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
 
     /// `d/dt hdot(y(t), v)` along `ydot = F(y, w)` by central differences.
     fn rate_fd<S: ControlAffine<N, M>, C: Clf<N>, const N: usize, const M: usize>(

@@ -24,6 +24,44 @@
 //! - [`SwitchingFilter`]: `step(t, x, u_ref) -> FilterOutput` with a
 //!   [`FilterStatus`] (`Nominal`, `Modified`, `Fallback`).
 //! - [`Controller`] and [`SafetyFiltered`]: any reference controller made safe.
+//! - [`TimingSettings`] and [`Predictor`]: the sampled-data filter (below).
+//!
+//! # Sampled data, delay and lag
+//!
+//! With [`FilterSettings::timing`] a period `T > 0`, a command delay `tau`
+//! and an actuator lag `lambda` (`u_a' = (u_c - u_a) / lambda`), each call
+//! at `t`
+//!
+//! 1. predicts the state `x_hat` and the applied input `u_hat_a` at
+//!    `t + tau` from the commands sent and not yet in effect
+//!    ([`Predictor`]: the lag in closed form, RK4 on the model);
+//! 2. selects `j` at `x_hat` and imposes there
+//!
+//!    ```text
+//!    Lf h_j + Lg h_j u >= -min(alpha(h_j), h_j / T) + nu,    nu = M T / 2       (P)
+//!    M >= sup | d/dt hdot_j(y, v) |   over y in B, v, w in U, ydot = f(y) + g(y) w
+//!    ```
+//!
+//!    with `B` an a-priori enclosure of the states reachable from
+//!    `x_hat - E q_j` within `T` (`y + [0, T] F(B, U) ⊆ B`) and `M` from
+//!    interval duals over `B` (the Hessian of `V`, the Jacobians of `f`,
+//!    `g`). If (P) is infeasible, the loosest valid row (`alpha = h / T`)
+//!    is tried;
+//! 3. with [`TimingSettings::slew`], re-solves in `U` intersected with a box
+//!    around the last command, unless that box holds no input meeting (P).
+//!
+//! **Guarantee.** Under zero-order hold and the told delay, no lag: if
+//! `h_0 = h_j(x(t + tau)) >= 0` and `u` meets (P), then over the hold
+//! `hdot_j(x(s), u) >= hdot_j(x_0, u) - M s`, so
+//! `h_j(x(t + tau + s)) >= h_0 (1 - s/T) + (M s / 2)(T - s) >= 0` for
+//! `s in [0, T]`: `h` stays nonnegative *between* samples. With a lag the
+//! applied input over the hold is a convex combination of `u` and
+//! `u_hat_a`, and the bound holds when both meet (P); the filter checks the
+//! second and reports it in [`FilterOutput::guaranteed`].
+//!
+//! **Assumptions:** the model, delay and lag are the true ones, calls come
+//! every `T`, the state is measured exactly, obstacles do not move within a
+//! hold. Not covered: unknown delay beyond the told one, measurement noise.
 #![warn(missing_docs)]
 
 mod alpha;

@@ -97,9 +97,18 @@ impl<const M: usize> Predictor<M> {
         self.last_sent
     }
 
-    /// Whether no further command fits in the buffer.
-    pub fn is_full(&self) -> bool {
-        self.pending.len() >= self.capacity
+    /// `Ok` when one more command fits in the buffer; a full buffer (calls
+    /// more often than `period`) is [`FilterError::InvalidSetting`] on
+    /// `timing.period`.
+    pub fn check_room(&self) -> Result<(), FilterError> {
+        if self.pending.len() >= self.capacity {
+            return Err(FilterError::InvalidSetting {
+                name: "timing.period",
+                value: self.timing.period,
+                expected: "calls at most once per period (the pending-command buffer is full)",
+            });
+        }
+        Ok(())
     }
 
     /// The applied input at the predictor's clock (after [`Predictor::advance_to`]).
@@ -137,17 +146,10 @@ impl<const M: usize> Predictor<M> {
         self.clock = t;
     }
 
-    /// Records the command `u` sent at `t` (in effect from `t + delay`).
-    /// More pending commands than the buffer holds (calls more often than
-    /// `period`) is [`FilterError::InvalidSetting`] on `timing.period`.
+    /// Records the command `u` sent at `t` (in effect from `t + delay`);
+    /// the error of [`Predictor::check_room`] when the buffer is full.
     pub fn push(&mut self, t: f64, u: SVector<f64, M>) -> Result<(), FilterError> {
-        if self.pending.len() >= self.capacity {
-            return Err(FilterError::InvalidSetting {
-                name: "timing.period",
-                value: self.timing.period,
-                expected: "calls at most once per period (the pending-command buffer is full)",
-            });
-        }
+        self.check_room()?;
         self.pending.push_back((t + self.timing.delay, u));
         self.last_sent = Some(u);
         Ok(())

@@ -373,13 +373,8 @@ where
         // moves to t whatever the outcome of this call: time has passed)
         let (x_eff, u_applied) = if sampled {
             self.predictor.advance_to(t);
-            if self.predictor.is_full() {
-                return Err(FilterError::InvalidSetting {
-                    name: "timing.period",
-                    value: self.settings.timing.period,
-                    expected: "calls at most once per period (pending-command buffer full)",
-                });
-            }
+            // checked before anything is committed: the push below fits
+            self.predictor.check_room()?;
             self.predictor.predict(&self.model, t, x)
         } else {
             (*x, SVector::zeros())

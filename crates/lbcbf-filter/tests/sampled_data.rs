@@ -4,21 +4,10 @@
 //! interval), for zero-order hold, command delay and actuator lag.
 
 use lbcbf_dynamics::{ControlAffine, Rover};
-use lbcbf_filter::{
-    FilterBuilder, FilterSettings, LinearAlpha, Predictor, SwitchingFilter, TimingSettings,
-};
+use lbcbf_filter::{FilterSettings, LinearAlpha, Predictor, SwitchingFilter, TimingSettings};
 use lbcbf_lyapunov::{Clf, RoverClf};
-use lbcbf_testkit::{ROVER_HW_B, ROVER_HW_SPACING, rover_hw_arena, rover_hw_model};
+use lbcbf_testkit::{rover_hw_arena, rover_hw_filter_with, rover_hw_model, uniform};
 use nalgebra::{Vector2, Vector4};
-
-/// A seeded generator in `[0, 1)` (SplitMix64).
-fn uniform(state: &mut u64) -> f64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-}
 
 /// The true plant of these tests, written independently of the predictor:
 /// a queue of `(t_effect, command)`, the lag integrated by explicit Euler
@@ -149,18 +138,13 @@ fn predictor_matches_a_fine_simulation() {
 }
 
 fn filter_with(timing: TimingSettings) -> SwitchingFilter<Rover, RoverClf, 4, 2> {
-    let (model, clf) = rover_hw_model();
-    FilterBuilder::new(model, clf)
-        .spacing(ROVER_HW_SPACING)
-        .level(ROVER_HW_B)
-        .settings(FilterSettings {
-            alpha: LinearAlpha { gamma: 1.0 },
-            delta_t: 0.0,
-            timing,
-            ..Default::default()
-        })
-        .build(&rover_hw_arena())
-        .unwrap()
+    let settings = FilterSettings {
+        alpha: LinearAlpha { gamma: 1.0 },
+        delta_t: 0.0,
+        timing,
+        ..Default::default()
+    };
+    rover_hw_filter_with(&rover_hw_arena(), settings).unwrap()
 }
 
 /// What the closed loops of [`closed_loops`] saw.
@@ -291,16 +275,11 @@ fn bad_timing_settings_are_typed_errors() {
         TimingSettings::sampled(1000.0, 2.0, 0.0),
     ];
     for timing in bad {
-        let (model, clf) = rover_hw_model();
-        let err = FilterBuilder::new(model, clf)
-            .spacing(ROVER_HW_SPACING)
-            .level(ROVER_HW_B)
-            .settings(FilterSettings {
-                timing,
-                ..Default::default()
-            })
-            .build(&rover_hw_arena())
-            .unwrap_err();
+        let settings = FilterSettings {
+            timing,
+            ..Default::default()
+        };
+        let err = rover_hw_filter_with(&rover_hw_arena(), settings).unwrap_err();
         assert!(
             matches!(err, FilterError::InvalidSetting { name, .. } if name.starts_with("timing.")),
             "{timing:?}: {err:?}"

@@ -7,7 +7,7 @@
 
 use lbcbf_dynamics::{Rover, RoverParams};
 use lbcbf_filter::{
-    FilterBuilder, FilterSettings, LinearAlpha, QpBackend, Selection, SwitchingFilter,
+    FilterBuilder, FilterError, FilterSettings, LinearAlpha, QpBackend, Selection, SwitchingFilter,
 };
 use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
 use lbcbf_lyapunov::{RoverClf, RoverClfParams};
@@ -61,17 +61,39 @@ pub fn rover_hw_filter(
     selection: Selection,
     backend: QpBackend,
 ) -> RoverFilter {
-    let (model, clf) = rover_hw_model();
-    FilterBuilder::new(model, clf)
-        .spacing(ROVER_HW_SPACING)
-        .level(ROVER_HW_B)
-        .settings(FilterSettings {
+    rover_hw_filter_with(
+        world,
+        FilterSettings {
             alpha: LinearAlpha { gamma: 1.0 },
             delta_t,
             selection,
             backend,
             ..Default::default()
-        })
+        },
+    )
+    .expect("the rover hardware fixture builds")
+}
+
+/// The rover hardware filter on `world` (`b = 0.1`, grid
+/// [`ROVER_HW_SPACING`]) with any filter settings (the builder's error for
+/// invalid ones).
+pub fn rover_hw_filter_with(
+    world: &World,
+    settings: FilterSettings,
+) -> Result<RoverFilter, FilterError> {
+    let (model, clf) = rover_hw_model();
+    FilterBuilder::new(model, clf)
+        .spacing(ROVER_HW_SPACING)
+        .level(ROVER_HW_B)
+        .settings(settings)
         .build(world)
-        .expect("the rover hardware fixture builds")
+}
+
+/// A seeded uniform in `[0, 1)` (SplitMix64 on `state`): portable, no rand.
+pub fn uniform(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
