@@ -1,8 +1,9 @@
 //! The experiments' outputs: with `LBCBF_EXPERIMENTS_DIR` set (as `.ci/run`
 //! does after `cargo xtask experiments --quick`), the files written there are
 //! checked; otherwise the quick scenarios are run in-process. Either way:
-//! every filtered run is collision-free with no input outside `U`, and every
-//! continuous-mode run keeps `min h >= -1e-6`.
+//! every filtered run is collision-free with no input outside `U` and keeps
+//! `min h >= -1e-9` on the dense trajectory (continuous time, and sampled
+//! data with the filter told the timing).
 
 use std::path::PathBuf;
 
@@ -21,14 +22,13 @@ const RUNS: [&str; 10] = [
     "rover-hw",
 ];
 
-fn check_metrics(name: &str, mode: &str, m: &serde_json::Value) {
+fn check_metrics(name: &str, m: &serde_json::Value) {
     assert_eq!(m["collided"], false, "{name}: collision");
     assert_eq!(m["input_violations"], 0, "{name}: inputs outside U");
     let min_h = m["min_h"].as_f64().unwrap_or(f64::NAN);
     assert!(min_h.is_finite(), "{name}: min h not finite");
     // continuous time and sampled data alike (the filter is told the
     // timing): h >= 0 on the dense trajectory, up to rounding
-    let _ = mode;
     assert!(min_h >= -1e-9, "{name}: min h = {min_h}");
     assert!(
         m["samples"].as_u64().unwrap_or(0) > 10,
@@ -48,8 +48,7 @@ fn experiment_outputs_are_safe_and_complete() {
                 &std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap(),
             )
             .unwrap();
-            let mode = json["settings"]["mode"].as_str().unwrap_or("");
-            check_metrics(name, mode, &json["metrics"]);
+            check_metrics(name, &json["metrics"]);
             let csv = std::fs::read_to_string(dir.join(format!("{name}.csv"))).unwrap();
             let header = csv.lines().next().unwrap();
             assert!(
@@ -88,7 +87,6 @@ fn experiment_outputs_are_safe_and_complete() {
     runs.push(scenario::rover_hw(&opts).unwrap());
     for r in &runs {
         let m = serde_json::to_value(&r.metrics).unwrap();
-        let mode = r.settings["mode"].as_str().unwrap_or("");
-        check_metrics(&r.name, mode, &m);
+        check_metrics(&r.name, &m);
     }
 }

@@ -18,7 +18,7 @@ use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
-use crate::scenario::FamilySettings;
+use crate::scenario::{FamilySettings, HardwareTiming};
 
 /// A scenario family of random episodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -180,14 +180,23 @@ where
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     // rover-hw: a random hardware timing, told to the filter
     let timing = (family == Family::RoverHw).then(|| draw_timing(&mut rng));
+    let hardware = timing.map(|[rate_hz, d, l]| {
+        let truth = Mismatch {
+            command_delay: d,
+            actuator_lag: l,
+        };
+        HardwareTiming {
+            rate_hz,
+            truth,
+            told: Some(truth),
+            ..Default::default()
+        }
+    });
+    let filter_timing = hardware.map_or(TimingSettings::CONTINUOUS, |h| h.filter_timing());
     // with a delay the first command takes effect at t = delay: the start
     // must still be in C after coasting on u_eq until then
-    let coast = timing.map(|[r, d, l]| {
-        lbcbf_filter::Predictor::<M>::new(
-            TimingSettings::sampled(r, d, l),
-            model.equilibrium_input(),
-        )
-    });
+    let coast = hardware
+        .map(|_| lbcbf_filter::Predictor::<M>::new(filter_timing, model.equilibrium_input()));
     let safe_after_coast = |x: &SVector<f64, N>| -> Result<bool, SimError> {
         Ok(match &coast {
             Some(p) => {
@@ -234,28 +243,22 @@ where
         alpha: LinearAlpha { gamma: fam.gamma },
         delta_t: settings.delta_t,
         selection: settings.selection,
-        timing: timing.map_or(TimingSettings::CONTINUOUS, |[r, d, l]| TimingSettings {
-            slew: crate::scenario::HARDWARE_SLEW,
-            ..TimingSettings::sampled(r, d, l)
-        }),
+        timing: filter_timing,
         ..Default::default()
     };
     let mut filter = SwitchingFilter::new(model.clone(), clf, map, fs)?;
     let mut w = world;
     let ls = LoopSettings {
-        mode: match timing {
-            Some([rate_hz, ..]) => LoopMode::SampledData { rate_hz },
+        mode: match hardware {
+            Some(h) => LoopMode::SampledData { rate_hz: h.rate_hz },
             None => LoopMode::Continuous {
                 reference_hold: 0.05,
             },
         },
-        mismatch: timing.map_or(Mismatch::default(), |[_, d, l]| Mismatch {
-            command_delay: d,
-            actuator_lag: l,
-        }),
+        mismatch: hardware.map_or(Mismatch::default(), |h| h.truth),
         horizon: settings.horizon,
         // sampled data: no forced acceptance (smooth between ticks)
-        integrator: if timing.is_some() {
+        integrator: if hardware.is_some() {
             Dopri5Settings {
                 h_floor: 0.0,
                 ..settings.integrator

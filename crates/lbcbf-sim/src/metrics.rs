@@ -106,7 +106,8 @@ impl Metrics {
                 .fold(f64::INFINITY, f64::min)
         };
         let min_h = min(|x| x.h_max).min(traj.dense_min_h);
-        let mut time_neg = 0.0;
+        // the dense points when there were integrator steps, else the samples
+        let mut time_neg = traj.dense_time_h_negative;
         let mut intervention = 0.0;
         for w in s.windows(2) {
             let dt = w[1].t - w[0].t;
@@ -121,9 +122,6 @@ impl Metrics {
                     .sqrt()
             };
             intervention += 0.5 * dt * (du(&w[0]) + du(&w[1]));
-        }
-        if traj.steps > 0 {
-            time_neg = traj.dense_time_h_negative;
         }
         let duration = s.last().map_or(0.0, |x| x.t);
         Self {

@@ -5,6 +5,7 @@
 use std::collections::VecDeque;
 
 use lbcbf_dynamics::ControlAffine;
+use lbcbf_filter::TimingSettings;
 use nalgebra::SVector;
 
 use super::Mismatch;
@@ -25,9 +26,11 @@ pub(super) struct SampledStepper<const M: usize> {
 }
 
 impl<const M: usize> SampledStepper<M> {
-    /// An actuator at rest on `u_eq`; `period` sizes the pending buffer.
+    /// An actuator at rest on `u_eq`; `period` sizes the pending buffer (as
+    /// the filter's: commands sent once per period).
     pub fn new(mismatch: Mismatch, u_eq: SVector<f64, M>, period: f64) -> Self {
-        let capacity = (mismatch.command_delay / period).ceil() as usize + 2;
+        let capacity =
+            TimingSettings::sampled(1.0 / period, mismatch.command_delay, 0.0).pending_capacity();
         Self {
             mismatch,
             pending: VecDeque::with_capacity(capacity),
