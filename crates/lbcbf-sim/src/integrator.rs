@@ -194,7 +194,11 @@ impl Dopri5 {
     }
 
     /// Integrates `ydot = f(t, y)` from `(t0, y0)` to `t1` adaptively;
-    /// `observer(t, y)` is called after every accepted step (not at `t0`).
+    /// `observer(t, y, [d0, d1])` is called after every accepted step (not
+    /// at `t0`), with the derivatives the step used at its start and end
+    /// (`d0 = f` at the step's start as integrated, `d1 = f(t, y)`): with
+    /// the previous step's `(t, y)` they give the cubic Hermite interpolant
+    /// of the step, exact at both ends.
     /// When it returns `true` the right-hand side has changed (a switch of
     /// a discrete state between steps) and `f(t, y)` is evaluated afresh
     /// instead of reusing the last stage (FSAL).
@@ -208,7 +212,7 @@ impl Dopri5 {
     ) -> Result<SVector<f64, D>, SimError>
     where
         F: FnMut(f64, &SVector<f64, D>) -> SVector<f64, D>,
-        O: FnMut(f64, &SVector<f64, D>) -> bool,
+        O: FnMut(f64, &SVector<f64, D>, &[SVector<f64, D>; 2]) -> bool,
     {
         let s = self.settings;
         let (mut t, mut y) = (t0, *y0);
@@ -281,9 +285,10 @@ impl Dopri5 {
                 err_old = err.max(1e-4);
                 t = if last { t1 } else { t + hh };
                 y = yn;
+                let ends = [k1, k7];
                 k1 = k7;
                 self.stats.accepted += 1;
-                if observer(t, &y) {
+                if observer(t, &y, &ends) {
                     k1 = f(t, &y);
                     self.stats.evaluations += 1;
                 }

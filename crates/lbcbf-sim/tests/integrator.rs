@@ -19,7 +19,7 @@ fn harmonic_oscillator_matches_closed_form() {
             0.0,
             10.0,
             &Vector2::new(1.0, 0.0),
-            |_, _| false,
+            |_, _, _| false,
         )
         .unwrap();
     let exact = Vector2::new((w * 10.0).cos(), -w * (w * 10.0).sin());
@@ -41,7 +41,7 @@ fn exponential_decay_matches_closed_form() {
             0.0,
             3.0,
             &Vector1::new(5.0),
-            |t, y| {
+            |t, y, _| {
                 samples.push((t, y[0]));
                 false
             },

@@ -89,9 +89,9 @@ where
         t,
         t_end,
         x,
-        |tt, y| {
+        |tt, y, ends| {
             // recorded with the index active during the step
-            steps.push((tt, *y, eval_at(y, false)));
+            steps.push((tt, *y, eval_at(y, false), *ends));
             reselect(y)
         },
     )

@@ -338,15 +338,7 @@ where
                 &mut rec.traj.filter_times_ns,
             )?
         };
-        rec.segment(
-            world,
-            &u_ref,
-            start_eval.as_ref(),
-            &steps,
-            naive,
-            h_max,
-            |y, u| model.dynamics(y, u),
-        );
+        rec.segment(world, &u_ref, start_eval.as_ref(), &steps, naive, h_max);
         t = t_end;
         if rec.traj.goal_time.is_some() && settings.goal_radius.is_some() {
             break;

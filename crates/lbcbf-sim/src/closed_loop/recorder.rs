@@ -30,8 +30,11 @@ impl<const M: usize> Eval<M> {
     }
 }
 
-/// One accepted integration step of a segment: time, state, evaluation.
-pub(super) type Step<const N: usize, const M: usize> = (f64, SVector<f64, N>, Eval<M>);
+/// One accepted integration step of a segment: time, state, evaluation,
+/// and the derivatives the step used at its start and end (the
+/// integrator's own, for the dense check).
+pub(super) type Step<const N: usize, const M: usize> =
+    (f64, SVector<f64, N>, Eval<M>, [SVector<f64, N>; 2]);
 
 /// Builds the [`Trajectory`] of a run.
 pub(super) struct Recorder<const N: usize, const M: usize> {
@@ -43,8 +46,8 @@ pub(super) struct Recorder<const N: usize, const M: usize> {
     record_dt: f64,
     last_record: f64,
     last_index: Option<usize>,
-    /// The last accepted step `(t, x, xdot, h)`, for the dense check.
-    prev: Option<(f64, SVector<f64, N>, SVector<f64, N>, f64)>,
+    /// The last accepted step `(t, x, h)`, for the dense check.
+    prev: Option<(f64, SVector<f64, N>, f64)>,
     /// The input the sign changes are counted around.
     u_eq: SVector<f64, M>,
     last_command: Option<SVector<f64, M>>,
@@ -109,17 +112,18 @@ impl<const N: usize, const M: usize> Recorder<N, M> {
         }));
     }
 
-    /// The dense check at one accepted step `(t, x, xdot)`: `h` there and
-    /// at the cubic-Hermite points between it and the previous step.
+    /// The dense check at one accepted step ending at `(t, x)` with the
+    /// derivatives `[d0, xdot]` it used at its ends: `h` there and at the
+    /// cubic-Hermite points between it and the previous step.
     fn dense(
         &mut self,
         t: f64,
         x: &SVector<f64, N>,
-        xdot: SVector<f64, N>,
+        [d0, xdot]: &[SVector<f64, N>; 2],
         h_max: &impl Fn(&SVector<f64, N>) -> f64,
     ) {
         let h1 = h_max(x);
-        if let Some((t0, x0, d0, h0)) = self.prev {
+        if let Some((t0, x0, h0)) = self.prev {
             let dt = t - t0;
             let mut last = (0.0, h0);
             for s in DENSE_POINTS.into_iter().chain([1.0]) {
@@ -145,7 +149,7 @@ impl<const N: usize, const M: usize> Recorder<N, M> {
         } else if !h1.is_nan() {
             self.traj.dense_min_h = self.traj.dense_min_h.min(h1);
         }
-        self.prev = Some((t, *x, xdot, h1));
+        self.prev = Some((t, *x, h1));
     }
 
     /// Records one sample (and the first collision and goal times).
@@ -205,13 +209,12 @@ impl<const N: usize, const M: usize> Recorder<N, M> {
         steps: &[Step<N, M>],
         count_switches: bool,
         h_max: impl Fn(&SVector<f64, N>) -> f64,
-        xdot: impl Fn(&SVector<f64, N>, &SVector<f64, M>) -> SVector<f64, N>,
     ) {
         if let Some(e) = start {
             self.count(e);
         }
         self.traj.steps += steps.len();
-        for (i, (tt, y, e)) in steps.iter().enumerate() {
+        for (i, (tt, y, e, ends)) in steps.iter().enumerate() {
             self.count(e);
             if count_switches
                 && let Some(prev) = self.last_index
@@ -220,9 +223,9 @@ impl<const N: usize, const M: usize> Recorder<N, M> {
                 self.traj.switches += 1;
             }
             self.last_index = Some(e.index);
-            self.dense(*tt, y, xdot(y, &e.u), &h_max);
+            self.dense(*tt, y, ends, &h_max);
             if tt - self.last_record >= self.record_dt - 1e-12 || i + 1 == steps.len() {
-                let h = self.prev.map_or(f64::NAN, |p| p.3);
+                let h = self.prev.map_or(f64::NAN, |p| p.2);
                 self.sample(world, *tt, y, u_ref, e, h);
                 self.last_record = *tt;
                 if self.commands_from_samples {

@@ -90,7 +90,7 @@ impl<const M: usize> SampledStepper<M> {
                 seg_t,
                 seg_end,
                 &x,
-                |tt, y| {
+                |tt, y, ends| {
                     steps.push((
                         tt,
                         *y,
@@ -98,6 +98,7 @@ impl<const M: usize> SampledStepper<M> {
                             u: applied(tt),
                             ..eval
                         },
+                        *ends,
                     ));
                     false
                 },
