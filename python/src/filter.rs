@@ -1,0 +1,581 @@
+//! `SafetyFilter`: the switching multi-CBF filter, one `step` per control
+//! tick, and `step_batch` over many independent states on every core.
+
+use std::fmt::Debug;
+
+use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Rover};
+use lbcbf_filter::{
+    FilterSettings, FilterStatus, LinearAlpha, Selection, SwitchingFilter, TimingSettings,
+};
+use lbcbf_lyapunov::Clf;
+use lbcbf_sim::{LoopMode, LoopSettings, Trajectory};
+use nalgebra::SVector;
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rayon::prelude::*;
+
+use crate::clf::{AnyClf, quadratic};
+use crate::convert::{Mat2, Vec1, fill, to_array};
+use crate::errors::{bad_argument, py_err};
+use crate::models::AnyModel;
+use crate::user_model::{Fixed, USER_DIMS, for_user_dims};
+use crate::world::{MarginMap, World};
+
+/// What one step reports besides `u`.
+#[derive(Debug, Clone, Copy)]
+pub struct StepInfo {
+    status: FilterStatus,
+    index: usize,
+    h: f64,
+    h_max: Option<f64>,
+    switched: bool,
+    nu: f64,
+    guaranteed: bool,
+    q: [f64; 2],
+}
+
+fn status_name(s: FilterStatus) -> &'static str {
+    match s {
+        FilterStatus::Nominal => "nominal",
+        FilterStatus::Modified => "modified",
+        FilterStatus::Fallback => "fallback",
+    }
+}
+
+fn status_code(s: FilterStatus) -> i8 {
+    match s {
+        FilterStatus::Nominal => 0,
+        FilterStatus::Modified => 1,
+        FilterStatus::Fallback => 2,
+    }
+}
+
+/// The errors a model's evaluation left behind (only user models have any).
+pub trait ModelErrors {
+    /// The first error since the last call, if any.
+    fn take_error(&self) -> Option<PyErr> {
+        None
+    }
+    /// Whether the model may be evaluated off the interpreter, in parallel.
+    fn parallel(&self) -> bool {
+        true
+    }
+}
+impl ModelErrors for PlanarMultirotor {}
+impl ModelErrors for CartPole {}
+impl ModelErrors for Rover {}
+impl<const N: usize, const M: usize> ModelErrors for Fixed<N, M> {
+    fn take_error(&self) -> Option<PyErr> {
+        Fixed::take_error(self)
+    }
+    fn parallel(&self) -> bool {
+        false
+    }
+}
+
+/// A filter of any model and CLF, through slices.
+pub trait DynFilter: Send + Sync + Debug {
+    /// State dimension.
+    fn n(&self) -> usize;
+    /// Input dimension.
+    fn m(&self) -> usize;
+    /// One step; writes the input into `u` (length `m`).
+    fn step(&mut self, t: f64, x: &[f64], u_ref: &[f64], u: &mut [f64]) -> PyResult<StepInfo>;
+    /// Forgets the active index, the clock and the pending commands.
+    fn reset(&mut self);
+    /// The active index.
+    fn active(&self) -> Option<usize>;
+    /// A copy.
+    fn boxed_clone(&self) -> Box<dyn DynFilter>;
+    /// Whether steps may run in parallel off the interpreter.
+    fn parallel(&self) -> bool;
+    /// The Rust closed loop with a constant reference (lbcbf-sim).
+    fn simulate(
+        &mut self,
+        world: &lbcbf_geometry::World,
+        x0: &[f64],
+        u_ref: &[f64],
+        settings: &LoopSettings,
+    ) -> PyResult<Trajectory>;
+}
+
+impl<S, C, const N: usize, const M: usize> DynFilter for SwitchingFilter<S, C, N, M>
+where
+    S: ControlAffine<N, M> + ModelErrors + Clone + Send + Sync + Debug + 'static,
+    C: Clf<N> + Clone + Send + Sync + Debug + 'static,
+{
+    fn n(&self) -> usize {
+        N
+    }
+
+    fn m(&self) -> usize {
+        M
+    }
+
+    #[inline]
+    fn step(&mut self, t: f64, x: &[f64], u_ref: &[f64], u: &mut [f64]) -> PyResult<StepInfo> {
+        let out = self.step_slice(t, x, u_ref);
+        if let Some(e) = self.model().take_error() {
+            return Err(e);
+        }
+        let out = out.map_err(py_err)?;
+        u.copy_from_slice(out.u.as_slice());
+        Ok(StepInfo {
+            status: out.status,
+            index: out.index,
+            h: out.h_active,
+            h_max: out.h_max,
+            switched: out.switched,
+            nu: out.nu,
+            guaranteed: out.guaranteed,
+            q: [out.q.x, out.q.y],
+        })
+    }
+
+    fn reset(&mut self) {
+        SwitchingFilter::reset(self);
+    }
+
+    fn active(&self) -> Option<usize> {
+        SwitchingFilter::active(self)
+    }
+
+    fn boxed_clone(&self) -> Box<dyn DynFilter> {
+        Box::new(self.clone())
+    }
+
+    fn parallel(&self) -> bool {
+        self.model().parallel()
+    }
+
+    fn simulate(
+        &mut self,
+        world: &lbcbf_geometry::World,
+        x0: &[f64],
+        u_ref: &[f64],
+        settings: &LoopSettings,
+    ) -> PyResult<Trajectory> {
+        if x0.len() != N || u_ref.len() != M {
+            return Err(bad_argument(format!(
+                "x0 must have length {N} and u_ref length {M}"
+            )));
+        }
+        let model = self.model().clone();
+        let x0 = SVector::<f64, N>::from_column_slice(x0);
+        let r = SVector::<f64, M>::from_column_slice(u_ref);
+        let mut reference = move |_t: f64, _x: &SVector<f64, N>| r;
+        let mut world = world.clone();
+        let traj = lbcbf_sim::simulate(
+            &model,
+            Some(self),
+            &mut reference,
+            &mut world,
+            &x0,
+            settings,
+            None,
+        );
+        if let Some(e) = model.take_error() {
+            return Err(e);
+        }
+        traj.map_err(py_err)
+    }
+}
+
+fn built<S, C, const N: usize, const M: usize>(
+    model: S,
+    clf: C,
+    map: &MarginMap,
+    settings: FilterSettings,
+) -> PyResult<Box<dyn DynFilter>>
+where
+    S: ControlAffine<N, M> + ModelErrors + Clone + Send + Sync + Debug + 'static,
+    C: Clf<N> + Clone + Send + Sync + Debug + 'static,
+{
+    let f = SwitchingFilter::new(model, clf, map.inner.clone(), settings).map_err(py_err)?;
+    Ok(Box::new(f))
+}
+
+fn mismatch(model: &AnyModel, clf: &AnyClf) -> PyErr {
+    bad_argument(format!(
+        "no filter for this model and CLF: {} with a CLF of dimension {} (use LqrClf(model, Q, R) \
+         for the multirotor, the cart-pole and user models, RoverClf for the rover)",
+        match model {
+            AnyModel::Multirotor(_) => "Multirotor".to_string(),
+            AnyModel::CartPole(_) => "CartPole".to_string(),
+            AnyModel::Rover(_) => "Rover".to_string(),
+            AnyModel::User(u) => format!("Model(n={}, m={})", u.n, u.m),
+        },
+        clf.n()
+    ))
+}
+
+/// The concrete filter of a model, a CLF and a map.
+fn build(
+    model: &AnyModel,
+    clf: &AnyClf,
+    map: &MarginMap,
+    settings: FilterSettings,
+) -> PyResult<Box<dyn DynFilter>> {
+    match (model, clf) {
+        (AnyModel::Multirotor(m), AnyClf::Q6(c)) => built(m.clone(), c.clone(), map, settings),
+        (AnyModel::CartPole(m), AnyClf::Q4(c)) => built(m.clone(), c.clone(), map, settings),
+        (AnyModel::Rover(m), AnyClf::Rover(c)) => built(m.clone(), c.clone(), map, settings),
+        (AnyModel::User(u), clf) => {
+            if settings.timing.is_sampled() {
+                return Err(bad_argument(
+                    "sampled timing (period > 0) needs interval bounds of the model: use a built-in model",
+                ));
+            }
+            for_user_dims!(
+                u.n,
+                u.m,
+                |N, M| {
+                    let fixed = u.fixed::<N, M>()?;
+                    match quadratic::<N>(clf) {
+                        Some(c) => built(fixed, c, map, settings),
+                        None => Err(mismatch(model, clf)),
+                    }
+                },
+                Err(bad_argument(format!("user models support {USER_DIMS}")))
+            )
+        }
+        _ => Err(mismatch(model, clf)),
+    }
+}
+
+fn selection(name: &str, eta: f64, window: usize) -> PyResult<Selection> {
+    match name {
+        "max_h" => Ok(Selection::MaxH),
+        "hysteresis" => Ok(Selection::Hysteresis { eta }),
+        "least_intervention" => Ok(Selection::LeastIntervention { window }),
+        other => Err(bad_argument(format!(
+            "selection = {other:?}: expected \"max_h\", \"hysteresis\" or \"least_intervention\""
+        ))),
+    }
+}
+
+/// The largest state and input dimensions (stack buffers of `step`).
+const MAX_N: usize = 8;
+const MAX_M: usize = 3;
+
+/// The switching multi-CBF safety filter (paper (10)): at each call the
+/// CBF-QP `min |u - u_ref|^2` s.t. `hdot_j + gamma h_j >= 0`, `u in U`,
+/// for the active CBF `h_j(x) = W(q_j) - V(x - E q_j)`.
+///
+/// `selection`: `"max_h"` (the paper's), `"hysteresis"` (keeps `j` while
+/// the best beats it by less than `eta`) or `"least_intervention"`
+/// (`window`). `period`, `delay`, `lag`, `slew` set the controller's
+/// timing (the sampled-data guarantee; built-in models only).
+#[pyclass(module = "lbcbf")]
+#[derive(Debug)]
+pub struct SafetyFilter {
+    inner: Box<dyn DynFilter>,
+    /// One copy per thread for `step_batch` (made at its first call).
+    workers: Vec<Box<dyn DynFilter>>,
+    n: usize,
+    m: usize,
+}
+
+#[pymethods]
+impl SafetyFilter {
+    #[new]
+    #[pyo3(signature = (model, clf, margin_map, gamma = 1.0, delta_t = 0.0, selection = "max_h", *, eta = 0.0, window = 2, period = 0.0, delay = 0.0, lag = 0.0, slew = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &Bound<'_, PyAny>,
+        clf: &Bound<'_, PyAny>,
+        margin_map: PyRef<'_, MarginMap>,
+        gamma: f64,
+        delta_t: f64,
+        selection: &str,
+        eta: f64,
+        window: usize,
+        period: f64,
+        delay: f64,
+        lag: f64,
+        slew: f64,
+    ) -> PyResult<Self> {
+        let model = AnyModel::extract(model)?;
+        let clf = AnyClf::extract(clf)?;
+        let settings = FilterSettings {
+            alpha: LinearAlpha { gamma },
+            delta_t,
+            selection: self::selection(selection, eta, window)?,
+            timing: TimingSettings {
+                period,
+                delay,
+                lag,
+                slew,
+                ..TimingSettings::CONTINUOUS
+            },
+            ..FilterSettings::default()
+        };
+        let inner = build(&model, &clf, &margin_map, settings)?;
+        let (n, m) = (inner.n(), inner.m());
+        Ok(Self {
+            inner,
+            workers: Vec::new(),
+            n,
+            m,
+        })
+    }
+
+    /// One filter step at time `t` (non-decreasing between calls) for the
+    /// state `x` and the reference `u_ref`. Returns `(u, info)`: `u` is
+    /// always inside `U`; `info` has `status` (`"nominal"`, `"modified"`,
+    /// `"fallback"`), `index` (the active grid index), `h` (`h_j`),
+    /// `h_max` (`max_q h_q`, or `None` when not re-evaluated), `switched`,
+    /// `nu` (the sampled-data tightening), `guaranteed` and `q`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: Vec1<'py>,
+        u_ref: Vec1<'py>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+        let mut xb = [0.0; MAX_N];
+        let mut rb = [0.0; MAX_M];
+        let mut ub = [0.0; MAX_M];
+        let (n, m) = (self.n, self.m);
+        fill("x", &x, &mut xb[..n])?;
+        fill("u_ref", &u_ref, &mut rb[..m])?;
+        let info = self.inner.step(t, &xb[..n], &rb[..m], &mut ub[..m])?;
+        let d = PyDict::new(py);
+        d.set_item("status", status_name(info.status))?;
+        d.set_item("index", info.index)?;
+        d.set_item("h", info.h)?;
+        d.set_item("h_max", info.h_max)?;
+        d.set_item("switched", info.switched)?;
+        d.set_item("nu", info.nu)?;
+        d.set_item("guaranteed", info.guaranteed)?;
+        d.set_item("q", (info.q[0], info.q[1]))?;
+        Ok((to_array(py, &ub[..m]), d))
+    }
+
+    /// The filter applied to each row of `X` (shape `(k, n)`) with the
+    /// reference in the same row of `U_ref` (shape `(k, m)`), every row as
+    /// the first call of a freshly reset filter at time `t` (rows are
+    /// independent; this filter's own state is untouched). Releases the
+    /// interpreter and runs on every core (user models: serially).
+    /// Returns `U` (shape `(k, m)`), or `(U, info)` with `return_info=True`
+    /// (`info`: arrays `status` (0 nominal, 1 modified, 2 fallback),
+    /// `index` and `h`). A row that fails (non-finite, outside `C`) raises
+    /// its error, naming the row.
+    #[pyo3(signature = (t, X, U_ref, return_info = false))]
+    #[allow(non_snake_case)]
+    fn step_batch<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        X: Mat2<'py>,
+        U_ref: Mat2<'py>,
+        return_info: bool,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (n, m) = (self.n, self.m);
+        let xs = X.as_array();
+        let rs = U_ref.as_array();
+        let k = xs.shape()[0];
+        if xs.shape() != [k, n] || rs.shape() != [k, m] {
+            return Err(bad_argument(format!(
+                "step_batch: X must have shape (k, {n}) and U_ref (k, {m}); got {:?} and {:?}",
+                xs.shape(),
+                rs.shape()
+            )));
+        }
+        let xv: Vec<f64>;
+        let xs: &[f64] = match X.as_slice() {
+            Ok(s) => s,
+            Err(_) => {
+                xv = xs.iter().copied().collect();
+                &xv
+            }
+        };
+        let rv: Vec<f64>;
+        let rs: &[f64] = match U_ref.as_slice() {
+            Ok(s) => s,
+            Err(_) => {
+                rv = rs.iter().copied().collect();
+                &rv
+            }
+        };
+        let mut u = vec![0.0; k * m];
+        let mut status = vec![0i8; k];
+        let mut index = vec![0usize; k];
+        let mut h = vec![0.0; k];
+        let result = if self.inner.parallel() {
+            let threads = rayon::current_num_threads().max(1);
+            while self.workers.len() < threads {
+                self.workers.push(self.inner.boxed_clone());
+            }
+            // small batches stay on this thread (waking the pool costs more)
+            let parts = if k < 256 { 1 } else { threads };
+            let rows = k.div_ceil(parts).max(1);
+            let workers = &mut self.workers[..parts];
+            py.detach(|| {
+                let chunks = workers
+                    .par_iter_mut()
+                    .zip(xs.par_chunks(rows * n))
+                    .zip(rs.par_chunks(rows * m))
+                    .zip(u.par_chunks_mut(rows * m))
+                    .zip(status.par_chunks_mut(rows))
+                    .zip(index.par_chunks_mut(rows))
+                    .zip(h.par_chunks_mut(rows))
+                    .enumerate();
+                chunks
+                    .map(|(c, ((((((w, x), r), u), s), ix), hh))| {
+                        rows_of(w.as_mut(), t, c * rows, (n, m), (x, r, u), (s, ix, hh))
+                    })
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .find_map(Result::err)
+                    .map_or(Ok(()), Err)
+            })
+        } else {
+            let mut w = self.inner.boxed_clone();
+            rows_of(
+                w.as_mut(),
+                t,
+                0,
+                (n, m),
+                (xs, rs, &mut u),
+                (&mut status, &mut index, &mut h),
+            )
+        };
+        if let Err((row, e)) = result {
+            let ty = e.get_type(py);
+            let msg = format!("row {row}: {}", e.value(py));
+            return Err(PyErr::from_type(ty, msg));
+        }
+        let u = numpy::PyArray1::from_vec(py, u).reshape([k, m])?;
+        if return_info {
+            let d = PyDict::new(py);
+            d.set_item("status", PyArray1::from_vec(py, status))?;
+            d.set_item(
+                "index",
+                PyArray1::from_vec(py, index.into_iter().map(|i| i as i64).collect()),
+            )?;
+            d.set_item("h", PyArray1::from_vec(py, h))?;
+            Ok((u, d).into_pyobject(py)?.into_any())
+        } else {
+            Ok(u.into_any())
+        }
+    }
+
+    /// Forgets the active index, the clock and the pending commands (the
+    /// next call is a first call again).
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// The active grid index (`None` before the first step).
+    #[getter]
+    fn active(&self) -> Option<usize> {
+        self.inner.active()
+    }
+
+    /// The state dimension.
+    #[getter]
+    fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The input dimension.
+    #[getter]
+    fn m(&self) -> usize {
+        self.m
+    }
+
+    /// The crates' own closed loop (lbcbf-sim, Dormand–Prince plant) from
+    /// `x0` with the constant reference `u_ref` over `horizon` seconds:
+    /// continuous (the filter inside the right-hand side) or, with
+    /// `rate_hz`, a zero-order hold at that rate. Resets the filter first.
+    /// Returns a dict of arrays `t`, `x`, `u`, `h` and the run's
+    /// `collision_time` and `dense_min_h` (`min h` between samples too).
+    #[pyo3(signature = (world, x0, u_ref, horizon, rate_hz = None, rtol = 1e-9, atol = 1e-9))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate<'py>(
+        &mut self,
+        py: Python<'py>,
+        world: &World,
+        x0: Vec1<'py>,
+        u_ref: Vec1<'py>,
+        horizon: f64,
+        rate_hz: Option<f64>,
+        rtol: f64,
+        atol: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let mut x = vec![0.0; self.n];
+        let mut r = vec![0.0; self.m];
+        fill("x0", &x0, &mut x)?;
+        fill("u_ref", &u_ref, &mut r)?;
+        let mut settings = LoopSettings {
+            mode: match rate_hz {
+                Some(rate_hz) => LoopMode::SampledData { rate_hz },
+                None => LoopMode::Continuous {
+                    reference_hold: horizon.max(1e-3),
+                },
+            },
+            horizon,
+            record_dt: 0.0,
+            stop_on_collision: false,
+            ..LoopSettings::default()
+        };
+        settings.integrator.rtol = rtol;
+        settings.integrator.atol = atol;
+        self.inner.reset();
+        let traj = if self.inner.parallel() {
+            let (inner, w) = (&mut self.inner, &world.inner);
+            py.detach(|| inner.simulate(w, &x, &r, &settings))?
+        } else {
+            self.inner.simulate(&world.inner, &x, &r, &settings)?
+        };
+        let k = traj.samples.len();
+        let t: Vec<f64> = traj.samples.iter().map(|s| s.t).collect();
+        let xs: Vec<f64> = traj
+            .samples
+            .iter()
+            .flat_map(|s| s.x.iter().copied())
+            .collect();
+        let us: Vec<f64> = traj
+            .samples
+            .iter()
+            .flat_map(|s| s.u.iter().copied())
+            .collect();
+        let hs: Vec<f64> = traj.samples.iter().map(|s| s.h_max).collect();
+        let d = PyDict::new(py);
+        d.set_item("t", PyArray1::from_vec(py, t))?;
+        d.set_item("x", PyArray1::from_vec(py, xs).reshape([k, self.n])?)?;
+        d.set_item("u", PyArray1::from_vec(py, us).reshape([k, self.m])?)?;
+        d.set_item("h", PyArray1::from_vec(py, hs))?;
+        d.set_item("collision_time", traj.collision_time)?;
+        d.set_item("dense_min_h", traj.dense_min_h)?;
+        Ok(d)
+    }
+}
+
+type RowOut<'a> = (&'a mut [i8], &'a mut [usize], &'a mut [f64]);
+
+/// Filters the rows of one chunk on one worker (each row from a reset).
+fn rows_of(
+    w: &mut dyn DynFilter,
+    t: f64,
+    first_row: usize,
+    (n, m): (usize, usize),
+    (x, r, u): (&[f64], &[f64], &mut [f64]),
+    (status, index, h): RowOut<'_>,
+) -> Result<(), (usize, PyErr)> {
+    for (i, ((xr, rr), ur)) in x
+        .chunks(n)
+        .zip(r.chunks(m))
+        .zip(u.chunks_mut(m))
+        .enumerate()
+    {
+        w.reset();
+        let info = w.step(t, xr, rr, ur).map_err(|e| (first_row + i, e))?;
+        status[i] = status_code(info.status);
+        index[i] = info.index;
+        h[i] = info.h;
+    }
+    Ok(())
+}
