@@ -10,7 +10,7 @@ use lbcbf_filter::{
 use lbcbf_lyapunov::Clf;
 use lbcbf_sim::{LoopMode, LoopSettings, Trajectory};
 use nalgebra::SVector;
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
@@ -361,8 +361,10 @@ impl SafetyFilter {
     /// Returns `U` (shape `(k, m)`), or `(U, info)` with `return_info=True`
     /// (`info`: arrays `status` (0 nominal, 1 modified, 2 fallback),
     /// `index` and `h`). A row that fails (non-finite, outside `C`) raises
-    /// its error, naming the row.
-    #[pyo3(signature = (t, X, U_ref, return_info = false))]
+    /// its error, naming the row; with `errors="nan"` it gets `NaN` inputs,
+    /// status `-1`, index `-1` and `h = NaN` instead (for batches that may
+    /// hold states outside `C`).
+    #[pyo3(signature = (t, X, U_ref, return_info = false, errors = "raise"))]
     #[allow(non_snake_case)]
     fn step_batch<'py>(
         &mut self,
@@ -371,8 +373,18 @@ impl SafetyFilter {
         X: Mat2<'py>,
         U_ref: Mat2<'py>,
         return_info: bool,
+        errors: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let (n, m) = (self.n, self.m);
+        let keep_going = match errors {
+            "raise" => false,
+            "nan" => true,
+            other => {
+                return Err(bad_argument(format!(
+                    "errors = {other:?}: expected \"raise\" or \"nan\""
+                )));
+            }
+        };
         let xs = X.as_array();
         let rs = U_ref.as_array();
         let k = xs.shape()[0];
@@ -383,31 +395,36 @@ impl SafetyFilter {
                 rs.shape()
             )));
         }
+        // numpy's row-major order: Fortran-ordered or strided input is copied
         let xv: Vec<f64>;
-        let xs: &[f64] = match X.as_slice() {
-            Ok(s) => s,
-            Err(_) => {
+        let xs: &[f64] = match X.as_slice().ok().filter(|_| X.is_c_contiguous()) {
+            Some(s) => s,
+            None => {
                 xv = xs.iter().copied().collect();
                 &xv
             }
         };
         let rv: Vec<f64>;
-        let rs: &[f64] = match U_ref.as_slice() {
-            Ok(s) => s,
-            Err(_) => {
+        let rs: &[f64] = match U_ref.as_slice().ok().filter(|_| U_ref.is_c_contiguous()) {
+            Some(s) => s,
+            None => {
                 rv = rs.iter().copied().collect();
                 &rv
             }
         };
         let mut u = vec![0.0; k * m];
         let mut status = vec![0i8; k];
-        let mut index = vec![0usize; k];
+        let mut index = vec![0i64; k];
         let mut h = vec![0.0; k];
+        let threads = if self.inner.parallel() {
+            rayon::current_num_threads().max(1)
+        } else {
+            1
+        };
+        while self.workers.len() < threads {
+            self.workers.push(self.inner.boxed_clone());
+        }
         let result = if self.inner.parallel() {
-            let threads = rayon::current_num_threads().max(1);
-            while self.workers.len() < threads {
-                self.workers.push(self.inner.boxed_clone());
-            }
             // small batches stay on this thread (waking the pool costs more)
             let parts = if k < 256 { 1 } else { threads };
             let rows = k.div_ceil(parts).max(1);
@@ -424,7 +441,15 @@ impl SafetyFilter {
                     .enumerate();
                 chunks
                     .map(|(c, ((((((w, x), r), u), s), ix), hh))| {
-                        rows_of(w.as_mut(), t, c * rows, (n, m), (x, r, u), (s, ix, hh))
+                        rows_of(
+                            w.as_mut(),
+                            t,
+                            c * rows,
+                            keep_going,
+                            (n, m),
+                            (x, r, u),
+                            (s, ix, hh),
+                        )
                     })
                     .collect::<Vec<_>>()
                     .into_iter()
@@ -432,11 +457,12 @@ impl SafetyFilter {
                     .map_or(Ok(()), Err)
             })
         } else {
-            let mut w = self.inner.boxed_clone();
+            // user models call into Python: serially, holding the interpreter
             rows_of(
-                w.as_mut(),
+                self.workers[0].as_mut(),
                 t,
                 0,
+                keep_going,
                 (n, m),
                 (xs, rs, &mut u),
                 (&mut status, &mut index, &mut h),
@@ -554,13 +580,15 @@ impl SafetyFilter {
     }
 }
 
-type RowOut<'a> = (&'a mut [i8], &'a mut [usize], &'a mut [f64]);
+type RowOut<'a> = (&'a mut [i8], &'a mut [i64], &'a mut [f64]);
 
-/// Filters the rows of one chunk on one worker (each row from a reset).
+/// Filters the rows of one chunk on one worker (each row from a reset);
+/// with `keep_going` a failed row is marked (NaN, -1) instead of stopping.
 fn rows_of(
     w: &mut dyn DynFilter,
     t: f64,
     first_row: usize,
+    keep_going: bool,
     (n, m): (usize, usize),
     (x, r, u): (&[f64], &[f64], &mut [f64]),
     (status, index, h): RowOut<'_>,
@@ -572,10 +600,20 @@ fn rows_of(
         .enumerate()
     {
         w.reset();
-        let info = w.step(t, xr, rr, ur).map_err(|e| (first_row + i, e))?;
-        status[i] = status_code(info.status);
-        index[i] = info.index;
-        h[i] = info.h;
+        match w.step(t, xr, rr, ur) {
+            Ok(info) => {
+                status[i] = status_code(info.status);
+                index[i] = info.index as i64;
+                h[i] = info.h;
+            }
+            Err(_) if keep_going => {
+                ur.fill(f64::NAN);
+                status[i] = -1;
+                index[i] = -1;
+                h[i] = f64::NAN;
+            }
+            Err(e) => return Err((first_row + i, e)),
+        }
     }
     Ok(())
 }
