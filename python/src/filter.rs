@@ -477,10 +477,7 @@ impl SafetyFilter {
         if return_info {
             let d = PyDict::new(py);
             d.set_item("status", PyArray1::from_vec(py, status))?;
-            d.set_item(
-                "index",
-                PyArray1::from_vec(py, index.into_iter().map(|i| i as i64).collect()),
-            )?;
+            d.set_item("index", PyArray1::from_vec(py, index))?;
             d.set_item("h", PyArray1::from_vec(py, h))?;
             Ok((u, d).into_pyobject(py)?.into_any())
         } else {

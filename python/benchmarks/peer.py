@@ -1,0 +1,147 @@
+"""The filter from Python beside a CBF-QP written the way Python users write
+it today (cvxpy, with OSQP and with Clarabel), timed in one run on the same
+states: the planar multirotor (paper V-A), Q = R = 10 I, b = 6, gamma = 10.
+
+    pip install cvxpy   # only for this benchmark
+    python python/benchmarks/peer.py [--states 1000000] [--peer-states 300]
+
+Prints a markdown table (medians of repeated runs) and checks that the cvxpy
+solutions agree with the filter's on every state it solved.
+"""
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+
+import lbcbf
+
+GAMMA, B, SPACING = 10.0, 6.0, 0.5
+
+
+def setup():
+    def square(c):
+        return {"shape": {"type": "cuboid", "half_extents": [0.5, 0.5]}, "center": c}
+
+    world = lbcbf.World.from_json(
+        json.dumps(
+            {
+                "bounds_min": [0, 0],
+                "bounds_max": [10, 10],
+                "obstacles": [square([3.0, 3.0]), square([6.5, 5.0]), square([4.0, 7.5])],
+                "robot_radius": 0.25,
+            }
+        )
+    )
+    model = lbcbf.Multirotor()
+    clf = lbcbf.LqrClf(model, 10 * np.eye(6), 10 * np.eye(2))
+    mm = lbcbf.MarginMap(world, clf, b=B, spacing=SPACING, inflation="inf_norm_box")
+    return world, model, clf, mm
+
+
+def safe_states(mm, rng, k):
+    lo = np.array([0.5, -0.5, 0.5, -0.5, -0.3, -0.3])
+    hi = np.array([9.5, 0.5, 9.5, 0.5, 0.3, 0.3])
+    X = rng.uniform(lo, hi, (3 * k, 6))
+    keep = [x for x in X if mm.h_max(x)[0] >= 0][:k]
+    return np.array(keep)
+
+
+def median_time(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def cvxpy_peer(model, clf, mm, X, U, index, solver):
+    """The CBF-QP of the same active CBF h_j, built in numpy and solved by
+    cvxpy (a parametrised problem, compiled once, warm-started)."""
+    import cvxpy as cp
+
+    u = cp.Variable(2)
+    a, c, r = cp.Parameter(2), cp.Parameter(), cp.Parameter(2)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(u - r)), [a @ u >= c, u >= model.u_min, u <= model.u_max])
+    W, points = mm.W, mm.points
+    out = np.empty_like(U)
+
+    def solve_all():
+        for i, x in enumerate(X):
+            j = index[i]
+            shift = np.zeros(6)
+            shift[[0, 2]] = points[j]
+            grad = clf.gradient(x - shift)
+            h = W[j] - clf.value(x - shift)
+            a.value = -grad @ model.g(x)
+            c.value = grad @ model.f(x) - GAMMA * h
+            r.value = U[i]
+            prob.solve(solver=solver, warm_start=True)
+            out[i] = u.value
+
+    return solve_all, out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--states", type=int, default=1_000_000)
+    ap.add_argument("--step-states", type=int, default=100_000)
+    ap.add_argument("--peer-states", type=int, default=300)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--no-peer", action="store_true", help="skip cvxpy")
+    args = ap.parse_args()
+    world, model, clf, mm = setup()
+    rng = np.random.default_rng(0)
+    base = safe_states(mm, rng, 20_000)
+    X = base[rng.integers(0, len(base), args.states)]
+    U = rng.uniform(-0.5, 2.5, (args.states, 2))
+    f = lbcbf.SafetyFilter(model, clf, mm, gamma=GAMMA)
+
+    # step from Python: one call per state, as a control loop would
+    Xs, Us = X[: args.step_states], U[: args.step_states]
+    clock = [0.0]
+
+    def steps():
+        step, t = f.step, clock[0]
+        for i in range(len(Xs)):
+            step(t, Xs[i], Us[i])
+            t += 1e-3
+        clock[0] = t
+
+    steps()  # warm-up
+    t_step = median_time(steps, args.repeats) / len(Xs)
+
+    def batch():
+        return f.step_batch(0.0, X, U)
+
+    batch()
+    t_batch = median_time(batch, args.repeats)
+    t_row = t_batch / args.states
+    rows = [
+        ("`SafetyFilter.step` from Python", f"{t_step * 1e6:.2f} µs / call", f"{1 / t_step / 1e6:.2f} M/s", 1.0),
+        (f"`SafetyFilter.step_batch` ({args.states:,} states, 2 cores)", f"{t_row * 1e9:.0f} ns / state", f"{1 / t_row / 1e6:.2f} M/s", t_row / t_step),
+    ]
+    if not args.no_peer:
+        Xp, Up = X[: args.peer_states], U[: args.peer_states]
+        ours, info = f.step_batch(0.0, Xp, Up, return_info=True)
+        for solver in ("OSQP", "CLARABEL"):
+            solve_all, out = cvxpy_peer(model, clf, mm, Xp, Up, info["index"], solver)
+            solve_all()
+            t_peer = median_time(solve_all, max(1, args.repeats // 2)) / len(Xp)
+            err = np.max(np.abs(out - ours))
+            rows.append(
+                (f"cvxpy + {solver} (same CBF row, {len(Xp)} states; largest difference to lbcbf's u: {err:.1e})", f"{t_peer * 1e6:.0f} µs / call", f"{1 / t_peer / 1e3:.1f} k/s", t_peer / t_step)
+            )
+            if err > 1e-3:
+                raise SystemExit(f"cvxpy/{solver} disagrees with the filter by {err}")
+    print("| what | median time | throughput | time / `step`'s |")
+    print("|---|---|---|---|")
+    for what, t, thr, ratio in rows:
+        print(f"| {what} | {t} | {thr} | {ratio:.3g}× |")
+
+
+if __name__ == "__main__":
+    main()
