@@ -73,6 +73,17 @@ pub enum GridError {
         /// `translation form P` or `V at the probe states`.
         field: &'static str,
     },
+    /// A static distance field (an occupancy map's) does not fit the grid,
+    /// or holds a NaN or a negative distance.
+    #[error("static distance field: {what} (expected {expected}, got {got})")]
+    StaticField {
+        /// What is wrong: `length` or `value at point k`.
+        what: &'static str,
+        /// The expected length or range, as text.
+        expected: String,
+        /// The offending length or value, as text.
+        got: String,
+    },
     /// A geometry error (invalid obstacle).
     #[error(transparent)]
     Geometry(#[from] GeometryError),

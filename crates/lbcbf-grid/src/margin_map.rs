@@ -15,6 +15,8 @@ use crate::settings::{ArgmaxIndex, MarginSettings};
 
 /// No obstacle within the pruning distance: `W(q) = b - epsilon`.
 pub(crate) const NO_OBSTACLE: u32 = u32::MAX;
+/// The nearest obstacle is the static field's (an occupancy map).
+pub(crate) const STATIC_FIELD: u32 = u32::MAX - 1;
 
 /// One configuration-space obstacle as the margin map sees it.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,6 +75,10 @@ pub struct MarginMap {
     pub(crate) robot_radius: f64,
     pub(crate) n_walls: usize,
     pub(crate) slots: Vec<Option<Slot>>,
+    /// Per grid point, the metric distance to the static obstacles given as
+    /// a field ([`MarginMap::build_with_static`]; empty: none). Obstacle
+    /// slots (shapes, scan points) come on top and are updated as usual.
+    pub(crate) static_dist: Vec<f64>,
     pub(crate) dist: Vec<f64>,
     pub(crate) nearest: Vec<u32>,
     pub(crate) w: Vec<f64>,
@@ -125,6 +131,36 @@ fn aabb_distance2(q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64
     dx * dx + dy * dy
 }
 
+/// The static field as metric distances to the inflated obstacles:
+/// `sigma_min (euclidean - r)_+`, checked (length, no NaN, `>= 0`).
+fn static_metric(
+    euclidean: &[f64],
+    len: usize,
+    sigma_min: f64,
+    r: f64,
+) -> Result<Vec<f64>, GridError> {
+    if euclidean.len() != len {
+        return Err(GridError::StaticField {
+            what: "length",
+            expected: format!("{len} (one per grid point)"),
+            got: euclidean.len().to_string(),
+        });
+    }
+    euclidean
+        .iter()
+        .map(|&e| {
+            if !(e >= 0.0) {
+                return Err(GridError::StaticField {
+                    what: "distance",
+                    expected: ">= 0 (inf: no obstacle)".into(),
+                    got: e.to_string(),
+                });
+            }
+            Ok(sigma_min * (e - r).max(0.0))
+        })
+        .collect()
+}
+
 /// Whether the AABB bound `sigma_min dist(q, AABB) <= dist_T` rules the
 /// slot out against the distance `best` (squared, no root; never for an
 /// infinite `best`).
@@ -153,6 +189,38 @@ impl MarginMap {
         d: f64,
         settings: MarginSettings,
     ) -> Result<Self, GridError> {
+        Self::build_inner(world, clf, d, settings, None)
+    }
+
+    /// [`MarginMap::build`] with static obstacles given as a distance field
+    /// (an occupancy map's blocked cells): `euclidean[k]` is the Euclidean
+    /// distance from grid point `k` ([`Grid::for_world`] of the same world,
+    /// spacing and settings) to the nearest static obstacle, *before*
+    /// inflation (`0` inside one, `inf` for none). The world's own obstacles
+    /// and walls, and later [`MarginMap::set_obstacle`] changes, come on top.
+    ///
+    /// The field enters `W(q)` as the metric distance
+    /// `sigma_min(T) (euclidean - r)_+` to the obstacles grown by the robot
+    /// radius `r` (exact inflation): the exact metric distance when `T` is a
+    /// multiple of the identity (the rover's CLF), a lower bound otherwise
+    /// (`|T v| >= sigma_min(T) |v|`), so `W(q)` never exceeds the true margin.
+    pub fn build_with_static<C: Clf<N>, const N: usize>(
+        world: &World,
+        clf: &C,
+        d: f64,
+        settings: MarginSettings,
+        euclidean: &[f64],
+    ) -> Result<Self, GridError> {
+        Self::build_inner(world, clf, d, settings, Some(euclidean))
+    }
+
+    fn build_inner<C: Clf<N>, const N: usize>(
+        world: &World,
+        clf: &C,
+        d: f64,
+        settings: MarginSettings,
+        euclidean: Option<&[f64]>,
+    ) -> Result<Self, GridError> {
         settings.validate()?;
         let n_q = clf.embedding().n_q();
         let grid = Grid::for_world(world, d, n_q, settings.max_cells, settings.alignment)?;
@@ -176,6 +244,10 @@ impl MarginMap {
                 expected: "positive definite",
             });
         }
+        let static_dist = match euclidean {
+            None => Vec::new(),
+            Some(e) => static_metric(e, grid.len(), metric.sigma_min(), world.robot_radius())?,
+        };
         let inflated = world.inflated(settings.inflation);
         let n_walls = world.inflated_walls().len();
         let slots = inflated.iter().map(|s| Some(slot(s, &metric))).collect();
@@ -198,6 +270,7 @@ impl MarginMap {
             robot_radius: world.robot_radius(),
             n_walls,
             slots,
+            static_dist,
             dist: vec![0.0; cells],
             nearest: vec![NO_OBSTACLE; cells],
             w: vec![0.0; cells],
@@ -260,6 +333,24 @@ impl MarginMap {
         (best, arg)
     }
 
+    /// The nearest obstacle of point `k` given the slots' search `slots`
+    /// (run with the pruning limit): the static field's distance prunes the
+    /// slots and wins ties.
+    #[inline]
+    fn with_static(&self, k: usize, slots: impl FnOnce(f64) -> (f64, u32)) -> (f64, u32) {
+        let s = self.static_dist.get(k).copied().unwrap_or(f64::INFINITY);
+        if s < self.s_b {
+            let (d, n) = slots(s);
+            if n == NO_OBSTACLE {
+                (s, STATIC_FIELD)
+            } else {
+                (d, n)
+            }
+        } else {
+            slots(self.s_b)
+        }
+    }
+
     /// The tie-breaking term `rho_k = 1/2 eta (di^2 + di dj + dj^2) <= rho`
     /// of grid point `(i, j)` (`d = ` the offset from the grid centre).
     #[inline]
@@ -314,7 +405,8 @@ impl MarginMap {
             let was = w[t] > 0.0;
             match change {
                 None => {
-                    let (d, n) = self.nearest_of(&q, self.s_b, prev);
+                    let k = j * self.grid.nx() + i;
+                    let (d, n) = self.with_static(k, |limit| self.nearest_of(&q, limit, prev));
                     (dist[t], nearest[t]) = (d, n);
                     prev = n;
                 }
@@ -333,7 +425,8 @@ impl MarginMap {
                     (dist[t], nearest[t]) = if d < dist[t] {
                         (d, ch.slot)
                     } else {
-                        self.nearest_from(&q, &y, self.s_b, (d, ch.slot))
+                        let k = j * self.grid.nx() + i;
+                        self.with_static(k, |limit| self.nearest_from(&q, &y, limit, (d, ch.slot)))
                     };
                 }
                 Some(ch) => {

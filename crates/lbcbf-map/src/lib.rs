@@ -1,0 +1,149 @@
+//! ROS map_server occupancy grids for lbcbf: loading, the exact distance
+//! field, and the margin map `W(q)` over a map.
+//!
+//! # The format
+//!
+//! A map is a YAML file ([`MapMeta`]: `image`, `resolution`,
+//! `origin: [x, y, yaw]`, `negate`, `occupied_thresh`, `free_thresh`,
+//! `mode`) and an image (PGM P5 or P2, PNG) whose row 0 is the top of the
+//! map; `image` is relative to the YAML's folder. Nav2's rule classifies
+//! each pixel value `v` ([`OccupancyGrid::classify`]): `p = (255 - v) / 255`
+//! (`v / 255` when `negate`), occupied if `p >= occupied_thresh`, free if
+//! `p <= free_thresh`, unknown otherwise. Unknown cells are obstacles unless
+//! [`MapSettings::unknown_is_obstacle`] is `false`; outside the map is
+//! unknown, so the map's edge is a wall.
+//!
+//! The YAML is read with `serde-saphyr` (pure Rust, no `unsafe`, built for
+//! panic-free parsing of untrusted input; `serde_yaml` is archived, and its
+//! maintained forks wrap the C libyaml translation), the image with `image`
+//! (only its `png` and `pnm` decoders).
+//!
+//! # W(q) over a map
+//!
+//! The obstacle cells are closed squares. [`DistanceField`] gives the exact
+//! Euclidean distance `e(q)` from a grid point to their union (an exact
+//! distance transform on the half-cell lattice, see its docs), and
+//! [`margin_map`] builds
+//!
+//! ```text
+//! W(q) = min{ b, phi(sigma_min(T) (e(q) - r)_+) } - epsilon
+//! ```
+//!
+//! (paper (16), (21) with the cells grown by the robot radius `r`). For the
+//! rover's CLF (`T = I`) this is the exact margin; for an anisotropic bound
+//! (LQR CLFs, `Vmin(dp) >= phi(|T dp|)`) `sigma_min(T) |v| <= |T v|` makes it
+//! a lower bound, never above the true margin. Grid spacings are whole
+//! multiples of the map's resolution, so every grid point lies on the
+//! lattice. Obstacles from the world (shapes, scan points) come on top of
+//! the map and are updated incrementally as before
+//! (`lbcbf_grid::MarginMap::set_obstacle`).
+//!
+//! ```
+//! use lbcbf_grid::MarginSettings;
+//! use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+//! use lbcbf_map::{Cell, MapSettings, OccupancyGrid, margin_map};
+//! // a 2 m x 2 m room at 0.05 m with a 0.5 m block in the middle
+//! let mut cells = vec![Cell::Free; 40 * 40];
+//! for j in 15..25 { for i in 15..25 { cells[j * 40 + i] = Cell::Occupied; } }
+//! let grid = OccupancyGrid::new(40, 40, 0.05, [0.0, 0.0], cells).unwrap();
+//! let clf = RoverClf::new(RoverClfParams { a_m: 0.18, ..Default::default() }).unwrap();
+//! let margin = MarginSettings { b: 0.1, ..Default::default() };
+//! let (world, map) = margin_map(&grid, &clf, 0.2, &MapSettings::default(), margin).unwrap();
+//! assert!(map.kept() > 0 && map.kept() < map.grid().len());
+//! assert_eq!(world.robot_radius(), 0.2);
+//! ```
+
+#![warn(missing_docs)]
+
+mod distance;
+mod error;
+mod occupancy;
+mod yaml;
+
+pub use distance::DistanceField;
+pub use error::MapError;
+pub use occupancy::{Cell, OccupancyGrid};
+pub use yaml::{MapMeta, MapMode};
+
+use lbcbf_geometry::{Boundary, World};
+use lbcbf_grid::{Grid, MarginMap, MarginSettings};
+use lbcbf_lyapunov::Clf;
+
+/// How a map becomes obstacles and a grid, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapSettings {
+    /// Unknown cells are obstacles. Default `true` (a safety filter must
+    /// not drive into space nobody has seen).
+    pub unknown_is_obstacle: bool,
+    /// The grid spacing of `Q` in map cells (`d = spacing_cells *
+    /// resolution`), `>= 1`. Default `1`.
+    pub spacing_cells: usize,
+}
+
+impl Default for MapSettings {
+    fn default() -> Self {
+        Self {
+            unknown_is_obstacle: true,
+            spacing_cells: 1,
+        }
+    }
+}
+
+/// The world of a map (its extent, walled, no shape obstacles) for a robot
+/// of radius `robot_radius`.
+pub fn map_world(grid: &OccupancyGrid, robot_radius: f64) -> Result<World, MapError> {
+    let (lo, hi) = (grid.origin(), grid.upper());
+    Ok(World::new(
+        [lo.x, lo.y],
+        [hi.x, hi.y],
+        Vec::new(),
+        robot_radius,
+        None,
+        None,
+        Boundary::Walls,
+    )?)
+}
+
+/// The exact distances [m] from every point of `points` (a grid over the
+/// map's world) to the map's obstacle cells.
+pub fn static_distances(
+    grid: &OccupancyGrid,
+    points: &Grid,
+    unknown_is_obstacle: bool,
+) -> Result<Vec<f64>, MapError> {
+    let field = DistanceField::new(grid, unknown_is_obstacle)?;
+    (0..points.len())
+        .map(|k| {
+            field.at(&points.point(k)).ok_or(MapError::InvalidSetting {
+                name: "grid spacing",
+                value: points.d(),
+                expected: "a whole multiple of the map resolution (points on the half-cell lattice)",
+            })
+        })
+        .collect()
+}
+
+/// The world of `grid` and its margin map `W(q)` for `clf` and a robot of
+/// radius `robot_radius` (see the crate docs).
+pub fn margin_map<C: Clf<N>, const N: usize>(
+    grid: &OccupancyGrid,
+    clf: &C,
+    robot_radius: f64,
+    settings: &MapSettings,
+    margin: MarginSettings,
+) -> Result<(World, MarginMap), MapError> {
+    if settings.spacing_cells == 0 {
+        return Err(MapError::InvalidSetting {
+            name: "spacing_cells",
+            value: 0.0,
+            expected: ">= 1",
+        });
+    }
+    let world = map_world(grid, robot_radius)?;
+    let d = settings.spacing_cells as f64 * grid.resolution();
+    let n_q = clf.embedding().n_q();
+    let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
+    let e = static_distances(grid, &points, settings.unknown_is_obstacle)?;
+    let map = MarginMap::build_with_static(&world, clf, d, margin, &e)?;
+    Ok((world, map))
+}

@@ -1,0 +1,228 @@
+//! The occupancy grid: cells classified free, occupied or unknown.
+
+use std::path::Path;
+
+use image::DynamicImage;
+use nalgebra::Vector2;
+
+use crate::error::MapError;
+use crate::yaml::{MapMeta, MapMode};
+
+/// One map cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cell {
+    /// Free space.
+    Free,
+    /// An obstacle.
+    Occupied,
+    /// Not observed (an obstacle unless the settings say otherwise).
+    Unknown,
+}
+
+/// A grid of `width x height` square cells of side `resolution` whose lower
+/// left corner is `origin`; cell `(i, j)` covers
+/// `origin + [i, i + 1] x [j, j + 1] * resolution` (`j = 0` at the bottom:
+/// the image's last row).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OccupancyGrid {
+    width: usize,
+    height: usize,
+    resolution: f64,
+    origin: Vector2<f64>,
+    cells: Vec<Cell>,
+}
+
+impl OccupancyGrid {
+    /// A grid from its cells, row-major from the bottom row (`cells[j *
+    /// width + i]`). Errors: an empty grid, a length that is not
+    /// `width * height`, a non-positive resolution, a non-finite origin.
+    pub fn new(
+        width: usize,
+        height: usize,
+        resolution: f64,
+        origin: [f64; 2],
+        cells: Vec<Cell>,
+    ) -> Result<Self, MapError> {
+        let bad = |name, value: f64, expected| MapError::InvalidSetting {
+            name,
+            value,
+            expected,
+        };
+        if width == 0 || height == 0 || cells.len() != width.saturating_mul(height) {
+            return Err(bad("cells", cells.len() as f64, "width * height > 0 cells"));
+        }
+        if !(resolution > 0.0 && resolution.is_finite()) {
+            return Err(bad("resolution", resolution, "positive and finite [m]"));
+        }
+        if !(origin[0].is_finite() && origin[1].is_finite()) {
+            return Err(bad("origin", f64::NAN, "finite coordinates [m]"));
+        }
+        Ok(Self {
+            width,
+            height,
+            resolution,
+            origin: Vector2::new(origin[0], origin[1]),
+            cells,
+        })
+    }
+
+    /// Loads a map_server map: the YAML at `yaml` and its image (PGM P5 or
+    /// P2, PNG), classified by [`OccupancyGrid::classify`].
+    pub fn load(yaml: &Path) -> Result<Self, MapError> {
+        let meta = MapMeta::load(yaml)?;
+        let image_error = |message: String| MapError::Image {
+            path: meta.image.clone(),
+            message,
+        };
+        let bytes = std::fs::read(&meta.image).map_err(|e| MapError::Io {
+            path: meta.image.clone(),
+            message: e.to_string(),
+        })?;
+        let img = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| image_error(e.to_string()))?
+            .decode()
+            .map_err(|e| image_error(e.to_string()))?;
+        if img.width() == 0 || img.height() == 0 {
+            return Err(image_error("the image has no pixels".into()));
+        }
+        Self::from_image(&meta, &img)
+    }
+
+    /// Classifies the pixels of `img` by `meta` (row 0 of the image is the
+    /// top of the map). Colour pixels count as the mean of their channels.
+    pub fn from_image(meta: &MapMeta, img: &DynamicImage) -> Result<Self, MapError> {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let rgba = img.to_rgba8();
+        let mut cells = vec![Cell::Unknown; w * h];
+        for (x, y, p) in rgba.enumerate_pixels() {
+            let [r, g, b, a] = p.0;
+            let v = ((u16::from(r) + u16::from(g) + u16::from(b) + 1) / 3) as u8;
+            let j = h - 1 - y as usize;
+            cells[j * w + x as usize] = Self::classify(meta, v, a);
+        }
+        Self::new(w, h, meta.resolution, meta.origin, cells)
+    }
+
+    /// Nav2's rule for one pixel value `v` (alpha `a`): `p = (255 - v) /
+    /// 255` (`v / 255` when negated); occupied if `p >= occupied_thresh`,
+    /// free if `p <= free_thresh`, else unknown. In scale mode a pixel with
+    /// `a < 255` is unknown; in raw mode `p = v / 100` and `v > 100` is
+    /// unknown.
+    pub fn classify(meta: &MapMeta, v: u8, a: u8) -> Cell {
+        let p = match meta.mode {
+            MapMode::Raw => {
+                if v > 100 {
+                    return Cell::Unknown;
+                }
+                f64::from(v) / 100.0
+            }
+            MapMode::Scale if a < 255 => return Cell::Unknown,
+            _ if meta.negate => f64::from(v) / 255.0,
+            _ => f64::from(255 - v) / 255.0,
+        };
+        if p >= meta.occupied_thresh {
+            Cell::Occupied
+        } else if p <= meta.free_thresh {
+            Cell::Free
+        } else {
+            Cell::Unknown
+        }
+    }
+
+    /// Cells along `x`.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Cells along `y`.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The cell side \[m\].
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+
+    /// The lower-left corner \[m\].
+    pub fn origin(&self) -> Vector2<f64> {
+        self.origin
+    }
+
+    /// The upper-right corner \[m\].
+    pub fn upper(&self) -> Vector2<f64> {
+        self.origin + Vector2::new(self.width as f64, self.height as f64) * self.resolution
+    }
+
+    /// The cells, row-major from the bottom row.
+    pub fn cells(&self) -> &[Cell] {
+        &self.cells
+    }
+
+    /// Cell `(i, j)` (`None` outside the grid).
+    pub fn cell(&self, i: usize, j: usize) -> Option<Cell> {
+        (i < self.width && j < self.height).then(|| self.cells[j * self.width + i])
+    }
+
+    /// Whether cell `(i, j)` is an obstacle: occupied, or unknown when
+    /// `unknown_is_obstacle`; cells outside the grid are.
+    pub fn blocked(&self, i: usize, j: usize, unknown_is_obstacle: bool) -> bool {
+        match self.cell(i, j) {
+            Some(Cell::Free) => false,
+            Some(Cell::Unknown) => unknown_is_obstacle,
+            _ => true,
+        }
+    }
+
+    /// `(free, occupied, unknown)` cell counts.
+    pub fn counts(&self) -> (usize, usize, usize) {
+        self.cells.iter().fold((0, 0, 0), |(f, o, u), c| match c {
+            Cell::Free => (f + 1, o, u),
+            Cell::Occupied => (f, o + 1, u),
+            Cell::Unknown => (f, o, u + 1),
+        })
+    }
+
+    /// The Euclidean distance from `p` to the nearest obstacle cell (a
+    /// closed square) within `reach` of it, by brute force over the cells
+    /// near `p` (the ground truth of collisions; `0` inside a cell or
+    /// outside the map, `inf` when none is within `reach`).
+    pub fn clearance(&self, p: &Vector2<f64>, reach: f64, unknown_is_obstacle: bool) -> f64 {
+        let res = self.resolution;
+        let rel = (p - self.origin) / res;
+        if !(rel.x >= 0.0
+            && rel.y >= 0.0
+            && rel.x <= self.width as f64
+            && rel.y <= self.height as f64)
+        {
+            return 0.0;
+        }
+        let span = (reach / res).ceil() + 1.0;
+        let lo_i = (rel.x - span).floor().max(0.0) as usize;
+        let hi_i = ((rel.x + span).ceil() as usize).min(self.width);
+        let lo_j = (rel.y - span).floor().max(0.0) as usize;
+        let hi_j = ((rel.y + span).ceil() as usize).min(self.height);
+        // the map's edge: outside it is unknown space
+        let mut best = [
+            rel.x,
+            self.width as f64 - rel.x,
+            rel.y,
+            self.height as f64 - rel.y,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+            * res;
+        for j in lo_j..hi_j {
+            for i in lo_i..hi_i {
+                if !self.blocked(i, j, unknown_is_obstacle) {
+                    continue;
+                }
+                let dx = (i as f64 - rel.x).max(0.0).max(rel.x - (i + 1) as f64);
+                let dy = (j as f64 - rel.y).max(0.0).max(rel.y - (j + 1) as f64);
+                best = best.min((dx * dx + dy * dy).sqrt() * res);
+            }
+        }
+        if best <= reach { best } else { f64::INFINITY }
+    }
+}
