@@ -1,0 +1,219 @@
+//! W(q) over an occupancy grid against independent oracles on random maps:
+//! the shape path of lbcbf-grid (every obstacle cell as a parry square,
+//! exact inflation, metric distances) and a brute force over the cells.
+//! Equal for the rover's Euclidean bound, never above for an anisotropic
+//! LQR bound (and the loss measured).
+
+use lbcbf_dynamics::Embedding;
+use lbcbf_geometry::{Boundary, Obstacle, World};
+use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_lyapunov::{Clf, QuadraticClf, RoverClf, RoverClfParams};
+use lbcbf_map::{Cell, MapSettings, OccupancyGrid, margin_map};
+use nalgebra::{Matrix4, Vector2};
+use proptest::prelude::*;
+
+/// A random map: `w x h` cells at `res`, a few rectangles of occupied and
+/// unknown cells (the rest free) from the seed.
+fn random_map(w: usize, h: usize, res: f64, origin: [f64; 2], seed: u64) -> OccupancyGrid {
+    let mut s = seed;
+    let mut next = move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (s >> 33) as usize
+    };
+    let mut cells = vec![Cell::Free; w * h];
+    for k in 0..6 {
+        let (i0, j0) = (next() % w, next() % h);
+        let (bw, bh) = (1 + next() % 4, 1 + next() % 4);
+        let kind = if k % 3 == 2 {
+            Cell::Unknown
+        } else {
+            Cell::Occupied
+        };
+        for j in j0..(j0 + bh).min(h) {
+            for i in i0..(i0 + bw).min(w) {
+                cells[j * w + i] = kind;
+            }
+        }
+    }
+    OccupancyGrid::new(w, h, res, origin, cells).unwrap()
+}
+
+/// The same map as a world of parry squares (the shape path).
+fn shape_world(grid: &OccupancyGrid, r: f64, unknown_is_obstacle: bool) -> World {
+    let res = grid.resolution();
+    let o = grid.origin();
+    let mut obstacles = Vec::new();
+    for j in 0..grid.height() {
+        for i in 0..grid.width() {
+            if grid.blocked(i, j, unknown_is_obstacle) {
+                let c = o + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * res;
+                obstacles.push(Obstacle::square([c.x, c.y], res));
+            }
+        }
+    }
+    let hi = grid.upper();
+    World::new(
+        [o.x, o.y],
+        [hi.x, hi.y],
+        obstacles,
+        r,
+        None,
+        None,
+        Boundary::Walls,
+    )
+    .unwrap()
+}
+
+fn compare<C: Clf<N>, const N: usize>(
+    grid: &OccupancyGrid,
+    clf: &C,
+    r: f64,
+    settings: &MapSettings,
+    margin: MarginSettings,
+) -> (f64, f64, usize) {
+    let d = settings.spacing_cells as f64 * grid.resolution();
+    let oracle = MarginMap::build(
+        &shape_world(grid, r, settings.unknown_is_obstacle),
+        clf,
+        d,
+        margin,
+    );
+    let map = margin_map(grid, clf, r, settings, margin);
+    let (oracle, map) = match (oracle, map) {
+        (Ok(o), Ok((_, m))) => (o, m),
+        // no free point on the map path: none on the shape path either
+        (Err(_), Err(lbcbf_map::MapError::Grid(lbcbf_grid::GridError::EmptyFreeSpace { .. }))) => {
+            return (0.0, 0.0, 0);
+        }
+        (Ok(o), Err(e)) => panic!(
+            "the map path failed ({e}) where the shape path keeps {}",
+            o.kept()
+        ),
+        (Err(e), Ok(_)) => panic!("the shape path failed: {e}"),
+        (Err(a), Err(b)) => panic!("both failed: {a}; {b}"),
+    };
+    assert_eq!(map.grid(), oracle.grid());
+    let (mut worst_excess, mut total_loss) = (f64::NEG_INFINITY, 0.0);
+    for k in 0..map.grid().len() {
+        let (a, b) = (map.w(k), oracle.w(k));
+        worst_excess = worst_excess.max(a - b);
+        total_loss += (b.max(0.0) - a.max(0.0)).max(0.0);
+    }
+    (
+        worst_excess,
+        total_loss / map.grid().len() as f64,
+        oracle.kept(),
+    )
+}
+
+fn rover() -> RoverClf {
+    RoverClf::new(RoverClfParams {
+        a_m: 0.18,
+        ..Default::default()
+    })
+    .unwrap()
+}
+
+/// An LQR-like CLF with an anisotropic position bound.
+fn anisotropic() -> QuadraticClf<4> {
+    let s = Matrix4::new(
+        3.0, 0.4, 1.0, 0.2, //
+        0.4, 1.0, 0.1, 0.5, //
+        1.0, 0.1, 2.0, 0.3, //
+        0.2, 0.5, 0.3, 1.5,
+    );
+    QuadraticClf::new(s, Embedding::new(4, &[0, 1]).unwrap()).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// The rover's bound is Euclidean: the map's W equals the shape path's.
+    #[test]
+    fn euclidean_margin_is_exact(
+        w in 8usize..24, h in 8usize..20, seed in any::<u64>(),
+        r in 0.0f64..0.3, unknown in any::<bool>(), spacing in 1usize..3,
+        ox in -3.0f64..3.0, oy in -3.0f64..3.0,
+    ) {
+        let grid = random_map(w, h, 0.1, [ox, oy], seed);
+        let settings = MapSettings { unknown_is_obstacle: unknown, spacing_cells: spacing };
+        let margin = MarginSettings { b: 0.1, ..Default::default() };
+        let (excess, loss, _) = compare(&grid, &rover(), r, &settings, margin);
+        prop_assert!(excess <= 1e-12, "W above the true margin by {excess}");
+        prop_assert!(loss <= 1e-12, "W below the exact margin by {loss} on average");
+    }
+
+    /// An anisotropic bound: never above the true margin.
+    #[test]
+    fn anisotropic_margin_is_sound(
+        w in 8usize..24, h in 8usize..20, seed in any::<u64>(),
+        r in 0.0f64..0.3, ox in -3.0f64..3.0, oy in -3.0f64..3.0,
+    ) {
+        let grid = random_map(w, h, 0.1, [ox, oy], seed);
+        let margin = MarginSettings { b: 0.2, ..Default::default() };
+        let (excess, _, _) = compare(&grid, &anisotropic(), r, &MapSettings::default(), margin);
+        prop_assert!(excess <= 1e-12, "W above the true margin by {excess}");
+    }
+}
+
+/// The robot centre's clearance by brute force over the cells: a grid point
+/// is kept only if the robot disk there touches no obstacle cell, and every
+/// point whose disk is clear by a margin is kept.
+#[test]
+fn kept_points_are_collision_free_by_brute_force() {
+    for seed in 0..20u64 {
+        let grid = random_map(30, 22, 0.05, [1.25, -0.75], seed);
+        let r = 0.12;
+        let margin = MarginSettings {
+            b: 0.1,
+            ..Default::default()
+        };
+        let (_, map) = margin_map(&grid, &rover(), r, &MapSettings::default(), margin).unwrap();
+        for k in 0..map.grid().len() {
+            let q = map.q(k);
+            let clear = grid.clearance(&q, 1.0, true);
+            if map.is_kept(k) {
+                assert!(
+                    clear > r,
+                    "seed {seed}: kept point {q:?} has clearance {clear} <= r"
+                );
+            } else if clear > r + 1e-3 {
+                panic!("seed {seed}: free point {q:?} (clearance {clear}) dropped");
+            }
+        }
+    }
+}
+
+/// The loss of the anisotropic bound, measured (printed; `cargo test -p
+/// lbcbf-map --release -- --nocapture loss`).
+#[test]
+fn anisotropic_loss_is_measured() {
+    let (mut total, mut n) = (0.0, 0);
+    let mut kept_map = 0usize;
+    let mut kept_exact = 0usize;
+    for seed in 0..10u64 {
+        let grid = random_map(24, 20, 0.1, [0.0, 0.0], seed);
+        let margin = MarginSettings {
+            b: 0.2,
+            ..Default::default()
+        };
+        let (excess, loss, _) =
+            compare(&grid, &anisotropic(), 0.1, &MapSettings::default(), margin);
+        assert!(excess <= 1e-12);
+        let (_, map) =
+            margin_map(&grid, &anisotropic(), 0.1, &MapSettings::default(), margin).unwrap();
+        let exact =
+            MarginMap::build(&shape_world(&grid, 0.1, true), &anisotropic(), 0.1, margin).unwrap();
+        kept_map += map.kept();
+        kept_exact += exact.kept();
+        total += loss;
+        n += 1;
+    }
+    println!(
+        "anisotropic bound: mean W loss {:.3e} per point (b = 0.2), kept points {kept_map} vs {kept_exact} exact",
+        total / n as f64
+    );
+    assert!(kept_map <= kept_exact);
+}
