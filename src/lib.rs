@@ -21,6 +21,7 @@ pub use lbcbf_filter as filter;
 pub use lbcbf_geometry as geometry;
 pub use lbcbf_grid as grid;
 pub use lbcbf_lyapunov as lyapunov;
+pub use lbcbf_map as map;
 pub use lbcbf_sim as sim;
 
 pub mod prelude;

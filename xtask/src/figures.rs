@@ -16,7 +16,7 @@ use plotters::style::{FontStyle, register_font};
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 
-fn ensure_font() -> Result<(), String> {
+pub(crate) fn ensure_font() -> Result<(), String> {
     FONT.get_or_init(|| {
         register_font(
             "sans-serif",
@@ -29,7 +29,7 @@ fn ensure_font() -> Result<(), String> {
 }
 
 /// A viridis-like colour for `s` in `[0, 1]`.
-fn speed_color(s: f64) -> RGBColor {
+pub(crate) fn speed_color(s: f64) -> RGBColor {
     const STOPS: [(f64, (u8, u8, u8)); 5] = [
         (0.0, (68, 1, 84)),
         (0.25, (59, 82, 139)),
@@ -51,7 +51,7 @@ fn speed_color(s: f64) -> RGBColor {
 
 type Res = Result<(), String>;
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
+pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plotting: {e:?}")
 }
 
@@ -217,21 +217,20 @@ fn xy(run: &RunOutput, traj: &Trajectory) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutput) -> Res {
-    root.fill(&WHITE).map_err(err)?;
-    let (lo, hi) = run.world.bounds();
-    let vmax = run.speed.iter().cloned().fold(1e-9, f64::max);
-    let (w, _) = root.dim_in_pixel();
-    let (map_area, side) = root.split_horizontally(w.saturating_sub(150));
-    let mut chart = ChartBuilder::on(&map_area)
-        .caption(
-            format!("{}: trajectory coloured by speed", run.name),
-            ("sans-serif", 20),
-        )
+/// A chart of the plane `[x0, x1] x [y0, y1]` in metres, with its caption
+/// and axis labels.
+pub(crate) fn plane_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: String,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<TimeChart<'a, DB>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 20))
         .margin(10)
         .x_label_area_size(35)
         .y_label_area_size(45)
-        .build_cartesian_2d(lo.x..hi.x, lo.y..hi.y)
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -240,6 +239,21 @@ fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutpu
         .disable_mesh()
         .draw()
         .map_err(err)?;
+    Ok(chart)
+}
+
+fn world_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOutput) -> Res {
+    root.fill(&WHITE).map_err(err)?;
+    let (lo, hi) = run.world.bounds();
+    let vmax = run.speed.iter().cloned().fold(1e-9, f64::max);
+    let (w, _) = root.dim_in_pixel();
+    let (map_area, side) = root.split_horizontally(w.saturating_sub(150));
+    let mut chart = plane_chart(
+        &map_area,
+        format!("{}: trajectory coloured by speed", run.name),
+        (lo.x, hi.x),
+        (lo.y, hi.y),
+    )?;
     draw_obstacles(&mut chart, &run.world, RGBColor(150, 150, 150))?;
     let mut entries: Vec<(&str, RGBColor)> = vec![("obstacle", RGBColor(150, 150, 150))];
     if let Some(u) = &run.unfiltered {
@@ -401,23 +415,12 @@ fn snapshot_figure<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, run: &RunOu
     };
     root.fill(&WHITE).map_err(err)?;
     let [x0, x1, y0, y1] = s.extent;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{}: the sets C_q at t = {:.2} s", run.name, s.t),
-            ("sans-serif", 20),
-        )
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(45)
-        .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .disable_mesh()
-        .draw()
-        .map_err(err)?;
+    let mut chart = plane_chart(
+        &root,
+        format!("{}: the sets C_q at t = {:.2} s", run.name, s.t),
+        (x0, x1),
+        (y0, y1),
+    )?;
     let (dx, dy) = ((x1 - x0) / s.nx as f64, (y1 - y0) / s.ny as f64);
     let cells = (0..s.nx * s.ny).filter_map(|k| {
         let (i, j) = (k % s.nx, k / s.nx);

@@ -3,13 +3,16 @@
 //! - `experiments`: the paper's Section V reproduced (figures, CSV/JSON,
 //!   `results.md` beside Table II);
 //! - `certify`: the region-of-attraction certificate of a CLF;
-//! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes.
+//! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes;
+//! - `navigate`: the rover on a ROS map_server map.
 
 mod bench_report;
 mod campaign;
 mod certify;
 mod experiments;
 mod figures;
+mod map_figure;
+mod navigate;
 mod output;
 
 use std::path::PathBuf;
@@ -33,6 +36,9 @@ enum Command {
     Certify(certify::Args),
     /// Run a seeded Monte Carlo campaign of closed-loop episodes.
     Campaign(campaign::Args),
+    /// Drive the rover on a ROS map_server map (A* path, the filter on the
+    /// map's W(q)); CSV, JSON and a figure in --out.
+    Navigate(navigate::Args),
     /// Print the medians of the last `cargo bench` run (Markdown).
     BenchReport(bench_report::Args),
 }
@@ -52,6 +58,7 @@ fn main() -> ExitCode {
         Command::Certify(args) => certify::run(&args),
         Command::Campaign(args) => campaign::run(&args),
         Command::BenchReport(args) => bench_report::run(&args),
+        Command::Navigate(args) => navigate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -206,6 +206,27 @@ where
     C: Clf<N> + Clone,
     K: Controller<N, M>,
 {
+    run_parts_with(parts, None, None, hook)
+}
+
+/// The clearance of the robot disk at a position, from a source the world
+/// does not hold (an occupancy map): it replaces the recorded clearance and
+/// the collision time before the metrics are taken.
+pub(crate) type Clearance<'a> = &'a dyn Fn(&Vector2<f64>) -> f64;
+
+/// [`run_parts`] with a margin map built elsewhere (`prebuilt`: the map and
+/// the time it took \[ms\]) and the clearance measured elsewhere.
+pub(crate) fn run_parts_with<S, C, K, const N: usize, const M: usize>(
+    parts: Parts<S, C, K, N, M>,
+    prebuilt: Option<(MarginMap, f64)>,
+    clearance: Option<Clearance<'_>>,
+    hook: Option<&mut Hook<'_, Filter<S, C, N, M>>>,
+) -> Result<RunOutput, SimError>
+where
+    S: ControlAffine<N, M> + Clone,
+    C: Clf<N> + Clone,
+    K: Controller<N, M>,
+{
     let Parts {
         name,
         scenario,
@@ -224,9 +245,14 @@ where
         speed,
         settings,
     } = parts;
-    let t0 = Instant::now();
-    let map = MarginMap::build(&world, &clf, d, margin)?;
-    let offline_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let (map, offline_ms) = match prebuilt {
+        Some(built) => built,
+        None => {
+            let t0 = Instant::now();
+            let map = MarginMap::build(&world, &clf, d, margin)?;
+            (map, t0.elapsed().as_secs_f64() * 1e3)
+        }
+    };
     let kept_cells = map.kept();
     let grid_cells = map.grid().len();
     // start on the kept grid point nearest to the nominal start (ties: the
@@ -276,6 +302,16 @@ where
         }
         None => None,
     };
+    let mut traj = traj;
+    if let Some(clear) = clearance {
+        traj.collision_time = None;
+        for smp in &mut traj.samples {
+            smp.clearance = clear(&emb.position_f64(&SVector::<f64, N>::from_column_slice(&smp.x)));
+            if smp.clearance < 0.0 && traj.collision_time.is_none() {
+                traj.collision_time = Some(smp.t);
+            }
+        }
+    }
     let metrics = Metrics::of(&traj, offline_ms);
     let unfiltered_metrics = unfiltered.as_ref().map(|t| Metrics::of(t, 0.0));
     let snapshot = (emb.n_q() == 2)

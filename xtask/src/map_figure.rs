@@ -1,0 +1,178 @@
+//! The figure of a navigation run: the map's cells (occupied dark, unknown
+//! light), the planned path, the trajectory coloured by speed, and the set
+//! `C` at the last sample.
+
+use std::path::Path;
+
+use lbcbf::map::{Cell, OccupancyGrid};
+use lbcbf::sim::scenario::RunOutput;
+use nalgebra::Vector2;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::figures::{ensure_font, err, plane_chart, speed_color};
+
+type Res = Result<(), String>;
+
+/// Row runs of equal cells in the crop `[i0, i1) x [j0, j1)`, as rectangles.
+fn cell_runs(
+    grid: &OccupancyGrid,
+    (i0, i1, j0, j1): (usize, usize, usize, usize),
+) -> Vec<(Cell, f64, f64, f64, f64)> {
+    let (o, res) = (grid.origin(), grid.resolution());
+    let mut out = Vec::new();
+    for j in j0..j1 {
+        let mut i = i0;
+        while i < i1 {
+            let c = grid.cell(i, j).unwrap_or(Cell::Unknown);
+            let mut k = i + 1;
+            while k < i1 && grid.cell(k, j) == Some(c) {
+                k += 1;
+            }
+            if c != Cell::Free {
+                out.push((
+                    c,
+                    o.x + i as f64 * res,
+                    o.y + j as f64 * res,
+                    o.x + k as f64 * res,
+                    o.y + (j + 1) as f64 * res,
+                ));
+            }
+            i = k;
+        }
+    }
+    out
+}
+
+fn figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    run: &RunOutput,
+    grid: &OccupancyGrid,
+    path: &[Vector2<f64>],
+) -> Res {
+    root.fill(&WHITE).map_err(err)?;
+    let xs: Vec<(f64, f64)> = run
+        .filtered
+        .samples
+        .iter()
+        .map(|s| (s.x[0], s.x[1]))
+        .collect();
+    // the crop: path and trajectory with 1.5 m around, square
+    let pts = xs.iter().copied().chain(path.iter().map(|p| (p.x, p.y)));
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in pts {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    let half = 0.5 * (x1 - x0).max(y1 - y0) + 1.5;
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (x0, x1, y0, y1) = (cx - half, cx + half, cy - half, cy + half);
+    let (o, res) = (grid.origin(), grid.resolution());
+    let idx = |v: f64, o: f64, n: usize| (((v - o) / res).floor().max(0.0) as usize).min(n);
+    let crop = (
+        idx(x0, o.x, grid.width()),
+        idx(x1, o.x, grid.width()) + 1,
+        idx(y0, o.y, grid.height()),
+        idx(y1, o.y, grid.height()) + 1,
+    );
+    let crop = (
+        crop.0,
+        crop.1.min(grid.width()),
+        crop.2,
+        crop.3.min(grid.height()),
+    );
+    let caption = format!(
+        "navigate: goal {} in {:.1} s, min clearance {:.3} m",
+        if run.metrics.goal_reached {
+            "reached"
+        } else {
+            "not reached"
+        },
+        run.metrics.goal_time.unwrap_or(run.metrics.duration),
+        run.metrics.min_clearance
+    );
+    let mut chart = plane_chart(&root, caption, (x0, x1), (y0, y1))?;
+    if let Some(s) = &run.snapshot {
+        let [a0, a1, b0, b1] = s.extent;
+        let (dx, dy) = ((a1 - a0) / s.nx as f64, (b1 - b0) / s.ny as f64);
+        let cells = (0..s.nx * s.ny).filter(|&k| s.h_union[k] >= 0.0).map(|k| {
+            let (i, j) = (k % s.nx, k / s.nx);
+            let (a, b) = (a0 + i as f64 * dx, b0 + j as f64 * dy);
+            Rectangle::new([(a, b), (a + dx, b + dy)], RGBColor(190, 215, 245).filled())
+        });
+        chart
+            .draw_series(cells)
+            .map_err(err)?
+            .label(format!("C at t = {:.1} s (this v, theta)", s.t))
+            .legend(|(x, y)| {
+                Rectangle::new(
+                    [(x, y - 4), (x + 12, y + 4)],
+                    RGBColor(190, 215, 245).filled(),
+                )
+            });
+    }
+    let runs = cell_runs(grid, crop);
+    chart
+        .draw_series(runs.iter().map(|&(c, a, b, e, f)| {
+            let color = if c == Cell::Occupied {
+                RGBColor(40, 40, 40)
+            } else {
+                RGBColor(185, 185, 185)
+            };
+            Rectangle::new([(a, b), (e, f)], color.filled())
+        }))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(
+            path.iter().map(|p| (p.x, p.y)),
+            RGBColor(230, 120, 0).stroke_width(2),
+        ))
+        .map_err(err)?
+        .label("A* path")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], RGBColor(230, 120, 0)));
+    let vmax = run.speed.iter().copied().fold(1e-9, f64::max);
+    chart
+        .draw_series(xs.windows(2).zip(&run.speed).map(|(w, &v)| {
+            PathElement::new(vec![w[0], w[1]], speed_color(v / vmax).stroke_width(3))
+        }))
+        .map_err(err)?
+        .label(format!("trajectory (colour: speed, max {vmax:.2} m/s)"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], speed_color(0.7)));
+    if let (Some(s), Some(g)) = (run.world.start(), run.world.goal()) {
+        chart
+            .draw_series([
+                Circle::new((s.x, s.y), 5, GREEN.filled()),
+                Circle::new((g.x, g.y), 5, RED.filled()),
+            ])
+            .map_err(err)?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)
+}
+
+/// Writes `navigate.png` and `navigate.svg` into `dir`.
+pub fn draw(dir: &Path, run: &RunOutput, grid: &OccupancyGrid, path: &[Vector2<f64>]) -> Res {
+    ensure_font()?;
+    figure(
+        SVGBackend::new(&dir.join("navigate.svg"), (900, 900)).into_drawing_area(),
+        run,
+        grid,
+        path,
+    )?;
+    figure(
+        BitMapBackend::new(&dir.join("navigate.png"), (900, 900)).into_drawing_area(),
+        run,
+        grid,
+        path,
+    )
+}

@@ -1,0 +1,266 @@
+//! `cargo xtask navigate`: the rover on a ROS map_server map. A* on the map
+//! (the robot radius plus a clearance), the path tracked at the controller
+//! rate, the filter on `W(q)` over the map's cells keeping it safe; the
+//! trajectory, the metrics and a figure are written to `--out`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Parser;
+use lbcbf::geometry::{Boundary, World};
+use lbcbf::grid::GridAlignment;
+use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, margin_map};
+use lbcbf::sim::scenario::{FamilySettings, Navigation, navigate_rover, rover_hw_model};
+use nalgebra::Vector2;
+use pathfinding::prelude::astar;
+
+use crate::map_figure;
+use crate::output::{git_revision, trajectory_csv};
+
+/// Arguments of `cargo xtask navigate`.
+#[derive(Debug, Parser)]
+pub struct Args {
+    /// The map_server YAML.
+    #[arg(long)]
+    map: PathBuf,
+    /// Start `X,Y[,THETA]` [m, rad].
+    #[arg(long, value_parser = parse_pose)]
+    start: Pose,
+    /// Goal `X,Y` [m].
+    #[arg(long, value_parser = parse_pose)]
+    goal: Pose,
+    /// The robot model (the TurtleBot-like rover).
+    #[arg(long, default_value = "rover", value_parser = ["rover"])]
+    model: String,
+    /// Robot radius [m].
+    #[arg(long, default_value_t = 0.2)]
+    radius: f64,
+    /// Extra clearance the planner keeps beyond the radius [m].
+    #[arg(long, default_value_t = 0.1)]
+    plan_clearance: f64,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 120.0)]
+    seconds: f64,
+    /// Controller rate [Hz].
+    #[arg(long, default_value_t = 50.0)]
+    rate_hz: f64,
+    /// Grid spacing of Q in map cells.
+    #[arg(long, default_value_t = 1)]
+    spacing_cells: usize,
+    /// Output directory.
+    #[arg(long, default_value = "target/navigate")]
+    out: PathBuf,
+}
+
+/// `X,Y[,THETA]`.
+#[derive(Debug, Clone)]
+struct Pose(Vec<f64>);
+
+fn parse_pose(s: &str) -> Result<Pose, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if (2..=3).contains(&v.len()) && v.iter().all(|x| x.is_finite()) => Ok(Pose(v)),
+        _ => Err(format!(
+            "expected X,Y or X,Y,THETA (finite numbers), got {s:?}"
+        )),
+    }
+}
+
+/// A* over the free cells (8-connected; a cell is free when its centre is
+/// at least `keep` from every obstacle cell), with a cost that prefers
+/// clearance. Returns the cell centres from `start` to `goal`.
+fn plan(
+    grid: &OccupancyGrid,
+    field: &DistanceField,
+    keep: f64,
+    start: Vector2<f64>,
+    goal: Vector2<f64>,
+) -> Result<Vec<Vector2<f64>>, String> {
+    let res = grid.resolution();
+    let centre =
+        |i: i64, j: i64| grid.origin() + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * res;
+    let clearance = |i: i64, j: i64| -> f64 {
+        if i < 0 || j < 0 || i >= grid.width() as i64 || j >= grid.height() as i64 {
+            return 0.0;
+        }
+        field.at(&centre(i, j)).unwrap_or(0.0)
+    };
+    let cell_of = |p: Vector2<f64>| {
+        let r = (p - grid.origin()) / res;
+        (r.x.floor() as i64, r.y.floor() as i64)
+    };
+    let (s, g) = (cell_of(start), cell_of(goal));
+    for (what, c, p) in [("start", s, start), ("goal", g, goal)] {
+        let e = clearance(c.0, c.1);
+        if e < keep {
+            return Err(format!(
+                "the {what} ({:.2}, {:.2}) is not free: its cell is {e:.3} m from the nearest obstacle cell, \
+                 the robot needs {keep:.3} m (radius + planner clearance)",
+                p.x, p.y
+            ));
+        }
+    }
+    // costs in millimetres; near obstacles a step costs up to 3x
+    let cost = |i: i64, j: i64, diag: bool| -> u64 {
+        let step = if diag { std::f64::consts::SQRT_2 } else { 1.0 } * res * 1000.0;
+        let e = clearance(i, j);
+        (step * (1.0 + 2.0 * (-(e - keep) / 0.3).exp())) as u64
+    };
+    let result = astar(
+        &s,
+        |&(i, j)| {
+            let mut next = Vec::with_capacity(8);
+            for (di, dj) in [
+                (1, 0),
+                (-1, 0),
+                (0, 1),
+                (0, -1),
+                (1, 1),
+                (1, -1),
+                (-1, 1),
+                (-1, -1),
+            ] {
+                let (a, b) = (i + di, j + dj);
+                if clearance(a, b) >= keep {
+                    next.push(((a, b), cost(a, b, di != 0 && dj != 0)));
+                }
+            }
+            next
+        },
+        |&(i, j)| {
+            let d = (((i - g.0).pow(2) + (j - g.1).pow(2)) as f64).sqrt();
+            (d * res * 1000.0) as u64
+        },
+        |&c| c == g,
+    );
+    let (cells, _) = result.ok_or_else(|| {
+        format!(
+            "no path from ({:.2}, {:.2}) to ({:.2}, {:.2}) keeping {keep:.2} m from obstacle cells",
+            start.x, start.y, goal.x, goal.y
+        )
+    })?;
+    let mut path: Vec<Vector2<f64>> = cells.iter().map(|&(i, j)| centre(i, j)).collect();
+    if let Some(first) = path.first_mut() {
+        *first = start;
+    }
+    Ok(path)
+}
+
+/// Runs `cargo xtask navigate`.
+pub fn run(args: &Args) -> Result<(), String> {
+    let t0 = Instant::now();
+    let grid = OccupancyGrid::load(&args.map).map_err(|e| e.to_string())?;
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let (_, clf) = rover_hw_model().map_err(|e| e.to_string())?;
+    let family = FamilySettings::ROVER_HW;
+    let margin = lbcbf::grid::MarginSettings {
+        alignment: GridAlignment::CellCenters,
+        ..family.margin()
+    };
+    let settings = MapSettings {
+        unknown_is_obstacle: true,
+        spacing_cells: args.spacing_cells,
+    };
+    let t1 = Instant::now();
+    let (map_world, map) =
+        margin_map(&grid, &clf, args.radius, &settings, margin).map_err(|e| e.to_string())?;
+    let w_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let field = DistanceField::new(&grid, true).map_err(|e| e.to_string())?;
+    let (start, goal) = (
+        Vector2::new(args.start.0[0], args.start.0[1]),
+        Vector2::new(args.goal.0[0], args.goal.0[1]),
+    );
+    let path = plan(
+        &grid,
+        &field,
+        args.radius + args.plan_clearance,
+        start,
+        goal,
+    )?;
+    let theta0 = args.start.0.get(2).copied().unwrap_or_else(|| {
+        let ahead = path.get(10.min(path.len() - 1)).copied().unwrap_or(goal);
+        (ahead.y - start.y).atan2(ahead.x - start.x)
+    });
+    let (lo, hi) = map_world.bounds();
+    let world = World::new(
+        [lo.x, lo.y],
+        [hi.x, hi.y],
+        Vec::new(),
+        args.radius,
+        Some([start.x, start.y]),
+        Some([goal.x, goal.y]),
+        Boundary::Walls,
+    )
+    .map_err(|e| e.to_string())?;
+    let r = args.radius;
+    // the ground truth: the robot disk against the cells, by brute force
+    let truth = grid.clone();
+    let clearance = move |p: &Vector2<f64>| truth.clearance(p, r + 1.0, true).min(r + 1.0) - r;
+    let (free, occupied, unknown) = grid.counts();
+    let kept = map.kept();
+    let points = map.grid().len();
+    let run = navigate_rover(Navigation {
+        world,
+        map,
+        offline_ms: load_ms + w_ms,
+        path: path.clone(),
+        theta0,
+        horizon: args.seconds,
+        rate_hz: args.rate_hz,
+        clearance: &clearance,
+        settings: serde_json::json!({
+            "map": args.map.display().to_string(), "robot_radius": r,
+            "plan_clearance": args.plan_clearance, "rate_hz": args.rate_hz,
+            "spacing_cells": args.spacing_cells, "horizon": args.seconds,
+            "mode": "sampled_data", "unknown_is_obstacle": true,
+        }),
+    })
+    .map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&args.out).map_err(|e| e.to_string())?;
+    std::fs::write(
+        args.out.join("navigate.csv"),
+        trajectory_csv(&run, &run.filtered),
+    )
+    .map_err(|e| e.to_string())?;
+    let m = &run.metrics;
+    let summary = serde_json::json!({
+        "git_revision": git_revision(),
+        "map": args.map.display().to_string(),
+        "map_cells": {"width": grid.width(), "height": grid.height(),
+                      "free": free, "occupied": occupied, "unknown": unknown},
+        "grid_points": points, "kept_points": kept,
+        "load_ms": load_ms, "w_build_ms": w_ms,
+        "path_points": path.len(),
+        "collided": m.collided, "goal_reached": m.goal_reached, "goal_time": m.goal_time,
+        "min_h": m.min_h, "min_clearance": m.min_clearance,
+        "input_violations": m.input_violations,
+        "metrics": m, "settings": run.settings,
+    });
+    std::fs::write(
+        args.out.join("navigate.json"),
+        serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    map_figure::draw(&args.out, &run, &grid, &path)?;
+    println!(
+        "navigate {}: {} x {} cells, load {load_ms:.1} ms, W(q) {w_ms:.1} ms ({kept} of {points} points kept); \
+         goal {} after {:.1} s, collided {}, min h {:.2e}, min clearance {:.3} m -> {}",
+        args.map.display(),
+        grid.width(),
+        grid.height(),
+        if m.goal_reached {
+            "reached"
+        } else {
+            "NOT reached"
+        },
+        m.goal_time.unwrap_or(m.duration),
+        m.collided,
+        m.min_h,
+        m.min_clearance,
+        args.out.display()
+    );
+    if m.collided || m.input_violations > 0 {
+        return Err("the filtered run collided or left U".into());
+    }
+    Ok(())
+}
