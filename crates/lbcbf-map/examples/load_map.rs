@@ -7,9 +7,9 @@
 
 use std::time::Instant;
 
-use lbcbf_grid::MarginSettings;
+use lbcbf_grid::{ArgmaxIndex, MarginSettings};
 use lbcbf_lyapunov::{RoverClf, RoverClfParams};
-use lbcbf_map::{MapSettings, OccupancyGrid, margin_map};
+use lbcbf_map::{DistanceField, MapSettings, OccupancyGrid, margin_map};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let clf = RoverClf::new(RoverClfParams {
@@ -23,19 +23,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for path in std::env::args().skip(1) {
         let t0 = Instant::now();
         let grid = OccupancyGrid::load(path.as_ref())?;
+        let load = t0.elapsed().as_secs_f64() * 1e3;
+        // the distance field alone, over the reach W(q) needs (b = 0.1, r = 0.2)
         let t1 = Instant::now();
-        let (_, map) = margin_map(&grid, &clf, 0.2, &MapSettings::default(), margin)?;
-        let t2 = Instant::now();
+        let _ = DistanceField::within(&grid, true, 0.646 + 0.2 + grid.resolution())?;
+        let field = t1.elapsed().as_secs_f64() * 1e3;
+        let mut times = Vec::new();
+        let mut kept = (0, 0);
+        for index in [ArgmaxIndex::BranchAndBound, ArgmaxIndex::Hull] {
+            let t2 = Instant::now();
+            let margin = MarginSettings {
+                argmax_index: index,
+                ..margin
+            };
+            let (_, map) = margin_map(&grid, &clf, 0.2, &MapSettings::default(), margin)?;
+            times.push(t2.elapsed().as_secs_f64() * 1e3);
+            kept = (map.kept(), map.grid().len());
+        }
         let (free, occupied, unknown) = grid.counts();
         println!(
             "{path}: {} x {} cells (free {free}, occupied {occupied}, unknown {unknown}); \
-             load {:.1} ms, W(q) {:.1} ms; {} of {} grid points kept",
+             load {load:.1} ms; distance field {field:.1} ms; W(q) with the branch-and-bound \
+             index {:.1} ms, with the hull {:.1} ms; {} of {} grid points kept",
             grid.width(),
             grid.height(),
-            (t1 - t0).as_secs_f64() * 1e3,
-            (t2 - t1).as_secs_f64() * 1e3,
-            map.kept(),
-            map.grid().len()
+            times[0],
+            times[1],
+            kept.0,
+            kept.1
         );
     }
     Ok(())

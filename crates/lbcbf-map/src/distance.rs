@@ -19,22 +19,68 @@ use crate::occupancy::OccupancyGrid;
 /// marked lattice point: imageproc's exact Euclidean distance transform
 /// (Felzenszwalb–Huttenlocher, linear time) over the `(2 width + 1) x
 /// (2 height + 1)` lattice.
+///
+/// [`DistanceField::within`] computes it only where it can matter: over the
+/// free cells' bounding box grown by `reach`. Every cell outside that box is
+/// an obstacle (a lattice point there is at distance `0`), and an obstacle
+/// outside it is farther than `reach` from every free cell, so the field is
+/// exact up to `reach` everywhere (a farther distance may read as any value
+/// `>= reach`). On turtlebot3_world (94 % unknown) this is an 8x smaller
+/// lattice.
 #[derive(Debug, Clone)]
 pub struct DistanceField {
     origin: Vector2<f64>,
     half: f64,
+    /// The computed lattice: from `(a0, b0)`, `nx x ny` points.
+    a0: usize,
+    b0: usize,
     nx: usize,
     ny: usize,
-    /// Squared distances in lattice units, `a + b nx`.
+    /// The whole lattice's size (outside the computed part: distance 0).
+    full: (usize, usize),
+    /// Squared distances in lattice units, `(a - a0) + (b - b0) nx`.
     d2: Vec<f64>,
 }
 
 impl DistanceField {
     /// The field of `grid`'s obstacle cells (occupied, and unknown when
-    /// `unknown_is_obstacle`).
+    /// `unknown_is_obstacle`), exact at every distance.
     pub fn new(grid: &OccupancyGrid, unknown_is_obstacle: bool) -> Result<Self, MapError> {
+        Self::within(grid, unknown_is_obstacle, f64::INFINITY)
+    }
+
+    /// The field exact up to `reach` \[m\] (see the type's docs).
+    pub fn within(
+        grid: &OccupancyGrid,
+        unknown_is_obstacle: bool,
+        reach: f64,
+    ) -> Result<Self, MapError> {
+        if !(reach >= 0.0) {
+            return Err(MapError::InvalidSetting {
+                name: "reach",
+                value: reach,
+                expected: ">= 0 [m] (inf: everywhere)",
+            });
+        }
         let (w, h) = (grid.width(), grid.height());
-        let (nx, ny) = (2 * w + 1, 2 * h + 1);
+        // the free cells' bounding box, grown by the reach plus one cell
+        let pad = (reach / grid.resolution()).ceil().min(1e9) as usize + 1;
+        let (ci0, ci1, cj0, cj1) = match grid.free_box(unknown_is_obstacle) {
+            // no free cell: distance 0 everywhere
+            None => (0, 0, 0, 0),
+            Some((i0, i1, j0, j1)) => (
+                i0.saturating_sub(pad),
+                (i1 + pad).min(w),
+                j0.saturating_sub(pad),
+                (j1 + pad).min(h),
+            ),
+        };
+        let (a0, b0) = (2 * ci0, 2 * cj0);
+        let (nx, ny) = if ci1 > ci0 {
+            (2 * (ci1 - ci0) + 1, 2 * (cj1 - cj0) + 1)
+        } else {
+            (0, 0)
+        };
         let too_big = |v: usize| MapError::InvalidSetting {
             name: "map size",
             value: v as f64,
@@ -44,12 +90,12 @@ impl DistanceField {
         let wy = u32::try_from(ny).map_err(|_| too_big(ny))?;
         let mut img = GrayImage::new(wx, wy);
         let mut any = false;
-        for j in 0..h {
-            for i in 0..w {
+        for j in cj0..cj1 {
+            for i in ci0..ci1 {
                 if grid.blocked(i, j, unknown_is_obstacle) {
                     any = true;
-                    for b in 2 * j..=2 * j + 2 {
-                        for a in 2 * i..=2 * i + 2 {
+                    for b in 2 * (j - cj0)..=2 * (j - cj0) + 2 {
+                        for a in 2 * (i - ci0)..=2 * (i - ci0) + 2 {
                             img.put_pixel(a as u32, b as u32, Luma([255]));
                         }
                     }
@@ -64,8 +110,11 @@ impl DistanceField {
         Ok(Self {
             origin: grid.origin(),
             half: 0.5 * grid.resolution(),
+            a0,
+            b0,
             nx,
             ny,
+            full: (2 * w + 1, 2 * h + 1),
             d2,
         })
     }
@@ -79,10 +128,14 @@ impl DistanceField {
         if (rel.x - a).abs() > 1e-6 || (rel.y - b).abs() > 1e-6 {
             return None;
         }
-        if a < 0.0 || b < 0.0 || a >= self.nx as f64 || b >= self.ny as f64 {
+        if a < 0.0 || b < 0.0 || a >= self.full.0 as f64 || b >= self.full.1 as f64 {
             return Some(0.0);
         }
-        let k = b as usize * self.nx + a as usize;
+        let (a, b) = (a as usize, b as usize);
+        if a < self.a0 || b < self.b0 || a >= self.a0 + self.nx || b >= self.b0 + self.ny {
+            return Some(0.0); // outside the computed box: inside an obstacle cell
+        }
+        let k = (b - self.b0) * self.nx + (a - self.a0);
         Some(self.d2[k].sqrt() * self.half)
     }
 }

@@ -65,7 +65,7 @@ pub use error::MapError;
 pub use occupancy::{Cell, OccupancyGrid};
 pub use yaml::{MapMeta, MapMode};
 
-use lbcbf_geometry::{Boundary, World};
+use lbcbf_geometry::{Boundary, Metric, World};
 use lbcbf_grid::{Grid, MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 
@@ -104,14 +104,43 @@ pub fn map_world(grid: &OccupancyGrid, robot_radius: f64) -> Result<World, MapEr
     )?)
 }
 
-/// The exact distances [m] from every point of `points` (a grid over the
-/// map's world) to the map's obstacle cells.
+/// The world of the part of a map that holds its free cells (their
+/// bounding box, walled): every cell outside it is an obstacle, so the
+/// walls stand where obstacles are anyway and `W(q)` inside is the same as
+/// over the whole map, on a grid with only the points that can be kept.
+pub fn free_world(
+    grid: &OccupancyGrid,
+    robot_radius: f64,
+    unknown_is_obstacle: bool,
+) -> Result<World, MapError> {
+    let (i0, i1, j0, j1) = grid.free_box(unknown_is_obstacle).ok_or(MapError::Grid(
+        lbcbf_grid::GridError::EmptyFreeSpace {
+            cells: grid.cells().len(),
+        },
+    ))?;
+    let (o, res) = (grid.origin(), grid.resolution());
+    let at = |i: usize, j: usize| [o.x + i as f64 * res, o.y + j as f64 * res];
+    Ok(World::new(
+        at(i0, j0),
+        at(i1, j1),
+        Vec::new(),
+        robot_radius,
+        None,
+        None,
+        Boundary::Walls,
+    )?)
+}
+
+/// The distances \[m\] from every point of `points` (a grid over the map's
+/// world) to the map's obstacle cells, exact up to `reach` (beyond it: some
+/// value `>= reach`; `inf` for exact everywhere).
 pub fn static_distances(
     grid: &OccupancyGrid,
     points: &Grid,
     unknown_is_obstacle: bool,
+    reach: f64,
 ) -> Result<Vec<f64>, MapError> {
-    let field = DistanceField::new(grid, unknown_is_obstacle)?;
+    let field = DistanceField::within(grid, unknown_is_obstacle, reach)?;
     (0..points.len())
         .map(|k| {
             field.at(&points.point(k)).ok_or(MapError::InvalidSetting {
@@ -123,8 +152,9 @@ pub fn static_distances(
         .collect()
 }
 
-/// The world of `grid` and its margin map `W(q)` for `clf` and a robot of
-/// radius `robot_radius` (see the crate docs).
+/// The world of `grid`'s free part ([`free_world`]) and its margin map
+/// `W(q)` for `clf` and a robot of radius `robot_radius` (see the crate
+/// docs).
 pub fn margin_map<C: Clf<N>, const N: usize>(
     grid: &OccupancyGrid,
     clf: &C,
@@ -139,11 +169,16 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
             expected: ">= 1",
         });
     }
-    let world = map_world(grid, robot_radius)?;
+    let world = free_world(grid, robot_radius, settings.unknown_is_obstacle)?;
     let d = settings.spacing_cells as f64 * grid.resolution();
     let n_q = clf.embedding().n_q();
     let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
-    let e = static_distances(grid, &points, settings.unknown_is_obstacle)?;
+    // distances beyond phi^-1(b) / sigma_min(T) + r give W = b - epsilon
+    // whatever they are: the field is computed up to there only
+    let bound = clf.position_bound();
+    let sigma_min = Metric::new(bound.t)?.sigma_min();
+    let reach = bound.phi.inverse(margin.b) / sigma_min + robot_radius + grid.resolution();
+    let e = static_distances(grid, &points, settings.unknown_is_obstacle, reach)?;
     let map = MarginMap::build_with_static(&world, clf, d, margin, &e)?;
     Ok((world, map))
 }

@@ -93,13 +93,23 @@ impl OccupancyGrid {
     /// top of the map). Colour pixels count as the mean of their channels.
     pub fn from_image(meta: &MapMeta, img: &DynamicImage) -> Result<Self, MapError> {
         let (w, h) = (img.width() as usize, img.height() as usize);
-        let rgba = img.to_rgba8();
         let mut cells = vec![Cell::Unknown; w * h];
-        for (x, y, p) in rgba.enumerate_pixels() {
-            let [r, g, b, a] = p.0;
-            let v = ((u16::from(r) + u16::from(g) + u16::from(b) + 1) / 3) as u8;
-            let j = h - 1 - y as usize;
-            cells[j * w + x as usize] = Self::classify(meta, v, a);
+        if let DynamicImage::ImageLuma8(grey) = img {
+            // the common case (8-bit PGM): no conversion
+            for (y, row) in grey.as_raw().chunks_exact(w).enumerate() {
+                let j = h - 1 - y;
+                for (x, &v) in row.iter().enumerate() {
+                    cells[j * w + x] = Self::classify(meta, v, 255);
+                }
+            }
+        } else {
+            let rgba = img.to_rgba8();
+            for (x, y, p) in rgba.enumerate_pixels() {
+                let [r, g, b, a] = p.0;
+                let v = ((u16::from(r) + u16::from(g) + u16::from(b) + 1) / 3) as u8;
+                let j = h - 1 - y as usize;
+                cells[j * w + x as usize] = Self::classify(meta, v, a);
+            }
         }
         Self::new(w, h, meta.resolution, meta.origin, cells)
     }
@@ -173,6 +183,20 @@ impl OccupancyGrid {
             Some(Cell::Unknown) => unknown_is_obstacle,
             _ => true,
         }
+    }
+
+    /// The bounding box `(i0, i1, j0, j1)` (half-open, in cells) of the
+    /// cells that are not obstacles; `None` when every cell is one.
+    pub fn free_box(&self, unknown_is_obstacle: bool) -> Option<(usize, usize, usize, usize)> {
+        let (mut i0, mut i1, mut j0, mut j1) = (self.width, 0, self.height, 0);
+        for j in 0..self.height {
+            for i in 0..self.width {
+                if !self.blocked(i, j, unknown_is_obstacle) {
+                    (i0, i1, j0, j1) = (i0.min(i), i1.max(i + 1), j0.min(j), j1.max(j + 1));
+                }
+            }
+        }
+        (i0 < i1).then_some((i0, i1, j0, j1))
     }
 
     /// `(free, occupied, unknown)` cell counts.
