@@ -46,7 +46,11 @@
 //!    `x_hat - E q_j` within `T` (`y + [0, T] F(B, U) ⊆ B`) and `M` from
 //!    interval duals over `B` (the Hessian of `V`, the Jacobians of `f`,
 //!    `g`). If (P) is infeasible, the loosest valid row (`alpha = h / T`)
-//!    is tried;
+//!    is tried; if that is infeasible too (no guarantee for this hold), the
+//!    input is chosen among the QP's fallback and the vertices of `U` by the
+//!    smallest `h_j` over the held trajectory (RK4, four steps): at a
+//!    standstill, where `hdot` hardly depends on `u`, the first-order
+//!    fallback flips with rounding and creeps into the obstacle;
 //! 3. with [`TimingSettings::slew`], re-solves in `U` intersected with a box
 //!    around the last command, unless that box holds no input meeting (P).
 //!

@@ -245,6 +245,42 @@ where
         }
     }
 
+    /// The sampled-data fallback: when no input meets even the loosest row,
+    /// the QP's fallback maximises `hdot_j` at the effect instant only,
+    /// which at a standstill (the rover at `v = 0`, where `a` does not
+    /// enter `hdot`) flips with the rounding of `v` and drives a bang-bang
+    /// cycle that creeps into the obstacle. Instead, among the QP's
+    /// fallback and the vertices of `U`, keep the input whose held
+    /// trajectory (RK4, four steps over the period, from `x`) keeps
+    /// `min h_j` over the hold largest; ties keep the QP's fallback.
+    /// Allocation-free (the vertices are cached).
+    fn hold_fallback(&self, out: &mut FilterOutput<M>, x: &SVector<f64, N>, j: usize) {
+        const STEPS: usize = 4;
+        let h = self.settings.timing.period / STEPS as f64;
+        let score = |u: &SVector<f64, M>| -> f64 {
+            let rhs = |y: &SVector<f64, N>| self.model.dynamics(y, u);
+            let mut y = *x;
+            let mut worst = f64::INFINITY;
+            for _ in 0..STEPS {
+                let k1 = rhs(&y);
+                let k2 = rhs(&(y + k1 * (0.5 * h)));
+                let k3 = rhs(&(y + k2 * (0.5 * h)));
+                let k4 = rhs(&(y + k3 * h));
+                y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+                worst = worst.min(self.map.h(&self.clf, &y, j));
+            }
+            worst
+        };
+        let mut best = (score(&out.u), out.u);
+        for v in self.qp.vertices() {
+            let s = score(v);
+            if s > best.0 + 1e-15 {
+                best = (s, *v);
+            }
+        }
+        out.u = best.1;
+    }
+
     #[inline]
     fn solve(&self, u_ref: &SVector<f64, M>, row: &CbfRow<M>) -> QpSolution<M> {
         match self.settings.backend {
@@ -399,6 +435,9 @@ where
                 row = loosest;
             }
             self.slew_limit(&mut out, u_ref, &row);
+            if out.status == FilterStatus::Fallback {
+                self.hold_fallback(&mut out, x, j);
+            }
             out.nu = nu;
             // with a lag, the input still applied must meet the row too
             out.guaranteed &= self.settings.timing.lag == 0.0 || row.c.dot(&u_applied) >= row.d;
