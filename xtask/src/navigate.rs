@@ -50,6 +50,9 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "target/navigate")]
     out: PathBuf,
+    /// Fail unless the goal is reached (CI).
+    #[arg(long)]
+    require_goal: bool,
 }
 
 /// `X,Y[,THETA]`.
@@ -261,6 +264,9 @@ pub fn run(args: &Args) -> Result<(), String> {
     );
     if m.collided || m.input_violations > 0 {
         return Err("the filtered run collided or left U".into());
+    }
+    if args.require_goal && !m.goal_reached {
+        return Err(format!("the goal was not reached within {} s", args.seconds));
     }
     Ok(())
 }
