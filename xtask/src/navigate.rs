@@ -9,8 +9,8 @@ use std::time::Instant;
 use clap::Parser;
 use lbcbf::geometry::{Boundary, World};
 use lbcbf::grid::GridAlignment;
-use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, margin_map};
-use lbcbf::sim::scenario::{FamilySettings, Navigation, navigate_rover, rover_hw_model};
+use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, free_world, margin_map, window_map};
+use lbcbf::sim::scenario::{FamilySettings, Navigation, Window, navigate_rover, rover_hw_model};
 use nalgebra::Vector2;
 use pathfinding::prelude::astar;
 
@@ -50,6 +50,11 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "target/navigate")]
     out: PathBuf,
+    /// A rolling window of this side [m] around the robot instead of the
+    /// whole map (re-centred when the robot is a quarter side from its
+    /// centre).
+    #[arg(long)]
+    window: Option<f64>,
     /// Fail unless the goal is reached (CI).
     #[arg(long)]
     require_goal: bool,
@@ -164,15 +169,20 @@ pub fn run(args: &Args) -> Result<(), String> {
         unknown_is_obstacle: true,
         spacing_cells: args.spacing_cells,
     };
-    let t1 = Instant::now();
-    let (map_world, map) =
-        margin_map(&grid, &clf, args.radius, &settings, margin).map_err(|e| e.to_string())?;
-    let w_ms = t1.elapsed().as_secs_f64() * 1e3;
-    let field = DistanceField::new(&grid, true).map_err(|e| e.to_string())?;
     let (start, goal) = (
         Vector2::new(args.start.0[0], args.start.0[1]),
         Vector2::new(args.goal.0[0], args.goal.0[1]),
     );
+    let t1 = Instant::now();
+    let (map_world, map) = match args.window {
+        None => margin_map(&grid, &clf, args.radius, &settings, margin),
+        Some(size) => window_map(&grid, &clf, args.radius, &start, size, &settings, margin),
+    }
+    .map_err(|e| e.to_string())?;
+    let w_ms = t1.elapsed().as_secs_f64() * 1e3;
+    let keep = args.radius + args.plan_clearance;
+    let field =
+        DistanceField::within(&grid, true, keep + grid.resolution()).map_err(|e| e.to_string())?;
     let path = plan(
         &grid,
         &field,
@@ -184,7 +194,14 @@ pub fn run(args: &Args) -> Result<(), String> {
         let ahead = path.get(10.min(path.len() - 1)).copied().unwrap_or(goal);
         (ahead.y - start.y).atan2(ahead.x - start.x)
     });
-    let (lo, hi) = map_world.bounds();
+    // the simulated world: the whole map's free part (a window's world is
+    // only where W(q) is built)
+    let (lo, hi) = match args.window {
+        None => map_world.bounds(),
+        Some(_) => free_world(&grid, args.radius, true)
+            .map_err(|e| e.to_string())?
+            .bounds(),
+    };
     let world = World::new(
         [lo.x, lo.y],
         [hi.x, hi.y],
@@ -202,6 +219,25 @@ pub fn run(args: &Args) -> Result<(), String> {
     let (free, occupied, unknown) = grid.counts();
     let kept = map.kept();
     let points = map.grid().len();
+    let mut rebuild = |p: &Vector2<f64>| {
+        window_map(
+            &grid,
+            &clf,
+            r,
+            p,
+            args.window.unwrap_or(f64::INFINITY),
+            &settings,
+            margin,
+        )
+        .ok()
+        .map(|(_, m)| m)
+    };
+    let window = args.window.map(|size| Window {
+        centre: start,
+        recentre: 0.25 * size,
+        period: 0.1,
+        rebuild: &mut rebuild,
+    });
     let run = navigate_rover(Navigation {
         world,
         map,
@@ -215,8 +251,9 @@ pub fn run(args: &Args) -> Result<(), String> {
             "map": args.map.display().to_string(), "robot_radius": r,
             "plan_clearance": args.plan_clearance, "rate_hz": args.rate_hz,
             "spacing_cells": args.spacing_cells, "horizon": args.seconds,
-            "mode": "sampled_data", "unknown_is_obstacle": true,
+            "mode": "sampled_data", "unknown_is_obstacle": true, "window": args.window,
         }),
+        window,
     })
     .map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&args.out).map_err(|e| e.to_string())?;
@@ -233,6 +270,8 @@ pub fn run(args: &Args) -> Result<(), String> {
                       "free": free, "occupied": occupied, "unknown": unknown},
         "grid_points": points, "kept_points": kept,
         "load_ms": load_ms, "w_build_ms": w_ms,
+        "first_filter_step_ms": load_ms + w_ms,
+        "window": args.window, "window_rebuild_ms": m.map_update_ms,
         "path_points": path.len(),
         "collided": m.collided, "goal_reached": m.goal_reached, "goal_time": m.goal_time,
         "min_h": m.min_h, "min_clearance": m.min_clearance,
@@ -266,7 +305,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         return Err("the filtered run collided or left U".into());
     }
     if args.require_goal && !m.goal_reached {
-        return Err(format!("the goal was not reached within {} s", args.seconds));
+        return Err(format!(
+            "the goal was not reached within {} s",
+            args.seconds
+        ));
     }
     Ok(())
 }

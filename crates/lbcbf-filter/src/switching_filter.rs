@@ -55,6 +55,10 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     hold: HoldMarginCache<N>,
     /// `U` as intervals (sampled data needs a box).
     u_box: SVector<Interval, M>,
+    /// A map waiting to replace the current one ([`SwitchingFilter::offer_map`]).
+    offered: Option<Box<MarginMap>>,
+    /// Maps swapped in so far.
+    swaps: usize,
 }
 
 /// How far the cached hold-margin box reaches beyond one period's reach
@@ -100,6 +104,8 @@ where
         Ok(Self {
             predictor,
             hold: HoldMarginCache::default(),
+            offered: None,
+            swaps: 0,
             u_box,
             model,
             clf,
@@ -134,6 +140,51 @@ where
     pub fn map_mut(&mut self) -> &mut MarginMap {
         self.next_switch = f64::NEG_INFINITY;
         &mut self.map
+    }
+
+    /// Offers a new margin map (a rolling window re-centred, a map rebuilt
+    /// off the control loop) to replace the current one at the next
+    /// [`SwitchingFilter::step`] whose state lies in the new map's `C`:
+    /// that step selects `j` in the new map with `h_j(x) = max_q h_q(x) >=
+    /// 0`, so a swap never moves to a CBF whose set does not contain the
+    /// state; until then the filter keeps the current map (and the offer).
+    /// A later offer replaces an earlier one. Errors: a map built for
+    /// another CLF.
+    pub fn offer_map(&mut self, map: MarginMap) -> Result<(), FilterError> {
+        map.check_clf(&self.clf)?;
+        self.offered = Some(Box::new(map));
+        Ok(())
+    }
+
+    /// Whether an offered map waits for its swap.
+    pub fn map_offered(&self) -> bool {
+        self.offered.is_some()
+    }
+
+    /// Offered maps swapped in so far.
+    pub fn map_swaps(&self) -> usize {
+        self.swaps
+    }
+
+    /// Swaps the offered map in when `x` is in its `C` (see
+    /// [`SwitchingFilter::offer_map`]); returns whether it did.
+    fn try_swap(&mut self, x: &SVector<f64, N>) -> Result<bool, FilterError> {
+        let Some(map) = self.offered.as_deref() else {
+            return Ok(false);
+        };
+        let best = map.argmax(&self.clf, x, None)?;
+        if !(best.h >= 0.0) {
+            return Ok(false);
+        }
+        if let Some(map) = self.offered.take() {
+            self.map = *map;
+        }
+        self.active = Some(best.index);
+        // re-select at this very step (the index is re-chosen in the new map)
+        self.next_switch = f64::NEG_INFINITY;
+        self.hold.clear();
+        self.swaps += 1;
+        Ok(true)
     }
 
     /// The settings.
@@ -416,6 +467,9 @@ where
             (*x, SVector::zeros())
         };
         let x = &x_eff;
+        if self.offered.is_some() {
+            self.try_swap(x)?;
+        }
         // the clock: t = k delta_t up to rounding of k delta_t
         let reselect = self.active.is_none()
             || self.settings.delta_t == 0.0

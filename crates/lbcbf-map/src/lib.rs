@@ -38,6 +38,17 @@
 //! the map and are updated incrementally as before
 //! (`lbcbf_grid::MarginMap::set_obstacle`).
 //!
+//! # A rolling window
+//!
+//! A map of a whole building has millions of grid points. [`window_map`]
+//! builds `W(q)` over a square window of the map around the robot (Nav2's
+//! local costmap); the window's edges are walls, so its `C` is a subset of
+//! the whole map's (sound). The filter takes a re-centred window with
+//! `SwitchingFilter::offer_map`, which swaps it in only at a step whose
+//! state lies in the new window's `C` (so it never switches to a CBF whose
+//! set does not contain the state); the window is built off the control
+//! loop.
+//!
 //! ```
 //! use lbcbf_grid::MarginSettings;
 //! use lbcbf_lyapunov::{RoverClf, RoverClfParams};
@@ -58,11 +69,13 @@
 mod distance;
 mod error;
 mod occupancy;
+mod window;
 mod yaml;
 
 pub use distance::DistanceField;
 pub use error::MapError;
 pub use occupancy::{Cell, OccupancyGrid};
+pub use window::window_map;
 pub use yaml::{MapMeta, MapMode};
 
 use lbcbf_geometry::{Boundary, Metric, World};

@@ -199,6 +199,26 @@ impl OccupancyGrid {
         (i0 < i1).then_some((i0, i1, j0, j1))
     }
 
+    /// The sub-grid of cells `[i0, i1) x [j0, j1)` (clipped to the grid), at
+    /// its place in the world; `None` when the clipped box is empty.
+    pub fn crop(&self, i0: usize, i1: usize, j0: usize, j1: usize) -> Option<Self> {
+        let (i1, j1) = (i1.min(self.width), j1.min(self.height));
+        if i0 >= i1 || j0 >= j1 {
+            return None;
+        }
+        let mut cells = Vec::with_capacity((i1 - i0) * (j1 - j0));
+        for j in j0..j1 {
+            cells.extend_from_slice(&self.cells[j * self.width + i0..j * self.width + i1]);
+        }
+        Some(Self {
+            width: i1 - i0,
+            height: j1 - j0,
+            resolution: self.resolution,
+            origin: self.origin + Vector2::new(i0 as f64, j0 as f64) * self.resolution,
+            cells,
+        })
+    }
+
     /// `(free, occupied, unknown)` cell counts.
     pub fn counts(&self) -> (usize, usize, usize) {
         self.cells.iter().fold((0, 0, 0), |(f, o, u), c| match c {

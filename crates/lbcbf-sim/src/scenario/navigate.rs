@@ -2,9 +2,13 @@
 //! through a margin map built elsewhere (an occupancy grid's), at the
 //! controller rate with the sampled-data guarantee.
 
-use lbcbf_filter::{FilterSettings, TimingSettings};
+use std::time::Instant;
+
+use lbcbf_dynamics::Rover;
+use lbcbf_filter::{FilterSettings, LinearAlpha, SwitchingFilter, TimingSettings};
 use lbcbf_geometry::World;
 use lbcbf_grid::MarginMap;
+use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
 
 use super::families::{FamilySettings, rover_hw_model};
@@ -15,7 +19,7 @@ use crate::integrator::Dopri5Settings;
 use crate::references::RoverPathTracker;
 
 /// A navigation run.
-pub struct Navigation<'a> {
+pub struct Navigation<'a, 'w> {
     /// The world: the map's extent (walls), the start and the goal.
     pub world: World,
     /// `W(q)` over the map, built for [`rover_hw_model`]'s CLF.
@@ -34,21 +38,49 @@ pub struct Navigation<'a> {
     pub clearance: &'a dyn Fn(&Vector2<f64>) -> f64,
     /// The run's parameters for the JSON record.
     pub settings: serde_json::Value,
+    /// A rolling window: `map` is the window at the start, re-centred as
+    /// the robot moves (`None`: `map` covers the whole map).
+    pub window: Option<Window<'w>>,
 }
 
-impl std::fmt::Debug for Navigation<'_> {
+/// A rolling window's re-centring (see `lbcbf_map::window_map`).
+pub struct Window<'a> {
+    /// The centre of the window `map` was built for.
+    pub centre: Vector2<f64>,
+    /// Re-centre when the robot is farther than this from the centre \[m\].
+    pub recentre: f64,
+    /// How often the distance is checked \[s\].
+    pub period: f64,
+    /// Builds the window centred at a position (`None`: keep the old one).
+    /// It runs off the control loop on a robot; here its time is recorded
+    /// as the map update time.
+    pub rebuild: &'a mut dyn FnMut(&Vector2<f64>) -> Option<MarginMap>,
+}
+
+impl std::fmt::Debug for Window<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Window")
+            .field("centre", &self.centre)
+            .field("recentre", &self.recentre)
+            .field("period", &self.period)
+            .finish_non_exhaustive()
+    }
+}
+
+impl std::fmt::Debug for Navigation<'_, '_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Navigation")
             .field("path", &self.path.len())
             .field("horizon", &self.horizon)
             .field("rate_hz", &self.rate_hz)
+            .field("window", &self.window)
             .finish_non_exhaustive()
     }
 }
 
 /// Runs the rover along `nav.path` with the filter on `nav.map`; stops at
 /// the goal (within `0.15 m`).
-pub fn navigate_rover(nav: Navigation<'_>) -> Result<RunOutput, SimError> {
+pub fn navigate_rover(nav: Navigation<'_, '_>) -> Result<RunOutput, SimError> {
     let family = FamilySettings::ROVER_HW;
     let (model, clf) = rover_hw_model()?;
     let start = nav.path.first().copied().unwrap_or_default();
@@ -73,6 +105,30 @@ pub fn navigate_rover(nav: Navigation<'_>) -> Result<RunOutput, SimError> {
         ..Default::default()
     };
     let settings = family.record(nav.settings);
+    let mut loop_settings = loop_settings;
+    let mut window = nav.window;
+    loop_settings.hook_period = window.as_ref().map(|w| w.period);
+    let mut centre = window.as_ref().map(|w| w.centre).unwrap_or_default();
+    let mut hook = |_t: f64,
+                    p: &Vector2<f64>,
+                    _w: &mut World,
+                    f: Option<&mut SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>>|
+     -> Result<Option<f64>, SimError> {
+        let (Some(w), Some(f)) = (window.as_mut(), f) else {
+            return Ok(None);
+        };
+        if (p - centre).norm() <= w.recentre {
+            return Ok(None);
+        }
+        let t0 = Instant::now();
+        let Some(map) = (w.rebuild)(p) else {
+            return Ok(None);
+        };
+        let spent = t0.elapsed().as_nanos() as f64;
+        f.offer_map(map)?;
+        centre = *p;
+        Ok(Some(spent))
+    };
     run_parts_with(
         Parts {
             name: "navigate".to_string(),
@@ -97,6 +153,6 @@ pub fn navigate_rover(nav: Navigation<'_>) -> Result<RunOutput, SimError> {
         },
         Some((nav.map, nav.offline_ms)),
         Some(nav.clearance),
-        None,
+        Some(&mut hook),
     )
 }
