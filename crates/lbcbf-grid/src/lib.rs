@@ -41,6 +41,7 @@ mod hull_index;
 mod index_box;
 mod margin_map;
 mod pyramid;
+mod scan;
 mod settings;
 
 pub use argmax::Argmax;

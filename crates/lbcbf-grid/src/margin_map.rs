@@ -79,6 +79,8 @@ pub struct MarginMap {
     /// a field ([`MarginMap::build_with_static`]; empty: none). Obstacle
     /// slots (shapes, scan points) come on top and are updated as usual.
     pub(crate) static_dist: Vec<f64>,
+    /// Range-sensor hits ([`MarginMap::set_scan`]).
+    pub(crate) scan: crate::scan::ScanLayer,
     pub(crate) dist: Vec<f64>,
     pub(crate) nearest: Vec<u32>,
     pub(crate) w: Vec<f64>,
@@ -271,6 +273,7 @@ impl MarginMap {
             n_walls,
             slots,
             static_dist,
+            scan: Default::default(),
             dist: vec![0.0; cells],
             nearest: vec![NO_OBSTACLE; cells],
             w: vec![0.0; cells],
@@ -339,6 +342,7 @@ impl MarginMap {
     #[inline]
     fn with_static(&self, k: usize, slots: impl FnOnce(f64) -> (f64, u32)) -> (f64, u32) {
         let s = self.static_dist.get(k).copied().unwrap_or(f64::INFINITY);
+        let s = s.min(self.scan.dist.get(k).copied().unwrap_or(f64::INFINITY));
         if s < self.s_b {
             let (d, n) = slots(s);
             if n == NO_OBSTACLE {
@@ -349,6 +353,21 @@ impl MarginMap {
         } else {
             slots(self.s_b)
         }
+    }
+
+    /// Recomputes point `k` from scratch (its nearest obstacle among the
+    /// slots, the static field and the scan layer; `W`, the lift, the kept
+    /// count). The caller refreshes the pyramid and the hull.
+    pub(crate) fn recompute_point(&mut self, k: usize) {
+        let nx = self.grid.nx();
+        let (i, j) = (k % nx, k / nx);
+        let q = self.grid.point_ij(i, j);
+        let (d, n) = self.with_static(k, |limit| self.nearest_of(&q, limit, NO_OBSTACLE));
+        let was = self.w[k] > 0.0;
+        (self.dist[k], self.nearest[k]) = (d, n);
+        (self.w[k], self.lift[k]) = self.cell_values(&q, i, j, d, n);
+        let now = self.w[k] > 0.0;
+        self.kept = (self.kept as isize + isize::from(now) - isize::from(was)).max(0) as usize;
     }
 
     /// The tie-breaking term `rho_k = 1/2 eta (di^2 + di dj + dj^2) <= rho`
@@ -567,7 +586,7 @@ impl MarginMap {
     }
 
     /// Rebuilds the upper hull (with [`ArgmaxIndex::Hull`]).
-    fn refresh_hull(&mut self) {
+    pub(crate) fn refresh_hull(&mut self) {
         self.hull = match self.settings.argmax_index {
             ArgmaxIndex::Hull => HullIndex::build(&self.lift, &self.w, &self.grid),
             ArgmaxIndex::BranchAndBound => None,
@@ -634,7 +653,14 @@ impl MarginMap {
     /// obstacles, in order) and updates only the affected points. Returns the
     /// number of points recomputed.
     pub fn set_obstacle(&mut self, index: usize, obstacle: &Obstacle) -> Result<usize, GridError> {
-        let k = self.slot_index(index)?;
+        // a removed index may be set again (its slot stays reserved)
+        let k = index + self.n_walls;
+        if k >= self.slots.len() {
+            return Err(GridError::NoSuchObstacle {
+                index,
+                len: self.slots.len() - self.n_walls,
+            });
+        }
         let s = self.inflate_validated(obstacle)?;
         Ok(self.replace_slot(k, Some(s)))
     }
