@@ -68,12 +68,14 @@
 
 mod distance;
 mod error;
+mod lidar;
 mod occupancy;
 mod window;
 mod yaml;
 
 pub use distance::DistanceField;
 pub use error::MapError;
+pub use lidar::{Disk, Lidar, LidarSettings};
 pub use occupancy::{Cell, OccupancyGrid};
 pub use window::window_map;
 pub use yaml::{MapMeta, MapMode};
