@@ -13,9 +13,9 @@ fn map(seed: u64) -> OccupancyGrid {
         s ^= s << 13;
         s ^= s >> 7;
         s ^= s << 17;
-        if s % 17 == 0 {
+        if s.is_multiple_of(17) {
             *c = Cell::Occupied;
-        } else if s % 53 == 0 {
+        } else if s.is_multiple_of(53) {
             *c = Cell::Unknown;
         }
     }
