@@ -70,7 +70,8 @@ fn drive(
     )
     .unwrap();
     let truth = grid.clone();
-    let clearance = move |p: &Vector2<f64>| truth.clearance(p, r + 1.0, true).min(r + 1.0) - r;
+    let clearance =
+        move |_t: f64, p: &Vector2<f64>| truth.clearance(p, r + 1.0, true).min(r + 1.0) - r;
     let run = navigate_rover(Navigation {
         world,
         map,
@@ -82,6 +83,7 @@ fn drive(
         clearance: &clearance,
         settings: serde_json::json!({}),
         window,
+        scan: None,
     })
     .unwrap();
     let m = &run.metrics;

@@ -14,6 +14,7 @@ mod figures;
 mod map_figure;
 mod navigate;
 mod output;
+mod people;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

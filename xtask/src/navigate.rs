@@ -14,8 +14,14 @@ use lbcbf::sim::scenario::{FamilySettings, Navigation, Window, navigate_rover, r
 use nalgebra::Vector2;
 use pathfinding::prelude::astar;
 
+use std::cell::RefCell;
+
+use lbcbf::map::{Lidar, LidarSettings};
+use lbcbf::sim::scenario::ScanFeed;
+
 use crate::map_figure;
 use crate::output::{git_revision, trajectory_csv};
+use crate::people::People;
 
 /// Arguments of `cargo xtask navigate`.
 #[derive(Debug, Parser)]
@@ -55,6 +61,16 @@ pub struct Args {
     /// centre).
     #[arg(long)]
     window: Option<f64>,
+    /// Simulate a 2-D LiDAR (360 beams, 6 m, 20 Hz) and feed its returns
+    /// that the map does not explain to the filter.
+    #[arg(long)]
+    scan: bool,
+    /// People walking on the map (seen only by the scan).
+    #[arg(long, default_value_t = 0)]
+    people: usize,
+    /// Seed of the people's paths and the range noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
     /// Fail unless the goal is reached (CI).
     #[arg(long)]
     require_goal: bool,
@@ -214,9 +230,57 @@ pub fn run(args: &Args) -> Result<(), String> {
     .map_err(|e| e.to_string())?;
     let r = args.radius;
     // the ground truth: the robot disk against the cells, by brute force
-    let truth = grid.clone();
-    let clearance = move |p: &Vector2<f64>| truth.clearance(p, r + 1.0, true).min(r + 1.0) - r;
+    if args.people > 0 && !args.scan {
+        return Err("--people needs --scan (the filter sees people only through the scan)".into());
+    }
+    let people = RefCell::new(People::new(&grid, &field, args.people, args.seed, &start));
+    let person_radius = people.borrow().radius;
+    // the ground truth: the robot disk against the cells (brute force) and
+    // the people (at their last update)
+    let clearance = |t: f64, p: &Vector2<f64>| {
+        let cells = grid.clearance(p, r + 1.0, true).min(r + 1.0) - r;
+        people
+            .borrow()
+            .at(t)
+            .iter()
+            .fold(cells, |c, q| c.min((p - q).norm() - person_radius - r))
+    };
+    let settings_lidar = LidarSettings::default();
+    let mut lidar = Lidar::new(settings_lidar).map_err(|e| e.to_string())?;
+    let rho = 3.0 * settings_lidar.range_std + 0.5 * grid.resolution();
+    let mut noise_state = args.seed.wrapping_add(0x5EED) | 1;
+    let mut uniform = move || {
+        noise_state ^= noise_state << 13;
+        noise_state ^= noise_state >> 7;
+        noise_state ^= noise_state << 17;
+        ((noise_state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    // a standard normal, clipped at 3 sigma (the hit disks' radius bounds it)
+    let mut normal = move || {
+        let (u1, u2) = (uniform(), uniform());
+        ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()).clamp(-3.0, 3.0)
+    };
+    let mut scanned = 0usize;
+    let mut hits = |t: f64, p: &Vector2<f64>| -> Vec<Vector2<f64>> {
+        people.borrow_mut().step(&grid, &field, t, p);
+        let disks = people.borrow().disks();
+        lidar.scan(&grid, true, p, 0.0, &disks, &mut normal);
+        scanned += 1;
+        // the returns the map explains are in its field already
+        lidar
+            .hits()
+            .iter()
+            .copied()
+            .filter(|h| grid.clearance(h, rho + grid.resolution(), true) > rho + grid.resolution())
+            .collect()
+    };
+    let scan = args.scan.then(|| ScanFeed {
+        period: 1.0 / settings_lidar.rate_hz,
+        rho,
+        hits: &mut hits,
+    });
     let (free, occupied, unknown) = grid.counts();
+    let (width, height) = (grid.width(), grid.height());
     let kept = map.kept();
     let points = map.grid().len();
     let mut rebuild = |p: &Vector2<f64>| {
@@ -252,8 +316,15 @@ pub fn run(args: &Args) -> Result<(), String> {
             "plan_clearance": args.plan_clearance, "rate_hz": args.rate_hz,
             "spacing_cells": args.spacing_cells, "horizon": args.seconds,
             "mode": "sampled_data", "unknown_is_obstacle": true, "window": args.window,
+            "scan": args.scan, "people": args.people, "seed": args.seed,
+            "lidar": args.scan.then(|| serde_json::json!({
+                "beams": settings_lidar.beams, "fov": settings_lidar.fov,
+                "max_range": settings_lidar.max_range, "range_std": settings_lidar.range_std,
+                "rate_hz": settings_lidar.rate_hz, "hit_radius": rho,
+            })),
         }),
         window,
+        scan,
     })
     .map_err(|e| e.to_string())?;
     std::fs::create_dir_all(&args.out).map_err(|e| e.to_string())?;
@@ -266,12 +337,15 @@ pub fn run(args: &Args) -> Result<(), String> {
     let summary = serde_json::json!({
         "git_revision": git_revision(),
         "map": args.map.display().to_string(),
-        "map_cells": {"width": grid.width(), "height": grid.height(),
+        "map_cells": {"width": width, "height": height,
                       "free": free, "occupied": occupied, "unknown": unknown},
         "grid_points": points, "kept_points": kept,
         "load_ms": load_ms, "w_build_ms": w_ms,
         "first_filter_step_ms": load_ms + w_ms,
-        "window": args.window, "window_rebuild_ms": m.map_update_ms,
+        "window": args.window,
+        "map_update_ms": m.map_update_ms,
+        "map_update_is": if args.scan { "the scan update (set_scan)" } else { "the window build" },
+        "scans": scanned, "people": args.people,
         "path_points": path.len(),
         "collided": m.collided, "goal_reached": m.goal_reached, "goal_time": m.goal_time,
         "min_h": m.min_h, "min_clearance": m.min_clearance,

@@ -34,13 +34,37 @@ pub struct Navigation<'a, 'w> {
     pub horizon: f64,
     /// The controller rate \[Hz\].
     pub rate_hz: f64,
-    /// The robot disk's clearance at a position (the map's cells).
-    pub clearance: &'a dyn Fn(&Vector2<f64>) -> f64,
+    /// The robot disk's clearance at a time and position (the map's cells,
+    /// and the people if any).
+    pub clearance: &'a dyn Fn(f64, &Vector2<f64>) -> f64,
     /// The run's parameters for the JSON record.
     pub settings: serde_json::Value,
     /// A rolling window: `map` is the window at the start, re-centred as
     /// the robot moves (`None`: `map` covers the whole map).
     pub window: Option<Window<'w>>,
+    /// A range sensor feeding the filter's scan layer (`None`: the map
+    /// only).
+    pub scan: Option<ScanFeed<'w>>,
+}
+
+/// Range scans into the filter (`MarginMap::set_scan`).
+pub struct ScanFeed<'a> {
+    /// The scan period \[s\].
+    pub period: f64,
+    /// The radius of each hit's disk \[m\] (the range noise's bound).
+    pub rho: f64,
+    /// The hits of a scan taken at a time from a position (the points the
+    /// map does not explain).
+    pub hits: &'a mut dyn FnMut(f64, &Vector2<f64>) -> Vec<Vector2<f64>>,
+}
+
+impl std::fmt::Debug for ScanFeed<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ScanFeed")
+            .field("period", &self.period)
+            .field("rho", &self.rho)
+            .finish_non_exhaustive()
+    }
 }
 
 /// A rolling window's re-centring (see `lbcbf_map::window_map`).
@@ -107,27 +131,44 @@ pub fn navigate_rover(nav: Navigation<'_, '_>) -> Result<RunOutput, SimError> {
     let settings = family.record(nav.settings);
     let mut loop_settings = loop_settings;
     let mut window = nav.window;
-    loop_settings.hook_period = window.as_ref().map(|w| w.period);
+    let mut scan = nav.scan;
+    loop_settings.hook_period = match (&window, &scan) {
+        (_, Some(s)) => Some(s.period),
+        (Some(w), None) => Some(w.period),
+        (None, None) => None,
+    };
     let mut centre = window.as_ref().map(|w| w.centre).unwrap_or_default();
-    let mut hook = |_t: f64,
+    let mut last_hits: Vec<Vector2<f64>> = Vec::new();
+    // the hook's time: the scan update when scanning, else the window build
+    let mut hook = |t: f64,
                     p: &Vector2<f64>,
                     _w: &mut World,
                     f: Option<&mut SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>>|
      -> Result<Option<f64>, SimError> {
-        let (Some(w), Some(f)) = (window.as_mut(), f) else {
-            return Ok(None);
-        };
-        if (p - centre).norm() <= w.recentre {
-            return Ok(None);
+        let Some(f) = f else { return Ok(None) };
+        let mut spent = None;
+        let rho = scan.as_ref().map_or(0.0, |s| s.rho);
+        if let Some(s) = scan.as_mut() {
+            last_hits = (s.hits)(t, p);
+            let t0 = Instant::now();
+            f.map_mut().set_scan(&last_hits, s.rho)?;
+            spent = Some(t0.elapsed().as_nanos() as f64);
         }
-        let t0 = Instant::now();
-        let Some(map) = (w.rebuild)(p) else {
-            return Ok(None);
-        };
-        let spent = t0.elapsed().as_nanos() as f64;
-        f.offer_map(map)?;
-        centre = *p;
-        Ok(Some(spent))
+        if let Some(w) = window.as_mut()
+            && (p - centre).norm() > w.recentre
+        {
+            let t0 = Instant::now();
+            if let Some(mut map) = (w.rebuild)(p) {
+                // the new window sees the current scan from the start
+                map.set_scan(&last_hits, rho)?;
+                f.offer_map(map)?;
+                centre = *p;
+                if scan.is_none() {
+                    spent = Some(t0.elapsed().as_nanos() as f64);
+                }
+            }
+        }
+        Ok(spent)
     };
     run_parts_with(
         Parts {

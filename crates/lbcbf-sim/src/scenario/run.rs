@@ -212,7 +212,7 @@ where
 /// The clearance of the robot disk at a position, from a source the world
 /// does not hold (an occupancy map): it replaces the recorded clearance and
 /// the collision time before the metrics are taken.
-pub(crate) type Clearance<'a> = &'a dyn Fn(&Vector2<f64>) -> f64;
+pub(crate) type Clearance<'a> = &'a dyn Fn(f64, &Vector2<f64>) -> f64;
 
 /// [`run_parts`] with a margin map built elsewhere (`prebuilt`: the map and
 /// the time it took \[ms\]) and the clearance measured elsewhere.
@@ -306,7 +306,10 @@ where
     if let Some(clear) = clearance {
         traj.collision_time = None;
         for smp in &mut traj.samples {
-            smp.clearance = clear(&emb.position_f64(&SVector::<f64, N>::from_column_slice(&smp.x)));
+            smp.clearance = clear(
+                smp.t,
+                &emb.position_f64(&SVector::<f64, N>::from_column_slice(&smp.x)),
+            );
             if smp.clearance < 0.0 && traj.collision_time.is_none() {
                 traj.collision_time = Some(smp.t);
             }
