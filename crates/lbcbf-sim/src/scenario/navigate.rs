@@ -47,6 +47,9 @@ pub struct Navigation<'a, 'w> {
     pub scan: Option<ScanFeed<'w>>,
 }
 
+/// A scan's hits, taken at a time from a position.
+pub type ScanHits<'a> = &'a mut dyn FnMut(f64, &Vector2<f64>) -> Vec<Vector2<f64>>;
+
 /// Range scans into the filter (`MarginMap::set_scan`).
 pub struct ScanFeed<'a> {
     /// The scan period \[s\].
@@ -55,7 +58,7 @@ pub struct ScanFeed<'a> {
     pub rho: f64,
     /// The hits of a scan taken at a time from a position (the points the
     /// map does not explain).
-    pub hits: &'a mut dyn FnMut(f64, &Vector2<f64>) -> Vec<Vector2<f64>>,
+    pub hits: ScanHits<'a>,
 }
 
 impl std::fmt::Debug for ScanFeed<'_> {
