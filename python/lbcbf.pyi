@@ -6,6 +6,7 @@ One CLF ``V``, translated to every free grid point ``q``, gives the CBFs
 dtypes are converted). Every error is an ``LbcbfError`` (a ``ValueError``).
 """
 
+import os
 from typing import Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union, overload
 
 import numpy as np
@@ -36,6 +37,9 @@ class FilterError(LbcbfError):
 
 class SimError(LbcbfError):
     """A closed-loop simulation failed."""
+
+class MapError(LbcbfError):
+    """A map file (YAML or image) or W(q) over it failed; the message names the file and field."""
 
 class _ModelBase:
     def f(self, x: ArrayLike) -> Array:
@@ -130,6 +134,12 @@ class World:
     """Bounds, obstacles and the robot radius (the crates' JSON format)."""
     @staticmethod
     def from_json(text: str) -> World: ...
+    @staticmethod
+    def from_map(yaml_path: Union[str, "os.PathLike[str]"], robot_radius: float, unknown_is_obstacle: bool = True) -> World:
+        """A ROS map_server map (YAML + PGM/PNG); MarginMap spacing: whole map cells."""
+    @property
+    def map_shape(self) -> Optional[Tuple[int, int, float]]:
+        """``(width, height, resolution)`` of the map, ``None`` for a JSON world."""
     def to_json(self) -> str: ...
     @property
     def bounds(self) -> Tuple[Tuple[float, float], Tuple[float, float]]: ...

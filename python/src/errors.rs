@@ -8,6 +8,7 @@ use lbcbf_filter::FilterError as RsFilterError;
 use lbcbf_geometry::GeometryError as RsGeometryError;
 use lbcbf_grid::GridError as RsGridError;
 use lbcbf_lyapunov::LyapunovError as RsLyapunovError;
+use lbcbf_map::MapError as RsMapError;
 use lbcbf_sim::SimError as RsSimError;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -50,6 +51,12 @@ pyo3::create_exception!(
 );
 pyo3::create_exception!(
     lbcbf,
+    MapError,
+    LbcbfError,
+    "A map file or its W(q) failed (Rust `MapError`; the message names the file and field)."
+);
+pyo3::create_exception!(
+    lbcbf,
     SimError,
     LbcbfError,
     "A closed-loop simulation failed (Rust `SimError`)."
@@ -65,6 +72,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GridError", py.get_type::<GridError>())?;
     m.add("FilterError", py.get_type::<FilterError>())?;
     m.add("SimError", py.get_type::<SimError>())?;
+    m.add("MapError", py.get_type::<MapError>())?;
     Ok(())
 }
 
@@ -83,6 +91,18 @@ pub enum Error {
     Filter(RsFilterError),
     /// From `lbcbf-sim`.
     Sim(RsSimError),
+    /// From `lbcbf-map`.
+    Map(RsMapError),
+}
+
+impl From<RsMapError> for Error {
+    fn from(e: RsMapError) -> Self {
+        match e {
+            RsMapError::Grid(g) => g.into(),
+            RsMapError::Geometry(g) => Self::Geometry(g),
+            e => Self::Map(e),
+        }
+    }
 }
 
 impl From<RsDynamicsError> for Error {
@@ -147,6 +167,7 @@ impl From<Error> for PyErr {
             Error::Grid(e) => GridError::new_err(e.to_string()),
             Error::Filter(e) => FilterError::new_err(e.to_string()),
             Error::Sim(e) => SimError::new_err(e.to_string()),
+            Error::Map(e) => MapError::new_err(e.to_string()),
         }
     }
 }

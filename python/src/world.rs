@@ -1,8 +1,11 @@
 //! `World` (the crates' JSON world format) and `MarginMap` (the grid `Q`
 //! and `W(q)` built for one CLF).
 
+use std::sync::Arc;
+
 use lbcbf_geometry::{Inflation, World as RsWorld};
 use lbcbf_grid::{ArgmaxIndex, GridAlignment, MarginMap as RsMarginMap, MarginSettings};
+use lbcbf_map::{MapSettings, OccupancyGrid, free_world, margin_map};
 use nalgebra::Vector2;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -18,6 +21,10 @@ use crate::errors::{bad_argument, py_err};
 pub struct World {
     /// The world.
     pub inner: RsWorld,
+    /// The occupancy grid it was made from ([`World::from_map`]).
+    pub occupancy: Option<Arc<OccupancyGrid>>,
+    /// Whether that grid's unknown cells are obstacles.
+    pub unknown_is_obstacle: bool,
 }
 
 #[pymethods]
@@ -29,7 +36,39 @@ impl World {
     fn from_json(text: &str) -> PyResult<Self> {
         Ok(Self {
             inner: RsWorld::from_json(text).map_err(py_err)?,
+            occupancy: None,
+            unknown_is_obstacle: true,
         })
+    }
+
+    /// Loads a ROS map_server map (YAML + PGM/PNG; Nav2's classification,
+    /// unknown cells obstacles unless `unknown_is_obstacle=False`) for a
+    /// robot of radius `robot_radius`. The world is the free cells'
+    /// bounding box, walled; a `MarginMap` over it uses the map's cells
+    /// (its spacing must be a whole number of map cells).
+    #[staticmethod]
+    #[pyo3(signature = (yaml_path, robot_radius, unknown_is_obstacle = true))]
+    fn from_map(
+        yaml_path: std::path::PathBuf,
+        robot_radius: f64,
+        unknown_is_obstacle: bool,
+    ) -> PyResult<Self> {
+        let grid = OccupancyGrid::load(&yaml_path).map_err(py_err)?;
+        let inner = free_world(&grid, robot_radius, unknown_is_obstacle).map_err(py_err)?;
+        Ok(Self {
+            inner,
+            occupancy: Some(Arc::new(grid)),
+            unknown_is_obstacle,
+        })
+    }
+
+    /// The map's `(width, height, resolution)` in cells and metres (`None`
+    /// for a JSON world).
+    #[getter]
+    fn map_shape(&self) -> Option<(usize, usize, f64)> {
+        self.occupancy
+            .as_ref()
+            .map(|g| (g.width(), g.height(), g.resolution()))
     }
 
     /// The world as JSON.
@@ -158,9 +197,30 @@ impl MarginMap {
             ..MarginSettings::default()
         };
         let w = &world.inner;
-        let inner = py
-            .detach(|| with_clf!(&clf, |c| RsMarginMap::build(w, c, spacing, settings)))
-            .map_err(py_err)?;
+        let inner = match &world.occupancy {
+            None => py
+                .detach(|| with_clf!(&clf, |c| RsMarginMap::build(w, c, spacing, settings)))
+                .map_err(py_err)?,
+            Some(grid) => {
+                let cells = spacing / grid.resolution();
+                if !(cells >= 1.0 && (cells - cells.round()).abs() < 1e-9) {
+                    return Err(bad_argument(format!(
+                        "spacing {spacing} on a map of resolution {}: a whole number of cells (>= 1) is needed",
+                        grid.resolution()
+                    )));
+                }
+                let map_settings = MapSettings {
+                    unknown_is_obstacle: world.unknown_is_obstacle,
+                    spacing_cells: cells.round() as usize,
+                };
+                let r = w.robot_radius();
+                py.detach(|| {
+                    with_clf!(&clf, |c| margin_map(grid, c, r, &map_settings, settings)
+                        .map(|(_, m)| m))
+                })
+                .map_err(py_err)?
+            }
+        };
         Ok(Self { inner, clf })
     }
 
