@@ -302,6 +302,10 @@ pub fn run(args: &Args) -> Result<(), String> {
         period: 0.1,
         rebuild: &mut rebuild,
     });
+    // a spinner while the run lasts (hidden when stderr is not a terminal)
+    let bar = indicatif::ProgressBar::new_spinner();
+    bar.set_message(format!("navigating {} ({} s simulated)", args.map.display(), args.seconds));
+    bar.enable_steady_tick(std::time::Duration::from_millis(120));
     let run = navigate_rover(Navigation {
         world,
         map,
@@ -326,7 +330,9 @@ pub fn run(args: &Args) -> Result<(), String> {
         window,
         scan,
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| e.to_string());
+    bar.finish_and_clear();
+    let run = run?;
     std::fs::create_dir_all(&args.out).map_err(|e| e.to_string())?;
     std::fs::write(
         args.out.join("navigate.csv"),
