@@ -29,25 +29,25 @@ pub struct Args {
     /// The map_server YAML.
     #[arg(long)]
     map: PathBuf,
-    /// Start `X,Y[,THETA]` [m, rad].
+    /// Start `X,Y[,THETA]` (m, rad).
     #[arg(long, value_parser = parse_pose)]
     start: Pose,
-    /// Goal `X,Y` [m].
+    /// Goal `X,Y` (m).
     #[arg(long, value_parser = parse_pose)]
     goal: Pose,
     /// The robot model (the TurtleBot-like rover).
     #[arg(long, default_value = "rover", value_parser = ["rover"])]
     model: String,
-    /// Robot radius [m].
+    /// Robot radius (m).
     #[arg(long, default_value_t = 0.2)]
     radius: f64,
-    /// Extra clearance the planner keeps beyond the radius [m].
+    /// Extra clearance the planner keeps beyond the radius (m).
     #[arg(long, default_value_t = 0.1)]
     plan_clearance: f64,
     /// Simulated seconds.
     #[arg(long, default_value_t = 120.0)]
     seconds: f64,
-    /// Controller rate [Hz].
+    /// Controller rate (Hz).
     #[arg(long, default_value_t = 50.0)]
     rate_hz: f64,
     /// Grid spacing of Q in map cells.
@@ -56,7 +56,7 @@ pub struct Args {
     /// Output directory.
     #[arg(long, default_value = "target/navigate")]
     out: PathBuf,
-    /// A rolling window of this side [m] around the robot instead of the
+    /// A rolling window of this side (m) around the robot instead of the
     /// whole map (re-centred when the robot is a quarter side from its
     /// centre).
     #[arg(long)]
