@@ -304,7 +304,11 @@ pub fn run(args: &Args) -> Result<(), String> {
     });
     // a spinner while the run lasts (hidden when stderr is not a terminal)
     let bar = indicatif::ProgressBar::new_spinner();
-    bar.set_message(format!("navigating {} ({} s simulated)", args.map.display(), args.seconds));
+    bar.set_message(format!(
+        "navigating {} ({} s simulated)",
+        args.map.display(),
+        args.seconds
+    ));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
     let run = navigate_rover(Navigation {
         world,
