@@ -190,7 +190,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         Vector2::new(args.goal.0[0], args.goal.0[1]),
     );
     let t1 = Instant::now();
-    let (map_world, map) = match args.window {
+    let (_, map) = match args.window {
         None => margin_map(&grid, &clf, args.radius, &settings, margin),
         Some(size) => window_map(&grid, &clf, args.radius, &start, size, &settings, margin),
     }
@@ -199,25 +199,16 @@ pub fn run(args: &Args) -> Result<(), String> {
     let keep = args.radius + args.plan_clearance;
     let field =
         DistanceField::within(&grid, true, keep + grid.resolution()).map_err(|e| e.to_string())?;
-    let path = plan(
-        &grid,
-        &field,
-        args.radius + args.plan_clearance,
-        start,
-        goal,
-    )?;
+    let path = plan(&grid, &field, keep, start, goal)?;
     let theta0 = args.start.0.get(2).copied().unwrap_or_else(|| {
         let ahead = path.get(10.min(path.len() - 1)).copied().unwrap_or(goal);
         (ahead.y - start.y).atan2(ahead.x - start.x)
     });
-    // the simulated world: the whole map's free part (a window's world is
-    // only where W(q) is built)
-    let (lo, hi) = match args.window {
-        None => map_world.bounds(),
-        Some(_) => free_world(&grid, args.radius, true)
-            .map_err(|e| e.to_string())?
-            .bounds(),
-    };
+    // the simulated world: the whole map's free part (the same as the
+    // margin map's without a window; a window's is only where W(q) is built)
+    let (lo, hi) = free_world(&grid, args.radius, true)
+        .map_err(|e| e.to_string())?
+        .bounds();
     let world = World::new(
         [lo.x, lo.y],
         [hi.x, hi.y],

@@ -586,7 +586,7 @@ impl MarginMap {
     }
 
     /// Rebuilds the upper hull (with [`ArgmaxIndex::Hull`]).
-    pub(crate) fn refresh_hull(&mut self) {
+    fn refresh_hull(&mut self) {
         self.hull = match self.settings.argmax_index {
             ArgmaxIndex::Hull => HullIndex::build(&self.lift, &self.w, &self.grid),
             ArgmaxIndex::BranchAndBound => None,
@@ -632,6 +632,13 @@ impl MarginMap {
             pad: self.s_b / self.metric.sigma_min(),
         };
         let touched = self.compute_box(bx, Some(&change));
+        self.repair_hull(bx);
+        touched
+    }
+
+    /// Repairs the hull (if any) over the box `bx` of changed points, or
+    /// rebuilds it when the repair cannot.
+    pub(crate) fn repair_hull(&mut self, bx: IndexBox) {
         let repaired = match &mut self.hull {
             Some(h) => h.update(&self.lift, &self.w, bx),
             None => true,
@@ -640,7 +647,6 @@ impl MarginMap {
             self.hull_rebuilds += 1;
             self.refresh_hull();
         }
-        touched
     }
 
     fn inflate_validated(&self, obstacle: &Obstacle) -> Result<Slot, GridError> {

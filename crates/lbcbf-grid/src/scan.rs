@@ -118,14 +118,7 @@ impl MarginMap {
         }
         if let Some(bx) = bx {
             self.pyramid.update(&self.w, bx.i0, bx.i1, bx.j0, bx.j1);
-            let repaired = match &mut self.hull {
-                Some(h) => h.update(&self.lift, &self.w, bx),
-                None => true,
-            };
-            if !repaired {
-                self.hull_rebuilds += 1;
-                self.refresh_hull();
-            }
+            self.repair_hull(bx);
         }
         Ok(touched)
     }

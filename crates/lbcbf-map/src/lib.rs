@@ -104,21 +104,6 @@ impl Default for MapSettings {
     }
 }
 
-/// The world of a map (its extent, walled, no shape obstacles) for a robot
-/// of radius `robot_radius`.
-pub fn map_world(grid: &OccupancyGrid, robot_radius: f64) -> Result<World, MapError> {
-    let (lo, hi) = (grid.origin(), grid.upper());
-    Ok(World::new(
-        [lo.x, lo.y],
-        [hi.x, hi.y],
-        Vec::new(),
-        robot_radius,
-        None,
-        None,
-        Boundary::Walls,
-    )?)
-}
-
 /// The world of the part of a map that holds its free cells (their
 /// bounding box, walled): every cell outside it is an obstacle, so the
 /// walls stand where obstacles are anyway and `W(q)` inside is the same as
