@@ -2,8 +2,11 @@
 //! printing the cell counts and the time of each phase:
 //!
 //! ```sh
-//! cargo run --release -p lbcbf-map --example load_map -- ../shared/maps/*.yaml
+//! cargo run --release -p lbcbf-map --example load_map -- path/to/maps/*.yaml
 //! ```
+//!
+//! (any map_server YAML files; the times in `docs/experiments.md` are for
+//! Nav2's example maps and the Willow Garage scan).
 
 use std::time::Instant;
 
