@@ -55,6 +55,22 @@ impl DistanceField {
         unknown_is_obstacle: bool,
         reach: f64,
     ) -> Result<Self, MapError> {
+        Self::around(
+            grid,
+            unknown_is_obstacle,
+            reach,
+            grid.free_box(unknown_is_obstacle),
+        )
+    }
+
+    /// [`DistanceField::within`] given the free cells' bounding box
+    /// (`OccupancyGrid::free_box`, computed once by the caller).
+    pub(crate) fn around(
+        grid: &OccupancyGrid,
+        unknown_is_obstacle: bool,
+        reach: f64,
+        free: Option<(usize, usize, usize, usize)>,
+    ) -> Result<Self, MapError> {
         if !(reach >= 0.0) {
             return Err(MapError::InvalidSetting {
                 name: "reach",
@@ -65,7 +81,7 @@ impl DistanceField {
         let (w, h) = (grid.width(), grid.height());
         // the free cells' bounding box, grown by the reach plus one cell
         let pad = (reach / grid.resolution()).ceil().min(1e9) as usize + 1;
-        let (ci0, ci1, cj0, cj1) = match grid.free_box(unknown_is_obstacle) {
+        let (ci0, ci1, cj0, cj1) = match free {
             // no free cell: distance 0 everywhere
             None => (0, 0, 0, 0),
             Some((i0, i1, j0, j1)) => (

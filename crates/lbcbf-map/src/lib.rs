@@ -113,11 +113,18 @@ pub fn free_world(
     robot_radius: f64,
     unknown_is_obstacle: bool,
 ) -> Result<World, MapError> {
-    let (i0, i1, j0, j1) = grid.free_box(unknown_is_obstacle).ok_or(MapError::Grid(
-        lbcbf_grid::GridError::EmptyFreeSpace {
-            cells: grid.cells().len(),
-        },
-    ))?;
+    walled_world(grid, robot_radius, grid.free_box(unknown_is_obstacle))
+}
+
+/// The walled world of the cells `free` (a free box; `None`: no free cell).
+fn walled_world(
+    grid: &OccupancyGrid,
+    robot_radius: f64,
+    free: Option<(usize, usize, usize, usize)>,
+) -> Result<World, MapError> {
+    let (i0, i1, j0, j1) = free.ok_or(MapError::Grid(lbcbf_grid::GridError::EmptyFreeSpace {
+        cells: grid.cells().len(),
+    }))?;
     let (o, res) = (grid.origin(), grid.resolution());
     let at = |i: usize, j: usize| [o.x + i as f64 * res, o.y + j as f64 * res];
     Ok(World::new(
@@ -140,7 +147,14 @@ pub fn static_distances(
     unknown_is_obstacle: bool,
     reach: f64,
 ) -> Result<Vec<f64>, MapError> {
-    let field = DistanceField::within(grid, unknown_is_obstacle, reach)?;
+    distances_on(
+        &DistanceField::within(grid, unknown_is_obstacle, reach)?,
+        points,
+    )
+}
+
+/// The field's distances at every point of `points`.
+fn distances_on(field: &DistanceField, points: &Grid) -> Result<Vec<f64>, MapError> {
     (0..points.len())
         .map(|k| {
             field.at(&points.point(k)).ok_or(MapError::InvalidSetting {
@@ -169,7 +183,9 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
             expected: ">= 1",
         });
     }
-    let world = free_world(grid, robot_radius, settings.unknown_is_obstacle)?;
+    // the free cells' box, once: the world's bounds and the field's extent
+    let free = grid.free_box(settings.unknown_is_obstacle);
+    let world = walled_world(grid, robot_radius, free)?;
     let d = settings.spacing_cells as f64 * grid.resolution();
     let n_q = clf.embedding().n_q();
     let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
@@ -178,7 +194,8 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
     let bound = clf.position_bound();
     let sigma_min = Metric::new(bound.t)?.sigma_min();
     let reach = bound.phi.inverse(margin.b) / sigma_min + robot_radius + grid.resolution();
-    let e = static_distances(grid, &points, settings.unknown_is_obstacle, reach)?;
+    let field = DistanceField::around(grid, settings.unknown_is_obstacle, reach, free)?;
+    let e = distances_on(&field, &points)?;
     let map = MarginMap::build_with_static(&world, clf, d, margin, &e)?;
     Ok((world, map))
 }
