@@ -1,4 +1,5 @@
-//! The simulated LiDAR against a brute-force march along each beam, and
+//! The simulated LiDAR against a brute force over every cell (the ray's
+//! entry into each obstacle square), and
 //! people as disks.
 
 use lbcbf_map::{Cell, Disk, Lidar, LidarSettings, OccupancyGrid};
@@ -22,45 +23,75 @@ fn map(seed: u64) -> OccupancyGrid {
     OccupancyGrid::new(w, h, 0.1, [-1.0, 2.0], cells).unwrap()
 }
 
-/// The first blocked point along the beam, marching in steps of `1e-4` m.
-fn march(grid: &OccupancyGrid, p: &Vector2<f64>, a: f64, max: f64) -> f64 {
-    let d = Vector2::new(a.cos(), a.sin());
-    let mut t = 0.0;
-    while t <= max {
-        let q = p + d * t;
-        let rel = (q - grid.origin()) / grid.resolution();
-        if rel.x < 0.0
-            || rel.y < 0.0
-            || rel.x >= grid.width() as f64
-            || rel.y >= grid.height() as f64
-        {
-            return f64::INFINITY;
+/// The entry `t >= 0` of the ray `p + t d` into the box `[lo, hi]` (slab
+/// method), `inf` when it misses.
+fn ray_box(p: &Vector2<f64>, d: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64 {
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for k in 0..2 {
+        if d[k] == 0.0 {
+            if p[k] < lo[k] || p[k] > hi[k] {
+                return f64::INFINITY;
+            }
+            continue;
         }
-        if grid.blocked(rel.x as usize, rel.y as usize, true) {
-            return t;
-        }
-        t += 1e-4;
+        let (a, b) = ((lo[k] - p[k]) / d[k], (hi[k] - p[k]) / d[k]);
+        t0 = t0.max(a.min(b));
+        t1 = t1.min(a.max(b));
     }
-    f64::INFINITY
+    if t0 <= t1 { t0 } else { f64::INFINITY }
+}
+
+/// The first obstacle cell along the beam by brute force over every cell
+/// (the slab test against each closed square); `inf` if the ray leaves the
+/// map or passes `max` first.
+fn brute(grid: &OccupancyGrid, p: &Vector2<f64>, a: f64, max: f64) -> f64 {
+    let d = Vector2::new(a.cos(), a.sin());
+    let res = grid.resolution();
+    let mut best = f64::INFINITY;
+    for j in 0..grid.height() {
+        for i in 0..grid.width() {
+            if grid.blocked(i, j, true) {
+                let lo = grid.origin() + Vector2::new(i as f64, j as f64) * res;
+                best = best.min(ray_box(p, &d, &lo, &(lo + Vector2::new(res, res))));
+            }
+        }
+    }
+    // where the ray leaves the map (the exit of the map's box)
+    let (o, hi) = (grid.origin(), grid.upper());
+    let exit = (0..2)
+        .map(|k| {
+            if d[k] > 0.0 {
+                (hi[k] - p[k]) / d[k]
+            } else if d[k] < 0.0 {
+                (o[k] - p[k]) / d[k]
+            } else {
+                f64::INFINITY
+            }
+        })
+        .fold(f64::INFINITY, f64::min);
+    if best <= max && best <= exit {
+        best
+    } else {
+        f64::INFINITY
+    }
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
     #[test]
-    fn ranges_match_a_brute_force_march(seed in any::<u64>(), px in 0.1f64..3.9, py in 0.1f64..2.9, heading in -4.0f64..4.0) {
+    fn ranges_match_a_brute_force_over_the_cells(seed in any::<u64>(), px in 0.1f64..3.9, py in 0.1f64..2.9, heading in -4.0f64..4.0) {
         let grid = map(seed);
         let p = Vector2::new(-1.0 + px, 2.0 + py);
         let settings = LidarSettings { beams: 36, range_std: 0.0, max_range: 2.5, ..Default::default() };
         let mut lidar = Lidar::new(settings).unwrap();
         let ranges = lidar.scan(&grid, true, &p, heading, &[], &mut || 0.0).to_vec();
         for (k, r) in ranges.iter().enumerate() {
-            let b = march(&grid, &p, heading + lidar.beam_angle(k), 2.5);
+            let b = brute(&grid, &p, heading + lidar.beam_angle(k), 2.5);
             if b.is_finite() && r.is_finite() {
-                prop_assert!((r - b).abs() <= 2e-4, "beam {k}: cast {r} vs march {b}");
+                prop_assert!((r - b).abs() <= 1e-9, "beam {k}: cast {r} vs brute force {b}");
             } else {
-                // at the range limit either may miss by the march step
-                prop_assert!(r.is_finite() == b.is_finite() || (b.min(*r) > 2.5 - 1e-3), "beam {k}: {r} vs {b}");
+                prop_assert!(r.is_finite() == b.is_finite(), "beam {k}: cast {r} vs brute force {b}");
             }
         }
         // every return is a point on a blocked cell's boundary
