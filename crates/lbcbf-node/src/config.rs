@@ -1,0 +1,382 @@
+//! The node's configuration: one YAML file (every field optional, with the
+//! documented defaults below) and command-line flags on top of it.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::NodeError;
+
+/// The topics (ROS names; the Zenoh key is the name without its leading
+/// slash, behind [`NodeConfig::key_prefix`]).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Topics {
+    /// The planner's command (`geometry_msgs/Twist`). Default `cmd_vel_nav`.
+    pub cmd_in: String,
+    /// The filtered command (`geometry_msgs/Twist`). Default `cmd_vel`.
+    pub cmd_out: String,
+    /// The state estimate (`nav_msgs/Odometry`). Default `odom`.
+    pub odom: String,
+    /// The static map (`nav_msgs/OccupancyGrid`). Default `map`.
+    pub map: String,
+    /// Range scans (`sensor_msgs/LaserScan`). Default `scan`.
+    pub scan: String,
+    /// The node's status (`diagnostic_msgs/DiagnosticStatus`). Default
+    /// `lbcbf/status`.
+    pub status: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Self {
+            cmd_in: "cmd_vel_nav".into(),
+            cmd_out: "cmd_vel".into(),
+            odom: "odom".into(),
+            map: "map".into(),
+            scan: "scan".into(),
+            status: "lbcbf/status".into(),
+        }
+    }
+}
+
+/// The robot: a unicycle base that takes a forward speed and a turn rate.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Robot {
+    /// The robot's radius \[m\] (the map's obstacles are grown by it).
+    /// Default `0.2`.
+    pub radius: f64,
+    /// The largest acceleration the filter commands, `a_m` \[m/s²\].
+    /// Default `0.18` (TurtleBot-like).
+    pub a_max: f64,
+    /// The largest turn rate, `omega_m` \[rad/s\]. Default `1.4`.
+    pub omega_max: f64,
+    /// The base's top speed \[m/s\]: the reference is clamped to it.
+    /// Default `0.22`.
+    pub v_max: f64,
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Self {
+            radius: 0.2,
+            a_max: 0.18,
+            omega_max: 1.4,
+            v_max: 0.22,
+        }
+    }
+}
+
+/// The CLF (26) and the CBF filter.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Barrier {
+    /// The level `b` of `W(q) = min(b, ...)`. Default `0.1`.
+    pub level: f64,
+    /// `alpha(h) = gamma h`. Default `1`.
+    pub gamma: f64,
+    /// The CLF's speed weight `mu_v`. Default `1`.
+    pub mu_v: f64,
+    /// The CLF's heading weight `mu_theta`. Default `1e-3`.
+    pub mu_theta: f64,
+    /// The margin `epsilon > 0` subtracted from `W(q)`. Default `1e-6`.
+    pub epsilon: f64,
+    /// The grid spacing of `Q` in map cells. Default `1`.
+    pub spacing_cells: usize,
+    /// The CBF switching interval `delta_t` \[s\]. Default `0.01`.
+    pub delta_t: f64,
+}
+
+impl Default for Barrier {
+    fn default() -> Self {
+        Self {
+            level: 0.1,
+            gamma: 1.0,
+            mu_v: 1.0,
+            mu_theta: 1e-3,
+            epsilon: 1e-6,
+            spacing_cells: 1,
+            delta_t: 0.01,
+        }
+    }
+}
+
+/// The map.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MapConfig {
+    /// A map_server YAML to load at start instead of waiting for the map
+    /// topic. Default none.
+    pub file: Option<PathBuf>,
+    /// The map's frame when loaded from a file. Default `map`.
+    pub frame: String,
+    /// Unknown cells are obstacles. Default `true`.
+    pub unknown_is_obstacle: bool,
+    /// An `OccupancyGrid` cell `>=` this (percent) is occupied. Default `65`.
+    pub occupied_thresh: i8,
+    /// A cell `<=` this (percent, `>= 0`) is free; between the two, unknown.
+    /// Default `25`.
+    pub free_thresh: i8,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        Self {
+            file: None,
+            frame: "map".into(),
+            unknown_is_obstacle: true,
+            occupied_thresh: 65,
+            free_thresh: 25,
+        }
+    }
+}
+
+/// The range scanner.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScanConfig {
+    /// Use scans (and stop when they are stale). Default `true`.
+    pub enabled: bool,
+    /// The radius of each hit's disk \[m\]: the range noise plus the robot's
+    /// motion between the scan and the tick. Default `0.05`.
+    pub hit_radius: f64,
+    /// The scanner's pose on the robot `(x, y, yaw)` \[m, m, rad\]. Default
+    /// `(0, 0, 0)`.
+    pub offset: [f64; 3],
+}
+
+impl Default for ScanConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            hit_radius: 0.05,
+            offset: [0.0; 3],
+        }
+    }
+}
+
+/// Zenoh.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ZenohConfig {
+    /// Endpoints to listen on (e.g. `tcp/127.0.0.1:7447`). Default none.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (a zenoh router, rmw_zenoh's `rmw_zenohd`,
+    /// or zenoh-bridge-ros2dds). Default none.
+    pub connect: Vec<String>,
+    /// Multicast scouting (finding peers on the LAN). Default `false`: only
+    /// the endpoints above.
+    pub multicast_scouting: bool,
+}
+
+/// The whole configuration, with documented defaults; [`NodeConfig::validate`]
+/// checks every range.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NodeConfig {
+    /// Topics.
+    pub topics: Topics,
+    /// A prefix for every key (a namespace, as zenoh-bridge-ros2dds's
+    /// `--namespace`), without slashes at either end. Default empty.
+    pub key_prefix: String,
+    /// The control rate \[Hz\], in `[1, 1000]`. Default `50`.
+    pub rate_hz: f64,
+    /// The command delay the filter compensates \[ms\], `>= 0`. Default `0`.
+    pub delay_ms: f64,
+    /// The base's first-order lag time constant \[ms\], `>= 0`. Default `0`.
+    pub lag_ms: f64,
+    /// Odometry older than this stops the robot \[s\]. Default `0.2`.
+    pub odom_timeout: f64,
+    /// Scans older than this stop the robot \[s\]. Default `0.5`.
+    pub scan_timeout: f64,
+    /// A planner command older than this stops the robot \[s\]. Default `0.5`.
+    pub cmd_timeout: f64,
+    /// Odometry whose frame is not the map's stops the robot. Default
+    /// `true`.
+    pub check_frames: bool,
+    /// Re-anchor the commanded speed on the measured one when they differ
+    /// by more than this \[m/s\]. Default `0.05`.
+    pub resync_speed: f64,
+    /// The robot.
+    pub robot: Robot,
+    /// The CLF and the filter.
+    pub barrier: Barrier,
+    /// The map.
+    pub map: MapConfig,
+    /// The scanner.
+    pub scan: ScanConfig,
+    /// Zenoh.
+    pub zenoh: ZenohConfig,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        Self {
+            topics: Topics::default(),
+            key_prefix: String::new(),
+            rate_hz: 50.0,
+            delay_ms: 0.0,
+            lag_ms: 0.0,
+            odom_timeout: 0.2,
+            scan_timeout: 0.5,
+            cmd_timeout: 0.5,
+            check_frames: true,
+            resync_speed: 0.05,
+            robot: Robot::default(),
+            barrier: Barrier::default(),
+            map: MapConfig::default(),
+            scan: ScanConfig::default(),
+            zenoh: ZenohConfig::default(),
+        }
+    }
+}
+
+impl NodeConfig {
+    /// Reads the YAML file `path` (missing fields take their defaults) and
+    /// validates it. A relative `map.file` is resolved against the file's
+    /// folder.
+    pub fn load(path: &Path) -> Result<Self, NodeError> {
+        let file_error = |message: String| NodeError::ConfigFile {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| file_error(e.to_string()))?;
+        let mut cfg: Self = serde_saphyr::from_str(&text).map_err(|e| file_error(e.to_string()))?;
+        if let Some(f) = &cfg.map.file
+            && f.is_relative()
+        {
+            cfg.map.file = Some(path.parent().unwrap_or(Path::new("")).join(f));
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// The control period `T = 1 / rate_hz` \[s\].
+    pub fn period(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    /// The Zenoh key of a topic: the name without leading or trailing
+    /// slashes, behind the prefix (zenoh-bridge-ros2dds's mapping).
+    pub fn key(&self, topic: &str) -> String {
+        let t = topic.trim_matches('/');
+        let p = self.key_prefix.trim_matches('/');
+        if p.is_empty() {
+            t.to_string()
+        } else {
+            format!("{p}/{t}")
+        }
+    }
+
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), NodeError> {
+        fn check(
+            ok: bool,
+            field: &'static str,
+            value: f64,
+            expected: &'static str,
+        ) -> Result<(), NodeError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(NodeError::InvalidConfig {
+                    field,
+                    value: value.to_string(),
+                    expected,
+                })
+            }
+        }
+        let pos = |v: f64| v > 0.0 && v.is_finite();
+        let nonneg = |v: f64| v >= 0.0 && v.is_finite();
+        check(
+            (1.0..=1000.0).contains(&self.rate_hz),
+            "rate_hz",
+            self.rate_hz,
+            "1 <= rate_hz <= 1000",
+        )?;
+        check(
+            nonneg(self.delay_ms),
+            "delay_ms",
+            self.delay_ms,
+            ">= 0 and finite",
+        )?;
+        check(
+            nonneg(self.lag_ms),
+            "lag_ms",
+            self.lag_ms,
+            ">= 0 and finite",
+        )?;
+        for (field, v) in [
+            ("odom_timeout", self.odom_timeout),
+            ("scan_timeout", self.scan_timeout),
+            ("cmd_timeout", self.cmd_timeout),
+            ("resync_speed", self.resync_speed),
+            ("robot.a_max", self.robot.a_max),
+            ("robot.omega_max", self.robot.omega_max),
+            ("robot.v_max", self.robot.v_max),
+            ("barrier.level", self.barrier.level),
+            ("barrier.gamma", self.barrier.gamma),
+            ("barrier.mu_v", self.barrier.mu_v),
+            ("barrier.mu_theta", self.barrier.mu_theta),
+            ("barrier.epsilon", self.barrier.epsilon),
+        ] {
+            check(pos(v), field, v, "> 0 and finite")?;
+        }
+        check(
+            nonneg(self.robot.radius),
+            "robot.radius",
+            self.robot.radius,
+            ">= 0 and finite",
+        )?;
+        check(
+            nonneg(self.barrier.delta_t),
+            "barrier.delta_t",
+            self.barrier.delta_t,
+            ">= 0 and finite",
+        )?;
+        check(
+            self.barrier.spacing_cells >= 1,
+            "barrier.spacing_cells",
+            self.barrier.spacing_cells as f64,
+            ">= 1",
+        )?;
+        check(
+            nonneg(self.scan.hit_radius),
+            "scan.hit_radius",
+            self.scan.hit_radius,
+            ">= 0 and finite",
+        )?;
+        check(
+            self.scan.offset.iter().all(|v| v.is_finite()),
+            "scan.offset",
+            f64::NAN,
+            "finite",
+        )?;
+        let (o, f) = (self.map.occupied_thresh, self.map.free_thresh);
+        check(
+            (0..=100).contains(&f) && f < o && o <= 100,
+            "map.free_thresh/occupied_thresh",
+            f64::from(f),
+            "0 <= free_thresh < occupied_thresh <= 100",
+        )?;
+        for t in [
+            &self.topics.cmd_in,
+            &self.topics.cmd_out,
+            &self.topics.odom,
+            &self.topics.map,
+            &self.topics.scan,
+            &self.topics.status,
+        ] {
+            let k = t.trim_matches('/');
+            if k.is_empty() || k.contains(['*', '$', '?', '#']) {
+                return Err(NodeError::InvalidConfig {
+                    field: "topics",
+                    value: t.clone(),
+                    expected: "a ROS topic name (no wildcards)",
+                });
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,120 @@
+//! `lbcbf-node`: the safety filter between a planner's `cmd_vel_nav` and a
+//! base's `cmd_vel`, over Zenoh (see the crate docs and `docs/ros2.md`).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::Parser;
+use lbcbf_node::{NodeConfig, run};
+
+/// Flags override the configuration file's values.
+#[derive(Debug, Parser)]
+#[command(name = "lbcbf-node", version, about)]
+struct Args {
+    /// The configuration file (YAML; every field optional).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// A Zenoh endpoint to listen on (repeatable), e.g. tcp/127.0.0.1:7447.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// A Zenoh endpoint to connect to (repeatable), e.g. a router's.
+    #[arg(long)]
+    connect: Vec<String>,
+    /// Find peers by multicast scouting (off unless set here or in the file).
+    #[arg(long)]
+    multicast_scouting: bool,
+    /// A map_server YAML to load instead of waiting for the map topic.
+    #[arg(long)]
+    map: Option<PathBuf>,
+    /// The control rate [Hz].
+    #[arg(long)]
+    rate_hz: Option<f64>,
+    /// The command delay the filter compensates [ms].
+    #[arg(long)]
+    delay_ms: Option<f64>,
+    /// The base's first-order lag [ms].
+    #[arg(long)]
+    lag_ms: Option<f64>,
+    /// The robot radius [m].
+    #[arg(long)]
+    radius: Option<f64>,
+    /// The CLF level b.
+    #[arg(long)]
+    level: Option<f64>,
+    /// The class-K gain gamma.
+    #[arg(long)]
+    gamma: Option<f64>,
+    /// Odometry timeout [s].
+    #[arg(long)]
+    odom_timeout: Option<f64>,
+    /// Scan timeout [s].
+    #[arg(long)]
+    scan_timeout: Option<f64>,
+    /// Planner command timeout [s].
+    #[arg(long)]
+    cmd_timeout: Option<f64>,
+    /// Do not use (or wait for) scans.
+    #[arg(long)]
+    no_scan: bool,
+    /// A prefix for every key (a namespace).
+    #[arg(long)]
+    key_prefix: Option<String>,
+    /// Stop after this many seconds (default: run until killed).
+    #[arg(long)]
+    seconds: Option<f64>,
+}
+
+fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
+    let mut c = match &args.config {
+        Some(p) => NodeConfig::load(p)?,
+        None => NodeConfig::default(),
+    };
+    c.zenoh.listen.extend(args.listen.iter().cloned());
+    c.zenoh.connect.extend(args.connect.iter().cloned());
+    c.zenoh.multicast_scouting |= args.multicast_scouting;
+    if let Some(m) = &args.map {
+        c.map.file = Some(m.clone());
+    }
+    let set = |slot: &mut f64, v: Option<f64>| {
+        if let Some(v) = v {
+            *slot = v;
+        }
+    };
+    set(&mut c.rate_hz, args.rate_hz);
+    set(&mut c.delay_ms, args.delay_ms);
+    set(&mut c.lag_ms, args.lag_ms);
+    set(&mut c.robot.radius, args.radius);
+    set(&mut c.barrier.level, args.level);
+    set(&mut c.barrier.gamma, args.gamma);
+    set(&mut c.odom_timeout, args.odom_timeout);
+    set(&mut c.scan_timeout, args.scan_timeout);
+    set(&mut c.cmd_timeout, args.cmd_timeout);
+    if args.no_scan {
+        c.scan.enabled = false;
+    }
+    if let Some(p) = &args.key_prefix {
+        c.key_prefix = p.clone();
+    }
+    c.validate()?;
+    Ok(c)
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = config(&args).and_then(|c| run(c, args.seconds, Arc::new(AtomicBool::new(false))));
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "lbcbf-node: {} ticks, {} stops, {} late",
+                s.ticks, s.stops, s.late
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("lbcbf-node: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

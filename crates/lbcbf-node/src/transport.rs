@@ -1,0 +1,158 @@
+//! The node on Zenoh: subscribers feed [`SafetyNode`], a fixed-rate loop
+//! publishes its command and status; maps are built on their own thread.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
+
+use zenoh::Wait;
+
+use crate::config::NodeConfig;
+use crate::error::NodeError;
+use crate::map_input::build_map;
+use crate::msgs::{RosMessage, Twist};
+use crate::safety::{SafetyNode, Topic, decode};
+
+fn zerr(e: impl std::fmt::Display) -> NodeError {
+    NodeError::Zenoh(e.to_string())
+}
+
+/// The Zenoh configuration of `cfg`: peer mode, the listen and connect
+/// endpoints, multicast scouting as configured (off by default).
+pub fn zenoh_config(cfg: &NodeConfig) -> Result<zenoh::Config, NodeError> {
+    let mut z = zenoh::Config::default();
+    let json = |v: &[String]| {
+        let quoted: Vec<String> = v.iter().map(|s| format!("{s:?}")).collect();
+        format!("[{}]", quoted.join(","))
+    };
+    z.insert_json5("mode", "\"peer\"").map_err(zerr)?;
+    z.insert_json5("listen/endpoints", &json(&cfg.zenoh.listen))
+        .map_err(zerr)?;
+    z.insert_json5("connect/endpoints", &json(&cfg.zenoh.connect))
+        .map_err(zerr)?;
+    z.insert_json5(
+        "scouting/multicast/enabled",
+        if cfg.zenoh.multicast_scouting {
+            "true"
+        } else {
+            "false"
+        },
+    )
+    .map_err(zerr)?;
+    Ok(z)
+}
+
+fn lock(node: &Mutex<SafetyNode>) -> MutexGuard<'_, SafetyNode> {
+    // a panic elsewhere must not stop the stop-publishing loop
+    node.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunSummary {
+    /// Ticks published.
+    pub ticks: u64,
+    /// Ticks that published a stop.
+    pub stops: u64,
+    /// Ticks whose publishing came later than one period after its
+    /// deadline (the loop overran).
+    pub late: u64,
+}
+
+/// Runs the node until `stop` is set (or for `seconds`, if given): opens
+/// the Zenoh session, loads `map.file` if set (before the first tick),
+/// subscribes, and publishes the command and the status every period.
+pub fn run(
+    cfg: NodeConfig,
+    seconds: Option<f64>,
+    stop: Arc<AtomicBool>,
+) -> Result<RunSummary, NodeError> {
+    let mut node = SafetyNode::new(cfg.clone())?;
+    if let Some(file) = &cfg.map.file {
+        let grid = lbcbf_map::OccupancyGrid::load(file)?;
+        // a map given at start must be good: fail now, not at the first tick
+        let map = build_map(&grid, node.clf(), &cfg)?;
+        node.install_map(0, cfg.map.frame.clone(), Ok(map));
+        if node.filter().is_none() {
+            return Err(NodeError::InvalidConfig {
+                field: "map.file",
+                value: file.display().to_string(),
+                expected: "a map the filter accepts",
+            });
+        }
+    }
+    let node = Arc::new(Mutex::new(node));
+    let session = zenoh::open(zenoh_config(&cfg)?).wait().map_err(zerr)?;
+    let start = Instant::now();
+    let mut subscribers = Vec::new();
+    for topic in Topic::ALL {
+        if topic == Topic::Scan && !cfg.scan.enabled {
+            continue;
+        }
+        if topic == Topic::Map && cfg.map.file.is_some() {
+            continue;
+        }
+        let node = Arc::clone(&node);
+        let sub = session
+            .declare_subscriber(cfg.key(topic.name(&cfg)))
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                let msg = decode(topic, &bytes);
+                let now = start.elapsed().as_secs_f64();
+                lock(&node).receive(topic, msg, now);
+            })
+            .wait()
+            .map_err(zerr)?;
+        subscribers.push(sub);
+    }
+    let cmd_out = session
+        .declare_publisher(cfg.key(&cfg.topics.cmd_out))
+        .wait()
+        .map_err(zerr)?;
+    let status_out = session
+        .declare_publisher(cfg.key(&cfg.topics.status))
+        .wait()
+        .map_err(zerr)?;
+    let period = Duration::from_secs_f64(cfg.period());
+    let mut deadline = Instant::now();
+    let mut summary = RunSummary::default();
+    while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
+    {
+        deadline += period;
+        let now = Instant::now();
+        if deadline > now {
+            std::thread::sleep(deadline - now);
+        } else if now - deadline > period {
+            summary.late += 1;
+            deadline = now; // do not burst to catch up
+        }
+        let t = start.elapsed().as_secs_f64();
+        let (tick, status, request) = {
+            let mut n = lock(&node);
+            let tick = n.tick(t);
+            let status = n.status(&tick, t);
+            (tick, status, n.take_map_request())
+        };
+        cmd_out.put(tick.twist.to_cdr()).wait().map_err(zerr)?;
+        status_out.put(status.to_cdr()).wait().map_err(zerr)?;
+        summary.ticks += 1;
+        summary.stops += u64::from(tick.stop.is_some());
+        if let Some((generation, grid, frame)) = request {
+            // W(q) of a large map takes longer than a period: built aside,
+            // installed when done (the filter keeps the map it has, or
+            // stops while it has none)
+            let node = Arc::clone(&node);
+            let cfg = cfg.clone();
+            std::thread::spawn(move || {
+                let clf = lock(&node).clf().clone();
+                let map = build_map(&grid, &clf, &cfg);
+                lock(&node).install_map(generation, frame, map);
+            });
+        }
+    }
+    // one last stop: the base must not keep the last command
+    let _ = cmd_out.put(Twist::default().to_cdr()).wait();
+    drop(subscribers);
+    session.close().wait().map_err(zerr)?;
+    Ok(summary)
+}

@@ -1,0 +1,363 @@
+//! The node's logic without the network: every fault stops the robot with
+//! its reason, and the filtered commands keep a simulated base clear of
+//! the map's walls and of a person seen only by the scanner, between
+//! samples.
+
+mod common;
+
+use common::{Base, grid, lidar, node_with_map, room, scan};
+use lbcbf_map::Disk;
+use lbcbf_node::msgs::{LaserScan, RosMessage, Twist};
+use lbcbf_node::{NodeConfig, SafetyNode, StopReason, Topic, decode};
+use nalgebra::Vector2;
+
+const T: f64 = 0.02;
+
+fn cfg(scan: bool) -> NodeConfig {
+    let mut c = NodeConfig::default();
+    c.scan.enabled = scan;
+    c
+}
+
+fn feed(node: &mut SafetyNode, base: &Base, cmd: Twist, now: f64) {
+    node.receive(
+        Topic::Odom,
+        decode(Topic::Odom, &base.odometry("map").to_cdr()),
+        now,
+    );
+    node.receive(Topic::Cmd, decode(Topic::Cmd, &cmd.to_cdr()), now);
+}
+
+fn a_scan(base: &Base) -> LaserScan {
+    let map = room(80, 60, None);
+    scan(&mut lidar(), &grid(&map), base, &[])
+}
+
+#[test]
+fn no_map_no_odometry_no_command_each_stop() {
+    let mut node = SafetyNode::new(cfg(false)).unwrap();
+    let t = node.tick(0.0);
+    assert_eq!(t.stop, Some(StopReason::NoMap));
+    assert_eq!(t.twist, Twist::default());
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    assert_eq!(node.tick(0.0).stop, Some(StopReason::Missing(Topic::Odom)));
+    let base = Base::new([1.0, 1.5], 0.0, 0);
+    node.receive(
+        Topic::Odom,
+        decode(Topic::Odom, &base.odometry("map").to_cdr()),
+        0.0,
+    );
+    assert_eq!(node.tick(0.01).stop, Some(StopReason::Missing(Topic::Cmd)));
+    let mut node = node_with_map(cfg(true), &room(80, 60, None));
+    feed(&mut node, &base, Twist::planar(0.2, 0.0), 0.0);
+    assert_eq!(node.tick(0.01).stop, Some(StopReason::Missing(Topic::Scan)));
+    node.receive(
+        Topic::Scan,
+        decode(Topic::Scan, &a_scan(&base).to_cdr()),
+        0.01,
+    );
+    let t = node.tick(0.02);
+    assert_eq!(t.stop, None, "{:?}", t.stop);
+    assert!(t.twist.linear[0] > 0.0);
+    let status = node.status(&t, 0.02);
+    assert_eq!(status.value("state"), Some("filtering"));
+    assert!(
+        status
+            .value("scan_points")
+            .unwrap()
+            .parse::<usize>()
+            .unwrap()
+            > 100
+    );
+}
+
+/// The first tick later than `timeout` after the topic's last message
+/// stops, so the stop comes at most one period past the timeout; every
+/// tick before filters.
+#[test]
+fn a_stale_topic_stops_within_one_period_past_its_timeout() {
+    for topic in [Topic::Odom, Topic::Scan, Topic::Cmd] {
+        let c = cfg(true);
+        let timeout = match topic {
+            Topic::Odom => c.odom_timeout,
+            Topic::Scan => c.scan_timeout,
+            _ => c.cmd_timeout,
+        };
+        let mut node = node_with_map(c, &room(80, 60, None));
+        let base = Base::new([1.0, 1.5], 0.0, 0);
+        let mut k = 0;
+        let last = 0.3;
+        let mut stopped_at = None;
+        while k < 200 {
+            let now = k as f64 * T;
+            // every topic fresh until `last`, then `topic` goes quiet
+            for t in [Topic::Odom, Topic::Scan, Topic::Cmd] {
+                if t != topic || now <= last + 1e-12 {
+                    let bytes = match t {
+                        Topic::Odom => base.odometry("map").to_cdr(),
+                        Topic::Scan => a_scan(&base).to_cdr(),
+                        _ => Twist::planar(0.0, 0.0).to_cdr(),
+                    };
+                    node.receive(t, decode(t, &bytes), now);
+                }
+            }
+            let tick = node.tick(now + 1e-4);
+            if let Some(r) = tick.stop {
+                assert!(
+                    matches!(r, StopReason::Stale { topic: s, .. } if s == topic),
+                    "{r:?}"
+                );
+                assert_eq!(tick.twist, Twist::default());
+                stopped_at = Some(now + 1e-4);
+                break;
+            }
+            assert!(
+                now + 1e-4 - last <= timeout + 1e-9,
+                "{topic:?} filtered at age {}",
+                now - last
+            );
+            k += 1;
+        }
+        let s = stopped_at.expect("stopped");
+        assert!(
+            s - last > timeout && s - last <= timeout + T + 1e-3,
+            "{topic:?}: stop {} s after",
+            s - last
+        );
+    }
+}
+
+fn bad_payloads(topic: Topic) -> Vec<(&'static str, Vec<u8>)> {
+    let good = match topic {
+        Topic::Cmd => Twist::planar(0.1, 0.0).to_cdr(),
+        Topic::Odom => Base::new([1.0, 1.5], 0.0, 0).odometry("map").to_cdr(),
+        Topic::Scan => a_scan(&Base::new([1.0, 1.5], 0.0, 0)).to_cdr(),
+        Topic::Map => room(80, 60, None).to_cdr(),
+    };
+    let mut big_endian = good.clone();
+    big_endian[1] = 0x00;
+    let mut nan = good.clone();
+    // the last 8 bytes of a Twist, an Odometry's covariance or a scan's
+    // last range/a map's cells: make a float NaN where the node reads one
+    let at = match topic {
+        Topic::Cmd => good.len() - 8,
+        Topic::Odom => 4 + 8 + 4 + 4 + 8 + 4, // near the position
+        Topic::Scan => 24,
+        Topic::Map => good.len() - 1,
+    };
+    for b in &mut nan[at..(at + 8).min(good.len())] {
+        // 0xff..: a NaN; a map cell of 127 is outside -1..=100
+        *b = if topic == Topic::Map { 0x7f } else { 0xff };
+    }
+    let mut long = good.clone();
+    long.extend_from_slice(&[0u8; 16]);
+    vec![
+        ("empty", Vec::new()),
+        ("header only", good[..4].to_vec()),
+        ("truncated", good[..good.len() / 2].to_vec()),
+        ("trailing bytes", long),
+        ("big-endian encapsulation", big_endian),
+        ("NaN or out of range", nan),
+    ]
+}
+
+#[test]
+fn a_malformed_payload_stops_until_a_valid_message_comes() {
+    for topic in [Topic::Cmd, Topic::Odom, Topic::Scan, Topic::Map] {
+        for (what, bytes) in bad_payloads(topic) {
+            let mut node = node_with_map(cfg(true), &room(80, 60, None));
+            let base = Base::new([1.0, 1.5], 0.0, 0);
+            let fresh = |node: &mut SafetyNode, now: f64| {
+                feed(node, &base, Twist::planar(0.1, 0.0), now);
+                node.receive(
+                    Topic::Scan,
+                    decode(Topic::Scan, &a_scan(&base).to_cdr()),
+                    now,
+                );
+            };
+            fresh(&mut node, 0.0);
+            assert_eq!(node.tick(0.01).stop, None);
+            let msg = decode(topic, &bytes);
+            assert!(msg.is_err(), "{topic:?} {what}: decoded");
+            node.receive(topic, msg, 0.02);
+            fresh(&mut node, 0.02);
+            if topic != Topic::Map {
+                // the fresh message above cleared it: fault again, then tick
+                node.receive(topic, decode(topic, &bytes), 0.025);
+            }
+            let tick = node.tick(0.03);
+            match &tick.stop {
+                Some(StopReason::Malformed { topic: t, .. }) => assert_eq!(*t, topic, "{what}"),
+                other => panic!("{topic:?} {what}: {other:?}"),
+            }
+            assert_eq!(tick.twist, Twist::default());
+            let status = node.status(&tick, 0.03);
+            assert_eq!(status.level, 2);
+            assert!(status.message.contains("malformed"), "{}", status.message);
+            // a valid message clears the fault
+            let valid = match topic {
+                Topic::Cmd => Twist::planar(0.1, 0.0).to_cdr(),
+                Topic::Odom => base.odometry("map").to_cdr(),
+                Topic::Scan => a_scan(&base).to_cdr(),
+                Topic::Map => room(80, 60, None).to_cdr(),
+            };
+            node.receive(topic, decode(topic, &valid), 0.04);
+            if let Some((g, grid, frame)) = node.take_map_request() {
+                let built = lbcbf_node::build_map(&grid, node.clf(), node.config());
+                node.install_map(g, frame, built);
+            }
+            fresh(&mut node, 0.04);
+            let tick = node.tick(0.05);
+            assert_eq!(tick.stop, None, "{topic:?} {what}: {:?}", tick.stop);
+        }
+    }
+}
+
+#[test]
+fn odometry_in_another_frame_stops() {
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    let base = Base::new([1.0, 1.5], 0.0, 0);
+    node.receive(
+        Topic::Odom,
+        decode(Topic::Odom, &base.odometry("odom").to_cdr()),
+        0.0,
+    );
+    node.receive(
+        Topic::Cmd,
+        decode(Topic::Cmd, &Twist::planar(0.1, 0.0).to_cdr()),
+        0.0,
+    );
+    let t = node.tick(0.01);
+    assert!(
+        matches!(t.stop, Some(StopReason::FrameMismatch { .. })),
+        "{:?}",
+        t.stop
+    );
+    let mut c = cfg(false);
+    c.check_frames = false;
+    let mut node = node_with_map(c, &room(80, 60, None));
+    node.receive(
+        Topic::Odom,
+        decode(Topic::Odom, &base.odometry("odom").to_cdr()),
+        0.0,
+    );
+    node.receive(
+        Topic::Cmd,
+        decode(Topic::Cmd, &Twist::planar(0.1, 0.0).to_cdr()),
+        0.0,
+    );
+    assert_eq!(node.tick(0.01).stop, None);
+}
+
+#[test]
+fn a_start_outside_the_safe_set_stops() {
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    // inside the wall's inflation
+    let base = Base::new([0.1, 1.5], 0.0, 0);
+    feed(&mut node, &base, Twist::planar(0.1, 0.0), 0.0);
+    let t = node.tick(0.01);
+    assert!(
+        matches!(t.stop, Some(StopReason::Filter(_))),
+        "{:?}",
+        t.stop
+    );
+}
+
+struct Run {
+    min_clearance: f64,
+    stops: usize,
+    final_x: f64,
+}
+
+/// The planner drives straight at the wall at top speed for `seconds`; the
+/// base follows the node's commands after `delay_periods`. The clearance of
+/// the robot disk to the map's cells and the people is checked at 20 points
+/// in every period.
+fn straight_at_the_wall(scan_on: bool, people: &[Disk], delay_periods: usize, seconds: f64) -> Run {
+    let map = room(80, 60, Some((55, 5)));
+    let g = grid(&map);
+    let mut c = cfg(scan_on);
+    c.delay_ms = delay_periods as f64 * T * 1e3;
+    let radius = c.robot.radius;
+    let (a_max, w_max, v_max) = (c.robot.a_max, c.robot.omega_max, c.robot.v_max);
+    let mut node = node_with_map(c, &map);
+    let mut base = Base::new([0.8, 1.5], 0.0, delay_periods);
+    let mut lid = lidar();
+    let mut min_clearance = f64::INFINITY;
+    let mut stops = 0;
+    let mut last_v = 0.0;
+    let steps = (seconds / T) as usize;
+    for k in 0..steps {
+        let now = k as f64 * T;
+        feed(&mut node, &base, Twist::planar(0.5, 0.05), now);
+        if scan_on && k % 5 == 0 {
+            let s = scan(&mut lid, &g, &base, people);
+            node.receive(Topic::Scan, decode(Topic::Scan, &s.to_cdr()), now);
+        }
+        let tick = node.tick(now);
+        stops += usize::from(tick.stop.is_some());
+        let (v, w) = (tick.twist.linear[0], tick.twist.angular[2]);
+        assert!(
+            v.abs() <= v_max + 1e-12 && w.abs() <= w_max + 1e-12,
+            "command ({v}, {w})"
+        );
+        if tick.stop.is_none() {
+            assert!(
+                (v - last_v).abs() <= a_max * T + 1e-9,
+                "speed step {} in one period",
+                v - last_v
+            );
+        }
+        last_v = v;
+        let mut probe = |p: &Vector2<f64>| {
+            let mut c = g.clearance(p, 1.0, true);
+            for d in people {
+                c = c.min((p - d.centre).norm() - d.radius);
+            }
+            min_clearance = min_clearance.min(c - radius);
+        };
+        base.advance(tick.twist, T, 20, &mut probe);
+    }
+    eprintln!(
+        "scan {scan_on}, delay {delay_periods}: min clearance {min_clearance:.4} m, final x {:.3} m, stops {stops}",
+        base.p.x
+    );
+    Run {
+        min_clearance,
+        stops,
+        final_x: base.p.x,
+    }
+}
+
+#[test]
+fn an_aggressive_planner_never_reaches_the_wall() {
+    for delay in [0, 2] {
+        let r = straight_at_the_wall(false, &[], delay, 25.0);
+        assert!(
+            r.min_clearance > 0.0,
+            "delay {delay}: clearance {}",
+            r.min_clearance
+        );
+        assert_eq!(r.stops, 0, "delay {delay}");
+        // it did drive: up to the far wall (x = 3.95 m less the radius)
+        assert!(r.final_x > 1.5, "delay {delay}: x = {}", r.final_x);
+    }
+}
+
+#[test]
+fn a_person_seen_only_by_the_scanner_is_not_hit() {
+    let person = [Disk {
+        centre: Vector2::new(2.0, 1.55),
+        radius: 0.2,
+    }];
+    let r = straight_at_the_wall(true, &person, 2, 20.0);
+    assert!(r.min_clearance > 0.0, "clearance {}", r.min_clearance);
+    assert_eq!(r.stops, 0);
+    // the same run without scans drives into the person: the check can fail
+    let blind = straight_at_the_wall(false, &person, 2, 20.0);
+    assert!(
+        blind.min_clearance < 0.0,
+        "blind clearance {}",
+        blind.min_clearance
+    );
+}
