@@ -1,0 +1,117 @@
+//! The CDR codec: known bytes, round trips, and no panic on any payload.
+
+mod common;
+
+use common::{Base, grid, lidar, room, scan};
+use lbcbf_node::msgs::{
+    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, Twist,
+};
+use lbcbf_node::{Topic, decode};
+use proptest::prelude::*;
+
+/// A Twist is the header and six little-endian doubles (every double is
+/// 8-aligned counted after the header, so there is no padding).
+#[test]
+fn twist_bytes_are_the_header_and_six_doubles() {
+    let t = Twist {
+        linear: [1.0, -2.0, 0.5],
+        angular: [0.0, 0.25, -3.0],
+    };
+    let mut expected = vec![0x00, 0x01, 0x00, 0x00];
+    for v in [1.0f64, -2.0, 0.5, 0.0, 0.25, -3.0] {
+        expected.extend_from_slice(&v.to_le_bytes());
+    }
+    assert_eq!(t.to_cdr(), expected);
+    assert_eq!(Twist::from_cdr(&expected).unwrap(), t);
+}
+
+/// A string's length counts its NUL, and the double after it is aligned:
+/// `Odometry` starts `sec, nanosec, len("map") + 1 = 4, "map\0"`, then the
+/// child frame `len 10, "base_link\0"`, two bytes of padding, and the
+/// position at body offset 32.
+#[test]
+fn odometry_layout_has_the_alignment_of_ros2() {
+    let o = Odometry::planar("map", Default::default(), [1.5, -0.5], 0.0, 0.1, 0.0);
+    let b = o.to_cdr();
+    let body = &b[4..];
+    assert_eq!(&body[8..12], &4u32.to_le_bytes());
+    assert_eq!(&body[12..16], b"map\0");
+    assert_eq!(&body[16..20], &10u32.to_le_bytes());
+    assert_eq!(&body[20..30], b"base_link\0");
+    assert_eq!(&body[30..32], &[0, 0]);
+    assert_eq!(&body[32..40], &1.5f64.to_le_bytes());
+    // 3 + 4 + 36 + 6 + 36 doubles after the position's start
+    assert_eq!(body.len(), 32 + 8 * (3 + 4 + 36 + 6 + 36));
+    assert_eq!(Odometry::from_cdr(&b).unwrap(), o);
+}
+
+#[test]
+fn every_message_round_trips() {
+    let map = room(23, 17, Some((5, 3)));
+    assert_eq!(OccupancyGridMsg::from_cdr(&map.to_cdr()).unwrap(), map);
+    let base = Base::new([0.5, 0.4], 0.3, 0);
+    let s = scan(&mut lidar(), &grid(&map), &base, &[]);
+    assert!(s.ranges.iter().any(|r| r.is_infinite()) || s.ranges.iter().all(|r| r.is_finite()));
+    assert_eq!(LaserScan::from_cdr(&s.to_cdr()).unwrap(), s);
+    let d = DiagnosticStatus {
+        level: 2,
+        name: "lbcbf".into(),
+        message: "stop: odom stale".into(),
+        hardware_id: "x".into(),
+        values: vec![("h".into(), "0.1".into()), ("".into(), "".into())],
+    };
+    assert_eq!(DiagnosticStatus::from_cdr(&d.to_cdr()).unwrap(), d);
+}
+
+#[test]
+fn a_grid_whose_cells_do_not_match_its_size_is_rejected() {
+    let mut map = room(10, 10, None);
+    map.width = 11;
+    let e = OccupancyGridMsg::from_cdr(&map.to_cdr()).unwrap_err();
+    assert!(e.to_string().contains("data"), "{e}");
+}
+
+fn valid_payloads() -> Vec<(Topic, Vec<u8>)> {
+    let map = room(12, 9, None);
+    let base = Base::new([0.3, 0.2], 0.0, 0);
+    vec![
+        (Topic::Cmd, Twist::planar(0.1, 0.2).to_cdr()),
+        (Topic::Odom, base.odometry("map").to_cdr()),
+        (
+            Topic::Scan,
+            scan(&mut lidar(), &grid(&map), &base, &[]).to_cdr(),
+        ),
+        (Topic::Map, map.to_cdr()),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    /// Random bytes on any topic: an error or a message, never a panic.
+    #[test]
+    fn random_payloads_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600), k in 0usize..4) {
+        let _ = decode(Topic::ALL[k], &bytes);
+        let mut with_header = vec![0, 1, 0, 0];
+        with_header.extend_from_slice(&bytes);
+        let _ = decode(Topic::ALL[k], &with_header);
+    }
+
+    /// A valid payload with bytes flipped, cut or appended: never a panic,
+    /// and a cut or a long tail is always an error.
+    #[test]
+    fn damaged_payloads_never_panic(k in 0usize..4, flips in proptest::collection::vec((any::<usize>(), any::<u8>()), 0..8), cut in any::<usize>(), tail in 4usize..64) {
+        let (topic, good) = valid_payloads().swap_remove(k);
+        let mut b = good.clone();
+        for (at, v) in flips {
+            let n = b.len();
+            b[at % n] = v;
+        }
+        let _ = decode(topic, &b);
+        let short = &good[..cut % good.len()];
+        prop_assert!(decode(topic, short).is_err());
+        let mut long = good.clone();
+        long.extend(std::iter::repeat_n(0u8, tail));
+        prop_assert!(decode(topic, &long).is_err());
+    }
+}
