@@ -133,3 +133,66 @@ fn the_node_filters_and_stops_over_loopback() {
     assert!(summary.ticks > 200 && summary.stops > 0, "{summary:?}");
     session.close().wait().unwrap();
 }
+
+/// `map.file` (the `--map` flag): the node loads a map_server map at start
+/// and does not wait for the map topic; it then stops for the first input
+/// it lacks (odometry).
+#[test]
+fn a_map_file_replaces_the_map_topic() {
+    let dir = tempfile::tempdir().unwrap();
+    // a 40 x 30 PGM (P5), free inside, walls at the edge
+    let (w, h) = (40usize, 30usize);
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    for y in 0..h {
+        for x in 0..w {
+            let wall = x == 0 || y == 0 || x == w - 1 || y == h - 1;
+            pgm.push(if wall { 0 } else { 254 });
+        }
+    }
+    std::fs::write(dir.path().join("room.pgm"), pgm).unwrap();
+    let yaml = dir.path().join("room.yaml");
+    std::fs::write(
+        &yaml,
+        "image: room.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut cfg = NodeConfig::default();
+    cfg.zenoh.listen = vec![endpoint.clone()];
+    cfg.key_prefix = format!("lbcbf_map_{port}");
+    cfg.map.file = Some(yaml);
+    let stop = Arc::new(AtomicBool::new(false));
+    let node = {
+        let (cfg, stop) = (cfg.clone(), Arc::clone(&stop));
+        std::thread::spawn(move || run(cfg, Some(20.0), stop))
+    };
+    let mut client_cfg = NodeConfig::default();
+    client_cfg.zenoh.connect = vec![endpoint];
+    let session = zenoh::open(zenoh_config(&client_cfg).unwrap())
+        .wait()
+        .unwrap();
+    let (tx, rx) = mpsc::channel::<DiagnosticStatus>();
+    let _sub = session
+        .declare_subscriber(cfg.key("lbcbf/status"))
+        .callback(move |s| {
+            let _ = tx.send(DiagnosticStatus::from_cdr(&s.payload().to_bytes()).unwrap());
+        })
+        .wait()
+        .unwrap();
+    let st = rx.recv_timeout(Duration::from_secs(10)).expect("a status");
+    assert!(
+        st.message.contains("nothing received on `odom`"),
+        "{}",
+        st.message
+    );
+    stop.store(true, Ordering::Relaxed);
+    node.join().unwrap().unwrap();
+    // a missing map file fails at start, with the path
+    let mut bad = cfg.clone();
+    bad.map.file = Some(dir.path().join("missing.yaml"));
+    bad.zenoh.listen.clear();
+    let e = run(bad, Some(1.0), Arc::new(AtomicBool::new(false))).unwrap_err();
+    assert!(e.to_string().contains("missing.yaml"), "{e}");
+    session.close().wait().unwrap();
+}

@@ -1,0 +1,410 @@
+"""An independent client for lbcbf-node: it plays the robot over Zenoh.
+
+The harness talks to the node binary over loopback only (tcp/127.0.0.1,
+multicast scouting off). Every message it sends is encoded, and every
+message it receives is decoded, by rosbags' CDR serializer for the ROS 2
+message types: it is the oracle for the node's encoding. It simulates a
+unicycle base that ramps its speed to each received `cmd_vel` over one
+period, publishes a map, odometry at 50 Hz, 360-beam scans at 10 Hz (of the
+map and of a person who is not on it) and an aggressive `cmd_vel_nav`
+straight at them, and checks:
+
+- the robot disk never touches a wall cell or the person (every 5 ms);
+- the commands stay inside the limits;
+- odometry that goes quiet stops the robot within one period past the
+  timeout;
+- malformed payloads on every topic neither crash the node nor move the
+  robot, and a valid message resumes filtering.
+
+It writes the measured latency (a `cmd_vel_nav` to the next `cmd_vel`) and
+the node's CPU use to `target/node-harness.json`.
+
+Run: `LBCBF_NODE_BIN=target/release/lbcbf-node pytest crates/lbcbf-node/harness`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+from rosbags.typesys import Stores, get_typestore
+
+ROOT = Path(__file__).resolve().parents[3]
+TS = get_typestore(Stores.ROS2_HUMBLE)
+T = TS.types
+RATE_HZ = 50.0
+PERIOD = 1.0 / RATE_HZ
+ODOM_TIMEOUT = 0.2
+RADIUS = 0.2
+V_MAX, OMEGA_MAX, A_MAX = 0.22, 1.4, 0.18
+RES = 0.05
+PERSON = (2.4, 1.5, 0.2)  # x, y, radius: not on the map
+
+
+def ser(msg, typename: str) -> bytes:
+    return bytes(TS.serialize_cdr(msg, typename))
+
+
+def de(payload: bytes, typename: str):
+    return TS.deserialize_cdr(payload, typename)
+
+
+def stamp(t: float):
+    return T["builtin_interfaces/msg/Time"](sec=int(t), nanosec=int((t % 1.0) * 1e9))
+
+
+def header(t: float, frame: str):
+    return T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=frame)
+
+
+def room(w: int = 80, h: int = 60) -> np.ndarray:
+    """A 4 m x 3 m room at 0.05 m with one-cell walls (row-major from y=0)."""
+    occ = np.zeros((h, w), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return occ
+
+
+def map_msg(occ: np.ndarray) -> bytes:
+    h, w = occ.shape
+    pose = T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=0.0, y=0.0, z=0.0),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+    )
+    info = T["nav_msgs/msg/MapMetaData"](
+        map_load_time=stamp(0.0), resolution=RES, width=w, height=h, origin=pose
+    )
+    data = np.where(occ, 100, 0).astype(np.int8).ravel()
+    return ser(T["nav_msgs/msg/OccupancyGrid"](header=header(0.0, "map"), info=info, data=data), "nav_msgs/msg/OccupancyGrid")
+
+
+def twist(v: float, w: float):
+    V = T["geometry_msgs/msg/Vector3"]
+    return T["geometry_msgs/msg/Twist"](linear=V(x=v, y=0.0, z=0.0), angular=V(x=0.0, y=0.0, z=w))
+
+
+def odom_msg(t: float, x: float, y: float, th: float, v: float, w: float) -> bytes:
+    pose = T["geometry_msgs/msg/Pose"](
+        position=T["geometry_msgs/msg/Point"](x=x, y=y, z=0.0),
+        orientation=T["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=math.sin(th / 2), w=math.cos(th / 2)),
+    )
+    msg = T["nav_msgs/msg/Odometry"](
+        header=header(t, "map"),
+        child_frame_id="base_link",
+        pose=T["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+        twist=T["geometry_msgs/msg/TwistWithCovariance"](twist=twist(v, w), covariance=np.zeros(36)),
+    )
+    return ser(msg, "nav_msgs/msg/Odometry")
+
+
+def clearance(occ: np.ndarray, x: float, y: float) -> float:
+    """Distance from (x, y) to the nearest occupied cell square, and to the person."""
+    h, w = occ.shape
+    j, i = np.nonzero(occ)
+    dx = np.maximum(np.maximum(i * RES - x, x - (i + 1) * RES), 0.0)
+    dy = np.maximum(np.maximum(j * RES - y, y - (j + 1) * RES), 0.0)
+    walls = float(np.min(np.hypot(dx, dy)))
+    px, py, pr = PERSON
+    return min(walls, math.hypot(x - px, y - py) - pr)
+
+
+def scan_msg(t: float, occ: np.ndarray, x: float, y: float, th: float) -> bytes:
+    """360 beams, ray-marched at 5 mm through the grid, and exact against the person."""
+    n, rmax = 360, 3.5
+    a = th - math.pi + 2 * math.pi * np.arange(n) / n
+    d = np.stack([np.cos(a), np.sin(a)], axis=1)
+    s = np.arange(0.0, rmax, 0.005)
+    pts = np.array([x, y]) + s[None, :, None] * d[:, None, :]
+    ij = np.floor(pts / RES).astype(int)
+    h, w = occ.shape
+    inside = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
+    hit = ~inside | occ[np.clip(ij[..., 1], 0, h - 1), np.clip(ij[..., 0], 0, w - 1)]
+    first = np.where(hit.any(axis=1), s[np.argmax(hit, axis=1)], np.inf)
+    px, py, pr = PERSON
+    m = np.array([x - px, y - py])
+    b = d @ m
+    c = m @ m - pr * pr
+    disc = b * b - c
+    tp = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
+    tp = np.where(tp >= 0, tp, np.inf)
+    r = np.minimum(first, tp).astype(np.float32)
+    r[r > rmax] = np.inf
+    msg = T["sensor_msgs/msg/LaserScan"](
+        header=header(t, "base_scan"),
+        angle_min=float(a[0] - th),
+        angle_max=float(a[-1] - th),
+        angle_increment=float(2 * math.pi / n),
+        time_increment=0.0,
+        scan_time=0.1,
+        range_min=0.05,
+        range_max=rmax,
+        ranges=r,
+        intensities=np.zeros(0, dtype=np.float32),
+    )
+    return ser(msg, "sensor_msgs/msg/LaserScan")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Robot:
+    """The simulated base and its Zenoh link to the node."""
+
+    def __init__(self, endpoint: str, prefix: str):
+        conf = zenoh.Config()
+        conf.insert_json5("mode", '"peer"')
+        conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+        conf.insert_json5("listen/endpoints", "[]")
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        self.session = zenoh.open(conf)
+        self.prefix = prefix
+        self.lock = threading.Lock()
+        self.x, self.y, self.th, self.v, self.w = 0.8, 1.5, 0.0, 0.0, 0.0
+        self.cmd = (0.0, 0.0)
+        self.ramp = (0.0, 0.0, 0.0)  # v at the command, the command's v, its time
+        self.cmds: list[tuple[float, float, float]] = []  # (t, v, omega)
+        self.statuses: list[tuple[float, object]] = []
+        self.subs = [
+            self.session.declare_subscriber(self.key("cmd_vel"), self._on_cmd),
+            self.session.declare_subscriber(self.key("lbcbf/status"), self._on_status),
+        ]
+
+    def key(self, topic: str) -> str:
+        return f"{self.prefix}/{topic}"
+
+    def _on_cmd(self, sample):
+        t = time.monotonic()
+        m = de(bytes(sample.payload.to_bytes()), "geometry_msgs/msg/Twist")
+        with self.lock:
+            self.cmds.append((t, m.linear.x, m.angular.z))
+            self.ramp = (self.v, m.linear.x, t)
+            self.cmd = (m.linear.x, m.angular.z)
+
+    def _on_status(self, sample):
+        m = de(bytes(sample.payload.to_bytes()), "diagnostic_msgs/msg/DiagnosticStatus")
+        with self.lock:
+            self.statuses.append((time.monotonic(), m))
+
+    def put(self, topic: str, payload: bytes):
+        self.session.put(self.key(topic), payload)
+        if topic == "odom":
+            self.last_odom = time.monotonic()
+
+    def advance(self, dt: float):
+        """The base: speed ramped linearly to the command over one period."""
+        with self.lock:
+            v0, v1, t_cmd = self.ramp
+            s = min(1.0, (time.monotonic() - t_cmd) / PERIOD)
+            v = v0 + (v1 - v0) * s
+            w = self.cmd[1]
+            self.x += v * math.cos(self.th) * dt
+            self.y += v * math.sin(self.th) * dt
+            self.th += w * dt
+            self.v, self.w = v, w
+
+    def odom(self, t: float) -> bytes:
+        with self.lock:
+            return odom_msg(t, self.x, self.y, self.th, self.v, self.w)
+
+    def close(self):
+        for s in self.subs:
+            s.undeclare()
+        self.session.close()
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+@pytest.fixture()
+def node():
+    binary = os.environ.get("LBCBF_NODE_BIN", str(ROOT / "target/release/lbcbf-node"))
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    prefix = f"harness{port}"
+    proc = subprocess.Popen(
+        [binary, "--listen", endpoint, "--key-prefix", prefix, "--rate-hz", str(RATE_HZ),
+         "--odom-timeout", str(ODOM_TIMEOUT), "--radius", str(RADIUS), "--seconds", "120"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )
+    time.sleep(0.3)
+    robot = Robot(endpoint, prefix)
+    yield proc, robot
+    robot.close()
+    proc.kill()
+    proc.wait(timeout=10)
+
+
+def drive(robot: Robot, occ: np.ndarray, seconds: float, cmd: tuple[float, float], odom: bool = True,
+          sent: list | None = None, skip: str = "") -> float:
+    """Runs the simulation for `seconds` of wall time; returns the smallest clearance."""
+    t0 = time.monotonic()
+    k = 0
+    worst = math.inf
+    nav = ser(twist(*cmd), "geometry_msgs/msg/Twist")
+    planner = None
+    if sent is not None:
+        # the planner on its own clock: intervals drawn in [T/2, 3T/2], so
+        # its phase against the node's ticks is uniform (the latency then
+        # measures the node, not a lucky phase)
+        rng = np.random.default_rng(1)
+
+        def plan():
+            while time.monotonic() - t0 < seconds:
+                robot.put("cmd_vel_nav", nav)
+                sent.append(time.monotonic())
+                time.sleep(PERIOD * rng.uniform(0.5, 1.5))
+
+        planner = threading.Thread(target=plan)
+        planner.start()
+        skip = "cmd_vel_nav"
+    while (now := time.monotonic()) - t0 < seconds:
+        if k % 4 == 0:  # 50 Hz
+            if odom and skip != "odom":
+                robot.put("odom", robot.odom(now))
+            if skip != "cmd_vel_nav":
+                robot.put("cmd_vel_nav", nav)
+        if k % 20 == 0 and skip != "scan":  # 10 Hz
+            with robot.lock:
+                x, y, th = robot.x, robot.y, robot.th
+            robot.put("scan", scan_msg(now, occ, x, y, th))
+        k += 1
+        time.sleep(max(0.0, t0 + k * 0.005 - time.monotonic()))
+        robot.advance(0.005)
+        with robot.lock:
+            worst = min(worst, clearance(occ, robot.x, robot.y) - RADIUS)
+    if planner is not None:
+        planner.join()
+    return worst
+
+
+def latest_status(robot: Robot):
+    with robot.lock:
+        return robot.statuses[-1][1] if robot.statuses else None
+
+
+def values(status) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
+    proc, robot = node
+    occ = room()
+    # the map until the node has it
+    for _ in range(50):
+        robot.put("map", map_msg(occ))
+        time.sleep(0.1)
+        s = latest_status(robot)
+        if s is not None and "no map" not in s.message:
+            break
+    assert s is not None and "no map" not in s.message, s
+
+    # an aggressive planner: full speed straight at the person and the wall
+    sent: list[float] = []
+    cpu0, wall0 = cpu_seconds(proc.pid), time.monotonic()
+    n_cmd0 = len(robot.cmds)
+    worst = drive(robot, occ, 12.0, (0.5, 0.0), sent=sent)
+    cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - wall0)
+    with robot.lock:
+        cmds = robot.cmds[n_cmd0:]
+        statuses = [s for t, s in robot.statuses if t >= wall0]
+    assert worst > 0.0, f"the robot touched an obstacle: clearance {worst}"
+    assert robot.x > 1.4, f"the robot did not drive (x = {robot.x})"
+    filtering = [s for s in statuses if values(s).get("state") == "filtering"]
+    assert len(filtering) > 0.9 * len(statuses), [s.message for s in statuses if s.level == 2][:5]
+    assert any(s.message in ("modified", "fallback") for s in filtering)
+    for _, v, w in cmds:
+        assert abs(v) <= V_MAX + 1e-9 and abs(w) <= OMEGA_MAX + 1e-9
+    h = [float(values(s)["h"]) for s in filtering]
+    filter_us = np.array([float(values(s)["filter_us"]) for s in filtering])
+    # inside the node: the command's age at the tick plus the filter's time
+    internal = np.array([float(values(s)["cmd_age_ms"]) + float(values(s)["filter_us"]) * 1e-3 for s in filtering])
+
+    # latency: each cmd_vel_nav to the next cmd_vel
+    times = np.array([t for t, _, _ in cmds])
+    lat = []
+    for t in sent:
+        later = times[times > t]
+        if later.size:
+            lat.append(later[0] - t)
+    lat = np.array(lat) * 1e3
+
+    # odometry goes quiet: a stop within one period past the timeout
+    drive(robot, occ, 0.5, (0.5, 0.0))
+    t_last = robot.last_odom
+    drive(robot, occ, 1.0, (0.5, 0.0), odom=False)
+    with robot.lock:
+        stops = [t for t, s in robot.statuses if t > t_last and "stale" in s.message]
+        zero = [t for t, v, w in robot.cmds if t > t_last and v == 0.0 and w == 0.0]
+    assert stops and zero, "no stop on stale odometry"
+    stale_ms = (zero[0] - t_last) * 1e3
+    # the timeout, one period, and the scheduler's jitter on a loaded machine
+    assert stale_ms <= (ODOM_TIMEOUT + PERIOD) * 1e3 + 30.0, stale_ms
+
+    # malformed payloads: each stops the robot and says so; the node lives
+    rng = np.random.default_rng(0)
+    good = {
+        "cmd_vel_nav": ser(twist(0.1, 0.0), "geometry_msgs/msg/Twist"),
+        "odom": robot.odom(time.monotonic()),
+        "scan": scan_msg(0.0, occ, robot.x, robot.y, robot.th),
+        "map": map_msg(occ),
+    }
+    nan_twist = ser(twist(float("nan"), 0.0), "geometry_msgs/msg/Twist")
+    for topic, payload in good.items():
+        bad = [
+            rng.integers(0, 256, size=int(rng.integers(0, 300)), dtype=np.uint8).tobytes(),
+            payload[: len(payload) // 2],
+            b"\x00\x00\x00\x00" + payload[4:],  # big-endian encapsulation
+            payload + bytes(32),
+        ]
+        if topic == "cmd_vel_nav":
+            bad.append(nan_twist)
+        for b in bad:
+            drive(robot, occ, 0.3, (0.1, 0.0))  # filtering again
+            t_bad = time.monotonic()
+            robot.put(topic, b)
+            # the other topics stay fresh; the faulted one says nothing more
+            drive(robot, occ, 0.15, (0.1, 0.0), skip=topic)
+            assert proc.poll() is None, "the node died"
+            with robot.lock:
+                recent = [s for t, s in robot.statuses if t > t_bad]
+                after = [(t, v, w) for t, v, w in robot.cmds if t > t_bad + PERIOD + 0.03]
+            assert any("malformed" in s.message for s in recent), (topic, [s.message for s in recent])
+            # every command after the fault (one period and jitter on) is a stop
+            assert after and all(v == 0.0 and w == 0.0 for _, v, w in after), (topic, after[:3])
+            robot.put(topic, payload)
+        robot.put(topic, payload)
+    # a valid map clears the map fault; everything fresh: filtering resumes
+    robot.put("map", map_msg(occ))
+    drive(robot, occ, 0.5, (0.1, 0.0))
+    s = latest_status(robot)
+    assert values(s)["state"] == "filtering", s.message
+    assert proc.poll() is None
+
+    result = {
+        "rate_hz": RATE_HZ,
+        "latency_ms": {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "n": int(lat.size)},
+        "node_internal_ms": {"median": float(np.median(internal)), "p99": float(np.percentile(internal, 99))},
+        "filter_us": {"median": float(np.median(filter_us)), "p99": float(np.percentile(filter_us, 99))},
+        "node_cpu_percent": 100.0 * cpu,
+        "stale_odometry_stop_ms": stale_ms,
+        "min_clearance_m": worst,
+        "min_h": min(h),
+        "final_x_m": robot.x,
+    }
+    out = ROOT / "target" / "node-harness.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(result, indent=2))
+    print(json.dumps(result, indent=2))

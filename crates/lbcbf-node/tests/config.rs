@@ -1,0 +1,77 @@
+//! The configuration file: the shipped example parses, every field is
+//! optional, and bad values are typed errors naming the field (or the
+//! file and the line).
+
+use std::path::Path;
+
+use lbcbf_node::{NodeConfig, NodeError};
+
+#[test]
+fn the_shipped_example_parses_and_differs_from_the_defaults_where_it_says() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/turtlebot3.yaml");
+    let c = NodeConfig::load(&p).unwrap();
+    assert_eq!(c.delay_ms, 20.0);
+    assert_eq!(c.robot.radius, 0.12);
+    assert_eq!(c.scan.offset, [-0.032, 0.0, 0.0]);
+    assert_eq!(c.zenoh.connect, vec!["tcp/127.0.0.1:7447".to_string()]);
+    let d = NodeConfig::default();
+    assert_eq!(c.topics, d.topics);
+    assert_eq!(c.barrier, d.barrier);
+}
+
+fn load(text: &str) -> Result<NodeConfig, NodeError> {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("node.yaml");
+    std::fs::write(&p, text).unwrap();
+    NodeConfig::load(&p)
+}
+
+#[test]
+fn an_empty_file_is_the_defaults_and_a_relative_map_is_beside_it() {
+    assert_eq!(load("{}").unwrap(), NodeConfig::default());
+    let c = load("map: {file: maps/room.yaml}").unwrap();
+    let f = c.map.file.unwrap();
+    assert!(f.is_absolute() && f.ends_with("maps/room.yaml"), "{f:?}");
+}
+
+#[test]
+fn bad_values_are_typed_errors() {
+    for (text, field) in [
+        ("rate_hz: 0", "rate_hz"),
+        ("rate_hz: .nan", "rate_hz"),
+        ("delay_ms: -1", "delay_ms"),
+        ("odom_timeout: 0", "odom_timeout"),
+        ("robot: {radius: -0.1}", "robot.radius"),
+        ("robot: {a_max: .inf}", "robot.a_max"),
+        ("barrier: {epsilon: 0}", "barrier.epsilon"),
+        ("barrier: {spacing_cells: 0}", "barrier.spacing_cells"),
+        ("map: {free_thresh: 70}", "map.free_thresh/occupied_thresh"),
+        ("topics: {odom: 'a/*'}", "topics"),
+        ("scan: {offset: [0, .nan, 0]}", "scan.offset"),
+    ] {
+        match load(text) {
+            Err(NodeError::InvalidConfig { field: f, .. }) => assert_eq!(f, field, "{text}"),
+            other => panic!("{text}: {other:?}"),
+        }
+    }
+    for text in ["rate: 50", "robot: {radius: big}", "[1, 2"] {
+        match load(text) {
+            Err(NodeError::ConfigFile { path, message }) => {
+                assert!(path.ends_with("node.yaml") && !message.is_empty(), "{text}")
+            }
+            other => panic!("{text}: {other:?}"),
+        }
+    }
+    assert!(matches!(
+        NodeConfig::load(Path::new("/nonexistent/node.yaml")),
+        Err(NodeError::ConfigFile { .. })
+    ));
+}
+
+#[test]
+fn keys_follow_the_bridge_mapping() {
+    let mut c = NodeConfig::default();
+    assert_eq!(c.key("/cmd_vel"), "cmd_vel");
+    c.key_prefix = "/robot1/".into();
+    assert_eq!(c.key("cmd_vel"), "robot1/cmd_vel");
+}
