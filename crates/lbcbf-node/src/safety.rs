@@ -207,7 +207,6 @@ impl SafetyNode {
             omega_max: cfg.robot.omega_max,
             v_max: cfg.robot.v_max,
         };
-        // a scan has at most a few thousand beams: room for them once
         Ok(Self {
             map_frame: cfg.map.frame.clone(),
             cfg,
@@ -267,6 +266,9 @@ impl SafetyNode {
                     Some(Message::Cmd(t)) => self.cmd = t,
                     Some(Message::Odom(o)) => self.odom = Some(o),
                     Some(Message::Scan(s)) => {
+                        // room for every beam's hit, here (off the tick)
+                        self.hits
+                            .reserve(s.ranges.len().saturating_sub(self.hits.len()));
                         self.scan = Some(s);
                         self.scan_new = true;
                     }
@@ -409,10 +411,9 @@ impl SafetyNode {
                 continue; // no return (REP 117: inf, NaN or out of range)
             }
             let a = theta + oyaw + f64::from(s.angle_min) + k as f64 * f64::from(s.angle_increment);
-            let hit = origin + Vector2::new(a.cos(), a.sin()) * f64::from(r);
-            if self.hits.len() < self.hits.capacity() {
-                self.hits.push(hit);
-            }
+            // capacity reserved when the scan came: no allocation here
+            self.hits
+                .push(origin + Vector2::new(a.cos(), a.sin()) * f64::from(r));
         }
     }
 

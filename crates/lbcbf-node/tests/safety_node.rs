@@ -361,3 +361,40 @@ fn a_person_seen_only_by_the_scanner_is_not_hit() {
         blind.min_clearance
     );
 }
+
+/// Ticks that come early or late by up to 30 % of the period (a loaded
+/// machine) with a 40 ms delay: the predictor's buffer never fills, the
+/// node never stops, and the robot stays clear.
+#[test]
+fn jittered_ticks_with_a_delay_never_stop_the_node() {
+    let map = room(80, 60, None);
+    let g = grid(&map);
+    let mut c = cfg(false);
+    c.delay_ms = 40.0;
+    let radius = c.robot.radius;
+    let mut node = node_with_map(c, &map);
+    let mut base = Base::new([0.8, 1.5], 0.0, 2);
+    // xorshift: seeded, no dependency
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut uniform = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut min_clearance = f64::INFINITY;
+    let mut prev = 0.0;
+    for k in 0..1000 {
+        let now = (k as f64 + 0.6 * (uniform() - 0.5)) * T;
+        let now = now.max(prev);
+        feed(&mut node, &base, Twist::planar(0.5, 0.0), now);
+        let tick = node.tick(now);
+        assert_eq!(tick.stop, None, "tick {k} at {now}");
+        let dt = if k == 0 { T } else { now - prev };
+        prev = now;
+        base.advance(tick.twist, dt.max(1e-6), 10, &mut |p| {
+            min_clearance = min_clearance.min(g.clearance(p, 1.0, true) - radius)
+        });
+    }
+    assert!(min_clearance > 0.0, "clearance {min_clearance}");
+}
