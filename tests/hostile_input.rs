@@ -335,6 +335,13 @@ fn hostile_geometry_inputs_are_typed_errors() {
 
 #[test]
 fn hostile_grid_inputs_are_typed_errors() {
+    /// The rover's margin map at spacing 0.05 over an empty walled room
+    /// from the origin to `hi` for a robot of radius `r`.
+    fn empty_room_map(hi: [f64; 2], r: f64) -> Option<String> {
+        let w = World::new([0.0, 0.0], hi, vec![], r, None, None, Boundary::Walls).unwrap();
+        let clf = RoverClf::new(Default::default()).unwrap();
+        err(MarginMap::build(&w, &clf, 0.05, MarginSettings::default()))
+    }
     check_cases(vec![
         (
             "grid spacing zero",
@@ -353,26 +360,14 @@ fn hostile_grid_inputs_are_typed_errors() {
             }),
         ),
         (
+            "world narrower than one spacing",
+            "at least one point",
+            Box::new(|| empty_room_map([0.03, 2.0], 0.0)),
+        ),
+        (
             "all-blocked world",
             "no free grid point",
-            Box::new(|| {
-                let w = World::new(
-                    [0.0, 0.0],
-                    [0.4, 0.4],
-                    vec![],
-                    0.3,
-                    None,
-                    None,
-                    Boundary::Walls,
-                )
-                .unwrap();
-                err(MarginMap::build(
-                    &w,
-                    &RoverClf::new(Default::default()).unwrap(),
-                    0.05,
-                    MarginSettings::default(),
-                ))
-            }),
+            Box::new(|| empty_room_map([0.4, 0.4], 0.3)),
         ),
         (
             "epsilon zero",

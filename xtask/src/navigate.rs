@@ -9,7 +9,9 @@ use std::time::Instant;
 use clap::Parser;
 use lbcbf::geometry::{Boundary, World};
 use lbcbf::grid::GridAlignment;
-use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, free_world, margin_map, window_map};
+use lbcbf::map::{
+    DistanceField, MapSettings, OccupancyGrid, RollingWindow, free_world, margin_map, window_map,
+};
 use lbcbf::sim::scenario::{FamilySettings, Navigation, Window, navigate_rover, rover_hw_model};
 use nalgebra::Vector2;
 use pathfinding::prelude::astar;
@@ -274,18 +276,42 @@ pub fn run(args: &Args) -> Result<(), String> {
     let (width, height) = (grid.width(), grid.height());
     let kept = map.kept();
     let points = map.grid().len();
+    // the rolling window's whole-map distance field, computed once on a
+    // second thread while the first (one-shot) window drives; re-centres use
+    // it when it is ready (before that: a one-shot window)
+    let mut field_job = args.window.map(|size| {
+        let (g, c) = (grid.clone(), clf.clone());
+        std::thread::spawn(move || {
+            let t = Instant::now();
+            RollingWindow::new(g, &c, r, size, settings, margin)
+                .map(|w| (w, t.elapsed().as_secs_f64() * 1e3))
+        })
+    });
+    let mut rolling: Option<RollingWindow> = None;
+    let mut field_ms = None;
+    let mut recentres: Vec<(f64, bool)> = Vec::new();
     let mut rebuild = |p: &Vector2<f64>| {
-        window_map(
-            &grid,
-            &clf,
-            r,
-            p,
-            args.window.unwrap_or(f64::INFINITY),
-            &settings,
-            margin,
-        )
-        .ok()
-        .map(|(_, m)| m)
+        if rolling.is_none() && field_job.as_ref().is_some_and(|j| j.is_finished()) {
+            if let Some(Ok(Ok((w, ms)))) = field_job.take().map(|j| j.join()) {
+                rolling = Some(w);
+                field_ms = Some(ms);
+            }
+        }
+        let t = Instant::now();
+        let built = match &rolling {
+            Some(w) => w.at(&clf, p),
+            None => window_map(
+                &grid,
+                &clf,
+                r,
+                p,
+                args.window.unwrap_or(f64::INFINITY),
+                &settings,
+                margin,
+            ),
+        };
+        recentres.push((t.elapsed().as_secs_f64() * 1e3, rolling.is_some()));
+        built.ok().map(|(_, m)| m)
     };
     let window = args.window.map(|size| Window {
         centre: start,
@@ -335,6 +361,16 @@ pub fn run(args: &Args) -> Result<(), String> {
     )
     .map_err(|e| e.to_string())?;
     let m = &run.metrics;
+    let mut rolled: Vec<f64> = recentres.iter().filter(|r| r.1).map(|r| r.0).collect();
+    rolled.sort_by(f64::total_cmp);
+    let recentre = serde_json::json!({
+        "count": recentres.len(),
+        "from_the_whole_map_field": rolled.len(),
+        "median_ms": rolled.get(rolled.len() / 2),
+        "max_ms": rolled.last(),
+        "one_shot_ms": recentres.iter().filter(|r| !r.1).map(|r| r.0).collect::<Vec<_>>(),
+        "whole_map_field_ms": field_ms,
+    });
     let summary = serde_json::json!({
         "git_revision": git_revision(),
         "map": args.map.display().to_string(),
@@ -344,6 +380,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         "load_ms": load_ms, "w_build_ms": w_ms,
         "first_filter_step_ms": load_ms + w_ms,
         "window": args.window,
+        "recentre": recentre,
         "map_update_ms": m.map_update_ms,
         "map_update_is": if args.scan { "the scan update (set_scan)" } else { "the window build" },
         "scans": scanned, "people": args.people,

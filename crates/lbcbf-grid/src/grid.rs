@@ -63,6 +63,14 @@ impl Grid {
             (lo.add_scalar(0.5 * d), nx, ny)
         };
         let cells = nx * ny;
+        if !(cells >= 1.0) {
+            // a world narrower than one spacing (cell centres): no point
+            return Err(GridError::InvalidSetting {
+                name: "grid spacing d",
+                value: d,
+                expected: "at most the world's width and height (a grid with at least one point)",
+            });
+        }
         if !(cells <= max_cells as f64) {
             return Err(GridError::TooManyCells {
                 cells: if cells.is_finite() {

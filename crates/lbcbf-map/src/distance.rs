@@ -154,4 +154,102 @@ impl DistanceField {
         let k = (b - self.b0) * self.nx + (a - self.a0);
         Some(self.d2[k].sqrt() * self.half)
     }
+
+    /// [`DistanceField::at`] at every point of the regular grid
+    /// `origin + (i, j) d`, `i < nx`, `j < ny` (row-major), checked once:
+    /// `None` unless the origin is a lattice point and `d` a whole number
+    /// of half cells. The same values as `at`, without its per-point
+    /// rounding.
+    pub(crate) fn on_grid(
+        &self,
+        origin: &Vector2<f64>,
+        d: f64,
+        nx: usize,
+        ny: usize,
+    ) -> Option<Vec<f64>> {
+        let rel = (origin - self.origin) / self.half;
+        let (a0, b0, m) = (rel.x.round(), rel.y.round(), (d / self.half).round());
+        if (rel.x - a0).abs() > 1e-6
+            || (rel.y - b0).abs() > 1e-6
+            || (d / self.half - m).abs() > 1e-6
+            || m < 1.0
+        {
+            return None;
+        }
+        let (a0, b0, m) = (a0 as i64, b0 as i64, m as i64);
+        let (full_x, full_y) = (self.full.0 as i64, self.full.1 as i64);
+        let (ca0, cb0) = (self.a0 as i64, self.b0 as i64);
+        let (cnx, cny) = (self.nx as i64, self.ny as i64);
+        let mut out = Vec::with_capacity(nx * ny);
+        for j in 0..ny as i64 {
+            let b = b0 + j * m;
+            for i in 0..nx as i64 {
+                let a = a0 + i * m;
+                // outside the map, or outside the computed box: 0
+                let inside = a >= 0 && b >= 0 && a < full_x && b < full_y;
+                let computed = a >= ca0 && b >= cb0 && a < ca0 + cnx && b < cb0 + cny;
+                out.push(if inside && computed {
+                    self.d2[((b - cb0) * cnx + (a - ca0)) as usize].sqrt() * self.half
+                } else {
+                    0.0
+                });
+            }
+        }
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::occupancy::Cell;
+
+    /// The bulk read equals `at` point by point, on and off the map and the
+    /// computed box, and refuses grids off the lattice.
+    #[test]
+    fn on_grid_equals_at() {
+        let (w, h) = (23, 17);
+        let mut s = 7u64;
+        let cells = (0..w * h)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                match (s >> 60) % 8 {
+                    0 => Cell::Occupied,
+                    1 => Cell::Unknown,
+                    _ => Cell::Free,
+                }
+            })
+            .collect();
+        let grid = OccupancyGrid::new(w, h, 0.1, [-1.0, 0.5], cells).unwrap();
+        for reach in [0.15, 0.6, f64::INFINITY] {
+            let field = DistanceField::within(&grid, true, reach).unwrap();
+            for (oa, ob, m) in [
+                (-3i32, -2i32, 1i32),
+                (0, 0, 2),
+                (5, 1, 3),
+                (40, 30, 2),
+                (1, 7, 4),
+            ] {
+                let origin = grid.origin() + Vector2::new(f64::from(oa), f64::from(ob)) * 0.05;
+                let d = f64::from(m) * 0.05;
+                let (nx, ny) = (30, 25);
+                let bulk = field.on_grid(&origin, d, nx, ny).unwrap();
+                for j in 0..ny {
+                    for i in 0..nx {
+                        let q = origin + Vector2::new(i as f64, j as f64) * d;
+                        assert_eq!(
+                            Some(bulk[j * nx + i]),
+                            field.at(&q),
+                            "({i}, {j}) of {oa}, {ob}, {m}"
+                        );
+                    }
+                }
+            }
+            let off = grid.origin() + Vector2::new(0.01, 0.0);
+            assert!(field.on_grid(&off, 0.05, 3, 3).is_none());
+            assert!(field.on_grid(&grid.origin(), 0.07, 3, 3).is_none());
+        }
+    }
 }

@@ -47,7 +47,8 @@
 //! `SwitchingFilter::offer_map`, which swaps it in only at a step whose
 //! state lies in the new window's `C` (so it never switches to a CBF whose
 //! set does not contain the state); the window is built off the control
-//! loop.
+//! loop. [`RollingWindow`] re-centres without a distance transform: the
+//! whole map's field is computed once, and each re-centre reads it.
 //!
 //! ```
 //! use lbcbf_grid::MarginSettings;
@@ -77,7 +78,7 @@ pub use distance::DistanceField;
 pub use error::MapError;
 pub use lidar::{Disk, Lidar, LidarSettings};
 pub use occupancy::{Cell, OccupancyGrid};
-pub use window::window_map;
+pub use window::{RollingWindow, window_map};
 pub use yaml::{MapMeta, MapMode};
 
 use lbcbf_geometry::{Boundary, Metric, World};
@@ -155,15 +156,13 @@ pub fn static_distances(
 
 /// The field's distances at every point of `points`.
 fn distances_on(field: &DistanceField, points: &Grid) -> Result<Vec<f64>, MapError> {
-    (0..points.len())
-        .map(|k| {
-            field.at(&points.point(k)).ok_or(MapError::InvalidSetting {
-                name: "grid spacing",
-                value: points.d(),
-                expected: "a whole multiple of the map resolution (points on the half-cell lattice)",
-            })
+    field
+        .on_grid(&points.origin(), points.d(), points.nx(), points.ny())
+        .ok_or(MapError::InvalidSetting {
+            name: "grid spacing",
+            value: points.d(),
+            expected: "a whole multiple of the map resolution (points on the half-cell lattice)",
         })
-        .collect()
 }
 
 /// The world of `grid`'s free part ([`free_world`]) and its margin map
@@ -176,26 +175,58 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
     settings: &MapSettings,
     margin: MarginSettings,
 ) -> Result<(World, MarginMap), MapError> {
-    if settings.spacing_cells == 0 {
-        return Err(MapError::InvalidSetting {
-            name: "spacing_cells",
-            value: 0.0,
-            expected: ">= 1",
-        });
-    }
+    settings.validate()?;
     // the free cells' box, once: the world's bounds and the field's extent
     let free = grid.free_box(settings.unknown_is_obstacle);
+    let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
+    let field = DistanceField::around(grid, settings.unknown_is_obstacle, reach, free)?;
+    build_on(grid, free, &field, clf, robot_radius, settings, margin)
+}
+
+impl MapSettings {
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), MapError> {
+        if self.spacing_cells == 0 {
+            return Err(MapError::InvalidSetting {
+                name: "spacing_cells",
+                value: 0.0,
+                expected: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// How far the distance field must be exact: distances beyond
+/// `phi^-1(b) / sigma_min(T) + r` give `W = b - epsilon` whatever they are.
+fn field_reach<C: Clf<N>, const N: usize>(
+    clf: &C,
+    margin: &MarginSettings,
+    robot_radius: f64,
+    resolution: f64,
+) -> Result<f64, MapError> {
+    let bound = clf.position_bound();
+    let sigma_min = Metric::new(bound.t)?.sigma_min();
+    Ok(bound.phi.inverse(margin.b) / sigma_min + robot_radius + resolution)
+}
+
+/// The walled world of `grid`'s free box `free` and `W(q)` over it, with the
+/// obstacle distances read from `field` (a field of `grid`'s cells, or of a
+/// larger map that contains them, exact up to [`field_reach`]).
+fn build_on<C: Clf<N>, const N: usize>(
+    grid: &OccupancyGrid,
+    free: Option<(usize, usize, usize, usize)>,
+    field: &DistanceField,
+    clf: &C,
+    robot_radius: f64,
+    settings: &MapSettings,
+    margin: MarginSettings,
+) -> Result<(World, MarginMap), MapError> {
     let world = walled_world(grid, robot_radius, free)?;
     let d = settings.spacing_cells as f64 * grid.resolution();
     let n_q = clf.embedding().n_q();
     let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
-    // distances beyond phi^-1(b) / sigma_min(T) + r give W = b - epsilon
-    // whatever they are: the field is computed up to there only
-    let bound = clf.position_bound();
-    let sigma_min = Metric::new(bound.t)?.sigma_min();
-    let reach = bound.phi.inverse(margin.b) / sigma_min + robot_radius + grid.resolution();
-    let field = DistanceField::around(grid, settings.unknown_is_obstacle, reach, free)?;
-    let e = distances_on(&field, &points)?;
+    let e = distances_on(field, &points)?;
     let map = MarginMap::build_with_static(&world, clf, d, margin, &e)?;
     Ok((world, map))
 }

@@ -5,23 +5,18 @@ use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 use nalgebra::Vector2;
 
+use crate::distance::DistanceField;
 use crate::error::MapError;
 use crate::occupancy::OccupancyGrid;
-use crate::{MapSettings, margin_map};
+use crate::{MapSettings, build_on, field_reach, margin_map};
 
-/// The world and `W(q)` of the square window of side `size` \[m\] centred
-/// (to the nearest cell) at `centre`, clipped to the map: the cells inside
-/// as obstacles, the window's edges as walls. Its `C` is contained in the
-/// whole map's: a wall stands for whatever lies outside.
-pub fn window_map<C: Clf<N>, const N: usize>(
+/// The cells of the square window of side `size` \[m\] centred (to the
+/// nearest cell) at `centre`, clipped to the map.
+fn window_cells(
     grid: &OccupancyGrid,
-    clf: &C,
-    robot_radius: f64,
     centre: &Vector2<f64>,
     size: f64,
-    settings: &MapSettings,
-    margin: MarginSettings,
-) -> Result<(World, MarginMap), MapError> {
+) -> Result<OccupancyGrid, MapError> {
     if !(size > 0.0 && size.is_finite()) {
         return Err(MapError::InvalidSetting {
             name: "window size",
@@ -34,12 +29,120 @@ pub fn window_map<C: Clf<N>, const N: usize>(
     let half = (0.5 * size / res).round();
     let lo = |c: f64| (c.round() - half).max(0.0) as usize;
     let hi = |c: f64| (c.round() + half).max(0.0) as usize;
-    let sub = grid
-        .crop(lo(rel.x), hi(rel.x), lo(rel.y), hi(rel.y))
+    grid.crop(lo(rel.x), hi(rel.x), lo(rel.y), hi(rel.y))
         .ok_or(MapError::InvalidSetting {
             name: "window centre",
             value: centre.x,
             expected: "a window that overlaps the map",
-        })?;
+        })
+}
+
+/// The world and `W(q)` of the square window of side `size` \[m\] centred
+/// (to the nearest cell) at `centre`, clipped to the map: the cells inside
+/// as obstacles, the window's edges as walls. Its `C` is contained in the
+/// whole map's: a wall stands for whatever lies outside. One-shot (it
+/// computes the window's distance field); [`RollingWindow`] re-centres
+/// without.
+pub fn window_map<C: Clf<N>, const N: usize>(
+    grid: &OccupancyGrid,
+    clf: &C,
+    robot_radius: f64,
+    centre: &Vector2<f64>,
+    size: f64,
+    settings: &MapSettings,
+    margin: MarginSettings,
+) -> Result<(World, MarginMap), MapError> {
+    let sub = window_cells(grid, centre, size)?;
     margin_map(&sub, clf, robot_radius, settings, margin)
+}
+
+/// A rolling window that re-centres without a distance transform: the
+/// whole map's distance field is computed once, exact up to the reach
+/// where `W(q)` saturates ([`RollingWindow::new`], offline); each
+/// re-centre ([`RollingWindow::at`]) crops the window, reads the field at
+/// its grid points and builds `W(q)` and the argmax index over them.
+///
+/// For the rover's Euclidean bound the result is [`window_map`]'s: an
+/// obstacle outside the window lies beyond the window's wall, so it is
+/// never nearer than the wall, and `W(q)` (a minimum over both) is the
+/// same. For an anisotropic bound it is never above [`window_map`]'s (an
+/// obstacle behind a wall and as near as it enters with the conservative
+/// `sigma_min` distance, the wall with its exact metric distance): sound.
+#[derive(Debug, Clone)]
+pub struct RollingWindow {
+    grid: OccupancyGrid,
+    field: DistanceField,
+    /// How far `field` is exact \[m\].
+    reach: f64,
+    robot_radius: f64,
+    size: f64,
+    settings: MapSettings,
+    margin: MarginSettings,
+}
+
+impl RollingWindow {
+    /// The window of side `size` \[m\] over `grid` for `clf` (the CLF the
+    /// maps are built for) and a robot of radius `robot_radius`.
+    pub fn new<C: Clf<N>, const N: usize>(
+        grid: OccupancyGrid,
+        clf: &C,
+        robot_radius: f64,
+        size: f64,
+        settings: MapSettings,
+        margin: MarginSettings,
+    ) -> Result<Self, MapError> {
+        settings.validate()?;
+        if !(size > 0.0 && size.is_finite()) {
+            return Err(MapError::InvalidSetting {
+                name: "window size",
+                value: size,
+                expected: "positive and finite [m]",
+            });
+        }
+        let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
+        let field = DistanceField::within(&grid, settings.unknown_is_obstacle, reach)?;
+        Ok(Self {
+            grid,
+            field,
+            reach,
+            robot_radius,
+            size,
+            settings,
+            margin,
+        })
+    }
+
+    /// The window's side \[m\].
+    pub fn size(&self) -> f64 {
+        self.size
+    }
+
+    /// The world and `W(q)` of the window centred at `centre` (as
+    /// [`window_map`]). `clf` is the CLF given to [`RollingWindow::new`]
+    /// (one whose `W(q)` needs the field farther out is an error).
+    pub fn at<C: Clf<N>, const N: usize>(
+        &self,
+        clf: &C,
+        centre: &Vector2<f64>,
+    ) -> Result<(World, MarginMap), MapError> {
+        let reach = field_reach(clf, &self.margin, self.robot_radius, self.grid.resolution())?;
+        if reach > self.reach {
+            return Err(MapError::InvalidSetting {
+                name: "clf",
+                value: reach,
+                expected: "the CLF the window was made for (its field is exact up to a shorter reach)",
+            });
+        }
+        let sub = window_cells(&self.grid, centre, self.size)?;
+        let free = sub.free_box(self.settings.unknown_is_obstacle);
+        build_on(
+            &sub,
+            free,
+            &self.field,
+            clf,
+            self.robot_radius,
+            &self.settings,
+            self.margin,
+        )
+    }
 }

@@ -8,7 +8,7 @@ use lbcbf_dynamics::Embedding;
 use lbcbf_geometry::{Boundary, Obstacle, World};
 use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::{Clf, QuadraticClf, RoverClf, RoverClfParams};
-use lbcbf_map::{Cell, MapSettings, OccupancyGrid, margin_map};
+use lbcbf_map::{Cell, MapSettings, OccupancyGrid, RollingWindow, margin_map, window_map};
 use nalgebra::{Matrix4, Vector2};
 use proptest::prelude::*;
 
@@ -143,6 +143,53 @@ proptest! {
         let (excess, loss, _) = compare(&grid, &rover(), r, &settings, margin);
         prop_assert!(excess <= 1e-12, "W above the true margin by {excess}");
         prop_assert!(loss <= 1e-12, "W below the exact margin by {loss} on average");
+    }
+
+    /// The rolling window (the whole map's field, computed once) gives the
+    /// one-shot window's W(q) at every centre, on and off the map's edges,
+    /// for the rover's Euclidean bound; for an anisotropic bound it is never
+    /// above it (an obstacle behind a wall, as near as the wall, enters with
+    /// the conservative `sigma_min` distance, the wall with its exact one).
+    #[test]
+    fn rolling_window_equals_the_one_shot_window(
+        w in 12usize..40, h in 12usize..30, seed in any::<u64>(),
+        r in 0.0f64..0.3, unknown in any::<bool>(), spacing in 1usize..3,
+        size in 0.6f64..2.0, cx in -0.5f64..4.5, cy in -0.5f64..3.5,
+    ) {
+        let grid = random_map(w, h, 0.1, [0.0, 0.0], seed);
+        let settings = MapSettings { unknown_is_obstacle: unknown, spacing_cells: spacing };
+        let margin = MarginSettings { b: 0.1, ..Default::default() };
+        let c = Vector2::new(cx, cy);
+        let check = |rolling: Result<(World, MarginMap), lbcbf_map::MapError>,
+                     one_shot: Result<(World, MarginMap), lbcbf_map::MapError>,
+                     exact: bool| {
+            match (rolling, one_shot) {
+                (Ok((wa, a)), Ok((wb, b))) => {
+                    prop_assert_eq!(wa.bounds(), wb.bounds());
+                    prop_assert_eq!(a.grid().len(), b.grid().len());
+                    for k in 0..a.grid().len() {
+                        prop_assert_eq!(a.q(k), b.q(k));
+                        let (wa, wb) = (a.w(k), b.w(k));
+                        if exact {
+                            prop_assert!((wa - wb).abs() <= 1e-12, "W({k}) {wa} vs {wb}");
+                        } else {
+                            prop_assert!(wa <= wb + 1e-12, "W({k}) {wa} above {wb}");
+                        }
+                    }
+                    if exact {
+                        prop_assert_eq!(a.kept(), b.kept());
+                    }
+                }
+                // a window without free cells or off the map: both refuse
+                (Err(_), Err(_)) => {}
+                (a, b) => prop_assert!(false, "rolling {:?} vs one-shot {:?}", a.is_ok(), b.is_ok()),
+            }
+            Ok(())
+        };
+        let rolling = RollingWindow::new(grid.clone(), &rover(), r, size, settings, margin).unwrap();
+        check(rolling.at(&rover(), &c), window_map(&grid, &rover(), r, &c, size, &settings, margin), true)?;
+        let aniso = RollingWindow::new(grid.clone(), &anisotropic(), r, size, settings, MarginSettings { b: 0.2, ..margin }).unwrap();
+        check(aniso.at(&anisotropic(), &c), window_map(&grid, &anisotropic(), r, &c, size, &settings, MarginSettings { b: 0.2, ..margin }), false)?;
     }
 
     /// An anisotropic bound: never above the true margin.
