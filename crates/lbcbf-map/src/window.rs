@@ -10,13 +10,8 @@ use crate::error::MapError;
 use crate::occupancy::OccupancyGrid;
 use crate::{MapSettings, build_on, field_reach, margin_map};
 
-/// The cells of the square window of side `size` \[m\] centred (to the
-/// nearest cell) at `centre`, clipped to the map.
-fn window_cells(
-    grid: &OccupancyGrid,
-    centre: &Vector2<f64>,
-    size: f64,
-) -> Result<OccupancyGrid, MapError> {
+/// A window's side must be positive and finite.
+fn check_size(size: f64) -> Result<(), MapError> {
     if !(size > 0.0 && size.is_finite()) {
         return Err(MapError::InvalidSetting {
             name: "window size",
@@ -24,6 +19,17 @@ fn window_cells(
             expected: "positive and finite [m]",
         });
     }
+    Ok(())
+}
+
+/// The cells of the square window of side `size` \[m\] centred (to the
+/// nearest cell) at `centre`, clipped to the map.
+fn window_cells(
+    grid: &OccupancyGrid,
+    centre: &Vector2<f64>,
+    size: f64,
+) -> Result<OccupancyGrid, MapError> {
+    check_size(size)?;
     let res = grid.resolution();
     let rel = (centre - grid.origin()) / res;
     let half = (0.5 * size / res).round();
@@ -92,13 +98,7 @@ impl RollingWindow {
         margin: MarginSettings,
     ) -> Result<Self, MapError> {
         settings.validate()?;
-        if !(size > 0.0 && size.is_finite()) {
-            return Err(MapError::InvalidSetting {
-                name: "window size",
-                value: size,
-                expected: "positive and finite [m]",
-            });
-        }
+        check_size(size)?;
         let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
         let field = DistanceField::within(&grid, settings.unknown_is_obstacle, reach)?;
         Ok(Self {
