@@ -291,11 +291,12 @@ pub fn run(args: &Args) -> Result<(), String> {
     let mut field_ms = None;
     let mut recentres: Vec<(f64, bool)> = Vec::new();
     let mut rebuild = |p: &Vector2<f64>| {
-        if rolling.is_none() && field_job.as_ref().is_some_and(|j| j.is_finished()) {
-            if let Some(Ok(Ok((w, ms)))) = field_job.take().map(|j| j.join()) {
-                rolling = Some(w);
-                field_ms = Some(ms);
-            }
+        if rolling.is_none()
+            && field_job.as_ref().is_some_and(|j| j.is_finished())
+            && let Some(Ok(Ok((w, ms)))) = field_job.take().map(|j| j.join())
+        {
+            rolling = Some(w);
+            field_ms = Some(ms);
         }
         let t = Instant::now();
         let built = match &rolling {

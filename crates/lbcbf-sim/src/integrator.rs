@@ -87,6 +87,56 @@ pub struct Dopri5Stats {
     pub evaluations: usize,
     /// Steps accepted by force (see [`Dopri5Settings::h_floor`]).
     pub forced: usize,
+    /// Restarts at an event located inside a step ([`Observed::Restart`]).
+    pub events: usize,
+}
+
+/// The cubic Hermite interpolant of a step of length `dt` from `(x0, d0)`
+/// to `(x1, d1)` (states and derivatives) at the fraction `s` in `[0, 1]`.
+pub fn hermite<const D: usize>(
+    x0: &SVector<f64, D>,
+    d0: &SVector<f64, D>,
+    x1: &SVector<f64, D>,
+    d1: &SVector<f64, D>,
+    dt: f64,
+    s: f64,
+) -> SVector<f64, D> {
+    let (s2, s3) = (s * s, s * s * s);
+    x0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + d0 * ((s3 - 2.0 * s2 + s) * dt)
+        + x1 * (-2.0 * s3 + 3.0 * s2)
+        + d1 * ((s3 - s2) * dt)
+}
+
+/// What the observer of an accepted step asks the integrator to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Observed<const D: usize> {
+    /// Go on (the last stage is reused: FSAL).
+    Continue,
+    /// The right-hand side changed at the step's end (a discrete state
+    /// switched): evaluate `f` afresh there.
+    Changed,
+    /// An event inside the step changed the right-hand side at `t` (between
+    /// the step's start and end), where the state is `y`: the integration
+    /// restarts from `(t, y)`, and the part of the step after `t` is
+    /// dropped.
+    Restart {
+        /// The event's time.
+        t: f64,
+        /// The state at the event.
+        y: SVector<f64, D>,
+    },
+}
+
+impl<const D: usize> From<bool> for Observed<D> {
+    /// `true`: [`Observed::Changed`]; `false`: [`Observed::Continue`].
+    fn from(changed: bool) -> Self {
+        if changed {
+            Self::Changed
+        } else {
+            Self::Continue
+        }
+    }
 }
 
 /// The Dormand–Prince 5(4) integrator (FSAL, PI control after Hairer &
@@ -160,7 +210,7 @@ impl Dopri5 {
     /// returns the fifth-order solution, its derivative `k7` and the
     /// error estimate vector.
     #[inline]
-    fn step<F, const D: usize>(
+    pub(crate) fn step<F, const D: usize>(
         f: &mut F,
         t: f64,
         y: &SVector<f64, D>,
@@ -199,10 +249,12 @@ impl Dopri5 {
     /// (`d0 = f` at the step's start as integrated, `d1 = f(t, y)`): with
     /// the previous step's `(t, y)` they give the cubic Hermite interpolant
     /// of the step, exact at both ends.
-    /// When it returns `true` the right-hand side has changed (a switch of
-    /// a discrete state between steps) and `f(t, y)` is evaluated afresh
-    /// instead of reusing the last stage (FSAL).
-    pub fn integrate<F, O, const D: usize>(
+    /// It returns an [`Observed`] (or a `bool`: `true` when the right-hand
+    /// side has changed at the step's end, so that `f(t, y)` is evaluated
+    /// afresh instead of reusing the last stage, FSAL). An
+    /// [`Observed::Restart`] drops the rest of the step after an event
+    /// located inside it and goes on from the event.
+    pub fn integrate<F, O, R, const D: usize>(
         &mut self,
         mut f: F,
         t0: f64,
@@ -212,7 +264,8 @@ impl Dopri5 {
     ) -> Result<SVector<f64, D>, SimError>
     where
         F: FnMut(f64, &SVector<f64, D>) -> SVector<f64, D>,
-        O: FnMut(f64, &SVector<f64, D>, &[SVector<f64, D>; 2]) -> bool,
+        O: FnMut(f64, &SVector<f64, D>, &[SVector<f64, D>; 2]) -> R,
+        R: Into<Observed<D>>,
     {
         let s = self.settings;
         let (mut t, mut y) = (t0, *y0);
@@ -288,9 +341,21 @@ impl Dopri5 {
                 let ends = [k1, k7];
                 k1 = k7;
                 self.stats.accepted += 1;
-                if observer(t, &y, &ends) {
-                    k1 = f(t, &y);
-                    self.stats.evaluations += 1;
+                match observer(t, &y, &ends).into() {
+                    Observed::Continue => {}
+                    Observed::Changed => {
+                        k1 = f(t, &y);
+                        self.stats.evaluations += 1;
+                    }
+                    Observed::Restart { t: te, y: ye } => {
+                        // only inside the step just taken
+                        if te < t && te > t - hh {
+                            (t, y) = (te, ye);
+                            self.stats.events += 1;
+                        }
+                        k1 = f(t, &y);
+                        self.stats.evaluations += 1;
+                    }
                 }
                 h = (hh / fac).min(s.h_max);
                 if !last {

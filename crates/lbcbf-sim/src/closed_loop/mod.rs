@@ -34,9 +34,12 @@ pub enum LoopMode {
     /// seconds (`Delta_t`); integration restarts at every hold instant and
     /// every switching instant `k delta_t`. With `delta_t = 0` (the naive
     /// (14)) the active index is re-chosen after every accepted integration
-    /// step (at most `h_max` apart): the right-hand side stays smooth within
-    /// a step, so the solver does not stall in Zeno chattering, and
-    /// Theorem 1 holds for these switching instants.
+    /// step, and with the `MaxH` rule the switching instant is located
+    /// inside the step (where the new argmax's `h` reaches the active
+    /// one's) and the integration restarts there: the right-hand side
+    /// stays smooth within a step, so the solver does not stall in Zeno
+    /// chattering, the switching instants do not depend on the step size,
+    /// and Theorem 1 holds for these switching instants.
     Continuous {
         /// The reference hold `Delta_t` \[s\].
         reference_hold: f64,

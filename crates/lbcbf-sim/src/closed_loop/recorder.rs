@@ -5,6 +5,7 @@ use lbcbf_dynamics::{Embedding, InputPolytope};
 use lbcbf_geometry::World;
 use nalgebra::{SVector, Vector2};
 
+use crate::integrator::hermite;
 use crate::trajectory::{Sample, Trajectory};
 
 /// What the loop needs to know about a filter evaluation.
@@ -130,13 +131,7 @@ impl<const N: usize, const M: usize> Recorder<N, M> {
                 let h = if s == 1.0 {
                     h1
                 } else {
-                    // the cubic Hermite interpolant of (x0, d0), (x, xdot)
-                    let (s2, s3) = (s * s, s * s * s);
-                    let y = x0 * (2.0 * s3 - 3.0 * s2 + 1.0)
-                        + d0 * ((s3 - 2.0 * s2 + s) * dt)
-                        + x * (-2.0 * s3 + 3.0 * s2)
-                        + xdot * ((s3 - s2) * dt);
-                    h_max(&y)
+                    h_max(&hermite(&x0, d0, x, xdot, dt, s))
                 };
                 if !h.is_nan() {
                     self.traj.dense_min_h = self.traj.dense_min_h.min(h);

@@ -23,7 +23,8 @@ use crate::trajectory::Trajectory;
 pub const H_FLOOR: f64 = 1e-4;
 
 /// The scenarios' integrator: `rtol = 1e-8`, `atol = 1e-10`, `h_max = 0.01 s`,
-/// the forced-acceptance floor [`H_FLOOR`].
+/// the forced-acceptance floor [`H_FLOOR`] (continuous-time loops tighten
+/// the tolerances by [`CONTINUOUS_TIGHTENING`]).
 pub(crate) fn scenario_integrator() -> Dopri5Settings {
     Dopri5Settings {
         rtol: 1e-8,
@@ -34,6 +35,14 @@ pub(crate) fn scenario_integrator() -> Dopri5Settings {
     }
 }
 
+/// How much tighter the continuous-time loops integrate than
+/// [`scenario_integrator`]: the switching instants are located exactly, so
+/// a trajectory that slides along the boundary of `C` (`h -> 0` with no
+/// late switch to lift it) keeps its integration error of `h` well under
+/// the paper's `epsilon = 1e-6` (multirotor: min h -2e-7 instead of
+/// -1.4e-6 on the dense check).
+pub(crate) const CONTINUOUS_TIGHTENING: f64 = 0.1;
+
 /// A continuous-mode loop with reference hold `Delta_t`, a horizon and an
 /// optional goal radius.
 pub(crate) fn continuous_loop(
@@ -42,13 +51,18 @@ pub(crate) fn continuous_loop(
     horizon: f64,
     goal_radius: Option<f64>,
 ) -> LoopSettings {
+    let mut integrator = opts.integrator();
+    if opts.sampled_rate_hz.is_none() {
+        integrator.rtol *= CONTINUOUS_TIGHTENING;
+        integrator.atol *= CONTINUOUS_TIGHTENING;
+    }
     LoopSettings {
         mode: match opts.sampled_rate_hz {
             Some(rate_hz) => LoopMode::SampledData { rate_hz },
             None => LoopMode::Continuous { reference_hold },
         },
         horizon,
-        integrator: opts.integrator(),
+        integrator,
         goal_radius,
         ..Default::default()
     }

@@ -15,6 +15,18 @@ use lbcbf_node::msgs::{DiagnosticStatus, RosMessage, Twist};
 use lbcbf_node::{NodeConfig, run, zenoh_config};
 use zenoh::Wait;
 
+/// The node on its own thread for at most 20 s (until `stop` is set).
+fn start(
+    cfg: &NodeConfig,
+) -> (
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<Result<lbcbf_node::RunSummary, lbcbf_node::NodeError>>,
+) {
+    let stop = Arc::new(AtomicBool::new(false));
+    let (cfg, flag) = (cfg.clone(), Arc::clone(&stop));
+    (stop, std::thread::spawn(move || run(cfg, Some(20.0), flag)))
+}
+
 fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     l.local_addr().unwrap().port()
@@ -28,11 +40,7 @@ fn the_node_filters_and_stops_over_loopback() {
     cfg.zenoh.listen = vec![endpoint.clone()];
     cfg.scan.enabled = false;
     cfg.key_prefix = format!("lbcbf_test_{port}");
-    let stop = Arc::new(AtomicBool::new(false));
-    let node = {
-        let (cfg, stop) = (cfg.clone(), Arc::clone(&stop));
-        std::thread::spawn(move || run(cfg, Some(20.0), stop))
-    };
+    let (stop, node) = start(&cfg);
     // the client: connect to the node only
     let mut client_cfg = NodeConfig::default();
     client_cfg.zenoh.connect = vec![endpoint];
@@ -162,11 +170,7 @@ fn a_map_file_replaces_the_map_topic() {
     cfg.zenoh.listen = vec![endpoint.clone()];
     cfg.key_prefix = format!("lbcbf_map_{port}");
     cfg.map.file = Some(yaml);
-    let stop = Arc::new(AtomicBool::new(false));
-    let node = {
-        let (cfg, stop) = (cfg.clone(), Arc::clone(&stop));
-        std::thread::spawn(move || run(cfg, Some(20.0), stop))
-    };
+    let (stop, node) = start(&cfg);
     let mut client_cfg = NodeConfig::default();
     client_cfg.zenoh.connect = vec![endpoint];
     let session = zenoh::open(zenoh_config(&client_cfg).unwrap())

@@ -20,9 +20,14 @@ fn cfg(scan: bool) -> NodeConfig {
 }
 
 fn feed(node: &mut SafetyNode, base: &Base, cmd: Twist, now: f64) {
+    feed_in(node, base, "map", cmd, now);
+}
+
+/// Odometry in `frame` and the command `cmd`, received at `now`.
+fn feed_in(node: &mut SafetyNode, base: &Base, frame: &str, cmd: Twist, now: f64) {
     node.receive(
         Topic::Odom,
-        decode(Topic::Odom, &base.odometry("map").to_cdr()),
+        decode(Topic::Odom, &base.odometry(frame).to_cdr()),
         now,
     );
     node.receive(Topic::Cmd, decode(Topic::Cmd, &cmd.to_cdr()), now);
@@ -217,16 +222,7 @@ fn a_malformed_payload_stops_until_a_valid_message_comes() {
 fn odometry_in_another_frame_stops() {
     let mut node = node_with_map(cfg(false), &room(80, 60, None));
     let base = Base::new([1.0, 1.5], 0.0, 0);
-    node.receive(
-        Topic::Odom,
-        decode(Topic::Odom, &base.odometry("odom").to_cdr()),
-        0.0,
-    );
-    node.receive(
-        Topic::Cmd,
-        decode(Topic::Cmd, &Twist::planar(0.1, 0.0).to_cdr()),
-        0.0,
-    );
+    feed_in(&mut node, &base, "odom", Twist::planar(0.1, 0.0), 0.0);
     let t = node.tick(0.01);
     assert!(
         matches!(t.stop, Some(StopReason::FrameMismatch { .. })),
@@ -236,16 +232,7 @@ fn odometry_in_another_frame_stops() {
     let mut c = cfg(false);
     c.check_frames = false;
     let mut node = node_with_map(c, &room(80, 60, None));
-    node.receive(
-        Topic::Odom,
-        decode(Topic::Odom, &base.odometry("odom").to_cdr()),
-        0.0,
-    );
-    node.receive(
-        Topic::Cmd,
-        decode(Topic::Cmd, &Twist::planar(0.1, 0.0).to_cdr()),
-        0.0,
-    );
+    feed_in(&mut node, &base, "odom", Twist::planar(0.1, 0.0), 0.0);
     assert_eq!(node.tick(0.01).stop, None);
 }
 

@@ -19,7 +19,7 @@ straight at them, and checks:
 It writes the measured latency (a `cmd_vel_nav` to the next `cmd_vel`) and
 the node's CPU use to `target/node-harness.json`.
 
-Run: `LBCBF_NODE_BIN=target/release/lbcbf-node pytest crates/lbcbf-node/harness`.
+Run: `cargo build --release --manifest-path node/Cargo.toml && pytest node/harness`.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ import pytest
 import zenoh
 from rosbags.typesys import Stores, get_typestore
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 TS = get_typestore(Stores.ROS2_HUMBLE)
 T = TS.types
 RATE_HZ = 50.0
@@ -230,7 +230,7 @@ def cpu_seconds(pid: int) -> float:
 
 @pytest.fixture()
 def node():
-    binary = os.environ.get("LBCBF_NODE_BIN", str(ROOT / "target/release/lbcbf-node"))
+    binary = os.environ.get("LBCBF_NODE_BIN", str(ROOT / "node/target/release/lbcbf-node"))
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     prefix = f"harness{port}"
@@ -329,8 +329,6 @@ def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
         assert abs(v) <= V_MAX + 1e-9 and abs(w) <= OMEGA_MAX + 1e-9
     h = [float(values(s)["h"]) for s in filtering]
     filter_us = np.array([float(values(s)["filter_us"]) for s in filtering])
-    # inside the node: the command's age at the tick plus the filter's time
-    internal = np.array([float(values(s)["cmd_age_ms"]) + float(values(s)["filter_us"]) * 1e-3 for s in filtering])
 
     # latency: each cmd_vel_nav to the next cmd_vel
     times = np.array([t for t, _, _ in cmds])
@@ -396,7 +394,6 @@ def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
     result = {
         "rate_hz": RATE_HZ,
         "latency_ms": {"median": float(np.median(lat)), "p99": float(np.percentile(lat, 99)), "n": int(lat.size)},
-        "node_internal_ms": {"median": float(np.median(internal)), "p99": float(np.percentile(internal, 99))},
         "filter_us": {"median": float(np.median(filter_us)), "p99": float(np.percentile(filter_us, 99))},
         "node_cpu_percent": 100.0 * cpu,
         "stale_odometry_stop_ms": stale_ms,
