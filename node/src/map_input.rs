@@ -6,14 +6,13 @@ use lbcbf_map::{Cell, MapSettings, OccupancyGrid, margin_map};
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::msgs::{OccupancyGridMsg, RosMessage};
+use crate::msgs::{OccupancyGridMsg, RosMessage, yaw_of};
 
 /// The occupancy grid of a map message: `-1` unknown, `>= occupied_thresh`
 /// occupied, `<= free_thresh` free, between them unknown. Errors: a rotated
 /// map (origin yaw `!= 0`).
 pub fn grid_of(msg: &OccupancyGridMsg, cfg: &NodeConfig) -> Result<OccupancyGrid, NodeError> {
-    let [x, y, z, w] = msg.origin_orientation;
-    let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+    let yaw = yaw_of(&msg.origin_orientation);
     if yaw.abs() > 1e-9 {
         return Err(NodeError::InvalidMessage {
             what: OccupancyGridMsg::TYPE,

@@ -50,6 +50,12 @@ fn finite(what: &'static str, field: &'static str, v: &[f64]) -> Result<(), Node
     }
 }
 
+/// The yaw \[rad\] of a quaternion `(x, y, z, w)`.
+pub fn yaw_of(q: &[f64; 4]) -> f64 {
+    let [x, y, z, w] = *q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
 /// `builtin_interfaces/msg/Time`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Time {
@@ -173,8 +179,7 @@ pub struct Odometry {
 impl Odometry {
     /// The heading (yaw) of the orientation \[rad\].
     pub fn yaw(&self) -> f64 {
-        let [x, y, z, w] = self.orientation;
-        (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+        yaw_of(&self.orientation)
     }
 
     /// A planar odometry at `(x, y)` with heading `theta` and forward speed
