@@ -3,15 +3,21 @@
 //! continuous trajectory (dense check between samples) at the hardware
 //! timing and at a slower, laggier one, with the paper's `epsilon = 1e-6`;
 //! the continuous-time filter under the same timing does not (the check can
-//! fail).
+//! fail). A delay and a lag told 50 % wrong, and the obstacles' speed bound.
 
 use lbcbf::sim::Mismatch;
 use lbcbf::sim::scenario::{HardwareTiming, ObstacleMotion, ScenarioOptions, rover_hw_with};
 
 fn run(timing: HardwareTiming) -> lbcbf::sim::Metrics {
+    run_at(timing, 1.0)
+}
+
+/// The run with the integrator's tolerances scaled by `tolerance_scale`.
+fn run_at(timing: HardwareTiming, tolerance_scale: f64) -> lbcbf::sim::Metrics {
     let opts = ScenarioOptions {
         seed: 0,
         quick: false,
+        tolerance_scale,
         ..Default::default()
     };
     rover_hw_with(&opts, ObstacleMotion::default(), &timing)
@@ -77,4 +83,61 @@ fn the_continuous_time_filter_leaves_c_under_the_same_timing() {
         m.min_h, m.time_h_negative, m.input_variation_per_s
     );
     assert!(m.min_h < 0.0 && m.time_h_negative > 0.0);
+}
+
+#[test]
+fn a_delay_and_a_lag_told_50_percent_wrong_still_keep_h_nonnegative_here() {
+    // the truth is the hardware's 20 ms and 50 ms; no guarantee covers a
+    // wrong model, so this measures this run (docs/experiments.md)
+    let truth = HardwareTiming::default().truth;
+    for (d, l) in [(0.5, 0.5), (1.5, 1.5), (0.5, 1.5), (1.5, 0.5)] {
+        let told = Mismatch {
+            command_delay: truth.command_delay * d,
+            actuator_lag: truth.actuator_lag * l,
+        };
+        let m = run(HardwareTiming {
+            told: Some(told),
+            ..Default::default()
+        });
+        println!(
+            "told delay x{d}, lag x{l}: min h {:.3e}, min clearance {:.4} m, variation {:.3}/s",
+            m.min_h, m.min_clearance, m.input_variation_per_s
+        );
+        assert!(!m.collided && m.input_violations == 0, "{told:?}");
+        assert!(
+            m.min_h >= 0.0 && m.time_h_negative == 0.0,
+            "{told:?}: {}",
+            m.min_h
+        );
+    }
+}
+
+#[test]
+fn an_obstacle_speed_bound_keeps_h_nonnegative_where_static_margins_dip() {
+    // at 0.09x the tolerances the trajectory meets an obstacle update that
+    // lowers h below 0 (the obstacles move up to 0.1 m/s between 10 Hz
+    // updates); told that bound, the filter keeps W(q) - L v_o (t - t_map)
+    // and h >= 0 on every tolerance
+    let untold = run_at(HardwareTiming::default(), 0.09);
+    println!("obstacle speed untold at 0.09: min h {:.3e}", untold.min_h);
+    assert!(untold.min_h < 0.0, "the check can fail: {}", untold.min_h);
+    for scale in [1.0, 0.09] {
+        let m = run_at(
+            HardwareTiming {
+                obstacle_speed: ObstacleMotion::default().max_speed,
+                ..Default::default()
+            },
+            scale,
+        );
+        println!(
+            "obstacle speed told, tolerance x{scale}: min h {:.3e}, min clearance {:.3} m",
+            m.min_h, m.min_clearance
+        );
+        assert!(!m.collided && m.input_violations == 0);
+        assert!(
+            m.min_h >= 0.0 && m.time_h_negative == 0.0,
+            "x{scale}: {}",
+            m.min_h
+        );
+    }
 }

@@ -46,6 +46,19 @@ pub struct Args {
     /// filter of the paper: no prediction, no hold tightening).
     #[arg(long)]
     pub untold: bool,
+    /// rover-hw: the obstacles' speed bound told to the filter in m/s
+    /// (default 0: static between the 10 Hz updates; the obstacles move at
+    /// up to 0.1 m/s).
+    #[arg(long)]
+    pub obstacle_speed: Option<f64>,
+    /// rover-hw: the command delay the filter is told, in ms (default: the
+    /// true one, `--delay-ms`).
+    #[arg(long)]
+    pub told_delay_ms: Option<f64>,
+    /// rover-hw: the actuator lag the filter is told, in ms (default: the
+    /// true one, `--lag-ms`).
+    #[arg(long)]
+    pub told_lag_ms: Option<f64>,
     /// Scales the integrator's rtol and atol of every run (0.001: 1000x tighter).
     #[arg(long, default_value_t = 1.0)]
     pub tolerance_scale: f64,
@@ -63,6 +76,9 @@ impl Args {
             ("--delay-ms", self.delay_ms),
             ("--lag-ms", self.lag_ms),
             ("--noise-std", self.noise_std),
+            ("--obstacle-speed", self.obstacle_speed),
+            ("--told-delay-ms", self.told_delay_ms),
+            ("--told-lag-ms", self.told_lag_ms),
         ] {
             if let Some(v) = v
                 && !(v >= 0.0 && v.is_finite())
@@ -83,7 +99,18 @@ impl Args {
             t.truth.actuator_lag = l * 1e-3;
         }
         t.noise_std = self.noise_std.unwrap_or(0.0);
-        t.told = (!self.untold).then_some(t.truth);
+        t.obstacle_speed = self.obstacle_speed.unwrap_or(0.0);
+        if self.untold && (self.told_delay_ms.is_some() || self.told_lag_ms.is_some()) {
+            return Err("--untold excludes --told-delay-ms and --told-lag-ms".to_string());
+        }
+        let mut told = t.truth;
+        if let Some(d) = self.told_delay_ms {
+            told.command_delay = d * 1e-3;
+        }
+        if let Some(l) = self.told_lag_ms {
+            told.actuator_lag = l * 1e-3;
+        }
+        t.told = (!self.untold).then_some(told);
         Ok(t)
     }
 }
@@ -342,6 +369,9 @@ fn timing_flags(args: &Args) -> String {
         ("--delay-ms", args.delay_ms),
         ("--lag-ms", args.lag_ms),
         ("--noise-std", args.noise_std),
+        ("--obstacle-speed", args.obstacle_speed),
+        ("--told-delay-ms", args.told_delay_ms),
+        ("--told-lag-ms", args.told_lag_ms),
         ("--sampled-hz", args.sampled_hz),
     ] {
         if let Some(v) = v {

@@ -58,14 +58,33 @@
 //! `h_0 = h_j(x(t + tau)) >= 0` and `u` meets (P), then over the hold
 //! `hdot_j(x(s), u) >= hdot_j(x_0, u) - M s`, so
 //! `h_j(x(t + tau + s)) >= h_0 (1 - s/T) + (M s / 2)(T - s) >= 0` for
-//! `s in [0, T]`: `h` stays nonnegative *between* samples. With a lag the
-//! applied input over the hold is a convex combination of `u` and
-//! `u_hat_a`, and the bound holds when both meet (P); the filter checks the
-//! second and reports it in [`FilterOutput::guaranteed`].
+//! `s in [0, T]`: `h` stays nonnegative *between* samples.
+//!
+//! **With a lag** the applied input over the hold is
+//! `u_a(s) = u + (u_hat_a - u) e^{-s/lambda}`, so with `A = hdot_j(x_0, u)`
+//! and `B = hdot_j(x_0, u_hat_a)`
+//!
+//! ```text
+//! h_j(s) >= h_0 + A psi(s) + B Phi(s) - M s^2 / 2,   Phi(s) = lambda (1 - e^{-s/lambda}),  psi(s) = s - Phi(s),
+//! ```
+//!
+//! and the filter imposes `A >= A_star`, the least `A` that keeps this
+//! bound nonnegative on each of 16 pieces of the hold (a single row: the
+//! bound is affine in `u`). The guarantee holds whenever that row is met
+//! ([`FilterOutput::guaranteed`]); no row exists when the old input empties
+//! the margin before the new command acts.
+//!
+//! **Moving obstacles** with a speed bound `v_o`
+//! ([`FilterSettings::obstacle_speed`]): every `W(q)` drops at most
+//! `L v_o` per second ([`lbcbf_grid::MarginMap::w_lipschitz`]), so the
+//! filter keeps `h_q(x, t) = W(q) - L v_o (t - t_map) - V(x - E q) >= 0`, a
+//! lower bound of the true margin between map updates
+//! ([`SwitchingFilter::set_map_time`]).
 //!
 //! **Assumptions:** the model, delay and lag are the true ones, calls come
-//! every `T`, the state is measured exactly, obstacles do not move within a
-//! hold. Not covered: unknown delay beyond the told one, measurement noise.
+//! every `T`, the state is measured exactly, obstacles move no faster than
+//! `v_o` (`0`: not between map updates). Not covered: unknown delay beyond
+//! the told one, measurement noise.
 #![warn(missing_docs)]
 
 mod alpha;
@@ -73,6 +92,7 @@ mod builder;
 mod controller;
 mod error;
 mod hold_margin;
+mod lag_bound;
 mod output;
 mod predictor;
 mod qp_clarabel;

@@ -44,7 +44,7 @@ pub struct Predictor<const M: usize> {
 
 /// `u_a(dt)` of the lag from `u_a(0) = from` towards `target`.
 #[inline]
-fn lagged<const M: usize>(
+pub(crate) fn lagged<const M: usize>(
     lag: f64,
     from: &SVector<f64, M>,
     target: &SVector<f64, M>,

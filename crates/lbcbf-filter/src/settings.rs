@@ -62,6 +62,16 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     /// Default [`TimingSettings::CONTINUOUS`]: the paper's continuous-time
     /// filter.
     pub timing: TimingSettings,
+    /// A bound `v_o >= 0` \[m/s\] on how fast the obstacles move between
+    /// map updates (`0`: static between updates, the paper's setting).
+    /// With `v_o > 0` the filter keeps the time-varying CBFs
+    /// `h_q(x, t) = W(q) - L v_o (t - t_map) - V(x - E q)` nonnegative, with
+    /// `L` = [`lbcbf_grid::MarginMap::w_lipschitz`] and `t_map` the time the
+    /// map's obstacles were observed
+    /// ([`crate::SwitchingFilter::set_map_time`]): each is a lower bound of
+    /// the true margin, so the true `h_q` stays `>= 0` between updates and a
+    /// new map never lowers `h` below them. Default `0`.
+    pub obstacle_speed: f64,
 }
 
 impl Default for FilterSettings<LinearAlpha> {
@@ -73,6 +83,7 @@ impl Default for FilterSettings<LinearAlpha> {
             backend: QpBackend::Exact,
             qp: ExactQpSettings::default(),
             timing: TimingSettings::CONTINUOUS,
+            obstacle_speed: 0.0,
         }
     }
 }
@@ -88,6 +99,13 @@ impl<A: ExtendedClassK> FilterSettings<A> {
                 name: "delta_t",
                 value: self.delta_t,
                 expected: "delta_t >= 0, finite",
+            });
+        }
+        if !(self.obstacle_speed >= 0.0 && self.obstacle_speed.is_finite()) {
+            return Err(FilterError::InvalidSetting {
+                name: "obstacle_speed",
+                value: self.obstacle_speed,
+                expected: ">= 0, finite [m/s]",
             });
         }
         if let Selection::Hysteresis { eta } = self.selection

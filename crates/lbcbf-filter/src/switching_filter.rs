@@ -8,8 +8,9 @@ use nalgebra::SVector;
 use crate::alpha::{ExtendedClassK, LinearAlpha};
 use crate::error::{FilterError, check_finite};
 use crate::hold_margin::{HoldMarginCache, input_box};
+use crate::lag_bound::LagProfile;
 use crate::output::{FilterOutput, FilterStatus};
-use crate::predictor::Predictor;
+use crate::predictor::{Predictor, lagged};
 use crate::qp_clarabel::solve_cbf_clarabel;
 use crate::qp_exact::{ExactQp, QpSolution};
 use crate::settings::{FilterSettings, QpBackend, Selection};
@@ -55,10 +56,36 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     hold: HoldMarginCache<N>,
     /// `U` as intervals (sampled data needs a box).
     u_box: SVector<Interval, M>,
+    /// The hold's lag profile (sampled data with a lag).
+    lag: Option<LagProfile>,
+    /// `L v_o`: how fast `W(q)` may drop between map updates.
+    w_rate: f64,
+    /// When the current map's obstacles were observed (none: at the first step).
+    map_time: Option<f64>,
+    /// `L v_o (t_eff - t_map)` at the current step.
+    w_drop: f64,
     /// A map waiting to replace the current one ([`SwitchingFilter::offer_map`]).
     offered: Option<Box<MarginMap>>,
     /// Maps swapped in so far.
     swaps: usize,
+}
+
+/// `L v_o` of `map` ([`FilterSettings::obstacle_speed`]); `0` for static
+/// obstacles. A map without a finite `L` (a quadratic CLF's map with
+/// `b = inf`) and `v_o > 0` is [`FilterError::InvalidSetting`].
+fn w_rate_of(map: &MarginMap, speed: f64) -> Result<f64, FilterError> {
+    if speed == 0.0 {
+        return Ok(0.0);
+    }
+    let rate = map.w_lipschitz() * speed;
+    if !rate.is_finite() {
+        return Err(FilterError::InvalidSetting {
+            name: "obstacle_speed",
+            value: speed,
+            expected: "0 unless the map's W(q) is Lipschitz in the obstacles (a finite level b)",
+        });
+    }
+    Ok(rate)
 }
 
 /// How far the cached hold-margin box reaches beyond one period's reach
@@ -101,8 +128,16 @@ where
             None => SVector::from_element(Interval::entire()),
         };
         let predictor = Predictor::new(settings.timing, model.equilibrium_input());
+        let timing = settings.timing;
+        let lag = (timing.is_sampled() && timing.lag > 0.0)
+            .then(|| LagProfile::new(timing.period, timing.lag));
+        let w_rate = w_rate_of(&map, settings.obstacle_speed)?;
         Ok(Self {
             predictor,
+            lag,
+            w_rate,
+            map_time: None,
+            w_drop: 0.0,
             hold: HoldMarginCache::default(),
             offered: None,
             swaps: 0,
@@ -149,9 +184,11 @@ where
     /// 0`, so a swap never moves to a CBF whose set does not contain the
     /// state; until then the filter keeps the current map (and the offer).
     /// A later offer replaces an earlier one. Errors: a map built for
-    /// another CLF.
+    /// another CLF; with [`FilterSettings::obstacle_speed`] `> 0`, a map whose
+    /// `W(q)` has no finite Lipschitz constant.
     pub fn offer_map(&mut self, map: MarginMap) -> Result<(), FilterError> {
         map.check_clf(&self.clf)?;
+        w_rate_of(&map, self.settings.obstacle_speed)?;
         self.offered = Some(Box::new(map));
         Ok(())
     }
@@ -178,6 +215,9 @@ where
         }
         if let Some(map) = self.offered.take() {
             self.map = *map;
+            // checked by offer_map
+            self.w_rate =
+                w_rate_of(&self.map, self.settings.obstacle_speed).unwrap_or(f64::INFINITY);
         }
         self.active = Some(best.index);
         // re-select at this very step (the index is re-chosen in the new map)
@@ -197,8 +237,35 @@ where
         self.active
     }
 
+    /// Sets the time `t_map` at which the current map's obstacles were
+    /// observed (after an update through [`SwitchingFilter::map_mut`], or a
+    /// sensor tick that saw them unmoved). With
+    /// [`FilterSettings::obstacle_speed`] `v_o > 0` the filter's margins
+    /// are `W(q) - L v_o (t - t_map)`: without new observations they shrink.
+    /// Before any call, `t_map` is the time of the first step. Non-finite
+    /// `t` is [`FilterError::NonFinite`].
+    pub fn set_map_time(&mut self, t: f64) -> Result<(), FilterError> {
+        check_finite("map time", &[t])?;
+        self.map_time = Some(t);
+        Ok(())
+    }
+
+    /// `L v_o`: the rate at which the filter lets `W(q)` drop between map
+    /// updates ([`FilterSettings::obstacle_speed`]).
+    pub fn w_rate(&self) -> f64 {
+        self.w_rate
+    }
+
+    /// `h_k(x)` at the current step: `W(q_k) - L v_o (t - t_map) - V(x - E q_k)`.
+    #[inline]
+    fn h_of(&self, x: &SVector<f64, N>, k: usize) -> f64 {
+        self.map.h(&self.clf, x, k) - self.w_drop
+    }
+
     /// Forgets the active index and the clock (the next step is a first call).
     pub fn reset(&mut self) {
+        self.map_time = None;
+        self.w_drop = 0.0;
         self.active = None;
         self.last_t = None;
         self.next_switch = 0.0;
@@ -228,10 +295,11 @@ where
     fn row_at(&self, x: &SVector<f64, N>, y: &SVector<f64, N>, k: usize) -> CbfRow<M> {
         // dh/dx = -dV/dx (x - E q)
         let (v, dv) = self.clf.value_and_gradient(y);
-        let h = self.map.w(k) - v;
+        // the time-varying margin W(q) - L v_o (t - t_map) (0 for static obstacles)
+        let h = self.map.w(k) - self.w_drop - v;
         let f = self.model.drift(x);
         let g = self.model.input_matrix(x);
-        let lf = -dv.dot(&f);
+        let lf = -dv.dot(&f) - self.w_rate;
         let c = -(g.transpose() * dv);
         CbfRow {
             h,
@@ -241,11 +309,21 @@ where
     }
 
     /// The tightened rows of `h_k` at `x` for a zero-order hold of period
-    /// `T` (the crate docs, *Sampled data, delay and lag*), and `nu = M T / 2`:
-    /// the preferred one, `hdot >= -min(alpha(h), h / T) + nu` (the user's
-    /// rate of approach), and the loosest one that still keeps `h_k >= 0`
-    /// over the hold, `hdot >= -h / T + nu`.
-    fn held_rows(&mut self, x: &SVector<f64, N>, k: usize) -> (CbfRow<M>, CbfRow<M>, f64) {
+    /// `T` (the crate docs, *Sampled data, delay and lag*), `nu = M T / 2`,
+    /// and whether any input can carry the guarantee: the preferred row,
+    /// `hdot >= -min(alpha(h), h / T) + nu` (the user's rate of approach),
+    /// and the loosest one that still keeps `h_k >= 0` over the hold,
+    /// `hdot >= -h / T + nu`. With a lag the loosest row is
+    /// `hdot >= A_star` ([`LagProfile`]: the input still applied, `u_applied`,
+    /// acts first), and the preferred one is the stricter of the two; when
+    /// no `A_star` exists (the old input empties the margin before the new
+    /// command acts) the rows are the lag-free ones and nothing is certified.
+    fn held_rows(
+        &mut self,
+        x: &SVector<f64, N>,
+        k: usize,
+        u_applied: &SVector<f64, M>,
+    ) -> (CbfRow<M>, CbfRow<M>, f64, bool) {
         let period = self.settings.timing.period;
         let q = self.map.q(k);
         let y = self.clf.embedding().translate(x, &q);
@@ -269,7 +347,22 @@ where
             d: row.d + alpha - cap + nu,
             ..row
         };
-        (preferred, loosest, nu)
+        let Some(profile) = &self.lag else {
+            return (preferred, loosest, nu, true);
+        };
+        // hdot(x, v) = lf + c . v, and row.d = -(lf + alpha)
+        let lf = -row.d - alpha;
+        match profile.a_star(row.h, lf + row.c.dot(u_applied), m) {
+            Some(a) => {
+                let lagged = CbfRow { d: a - lf, ..row };
+                let preferred = CbfRow {
+                    d: preferred.d.max(lagged.d),
+                    ..row
+                };
+                (preferred, lagged, nu, true)
+            }
+            None => (preferred, loosest, nu, false),
+        }
     }
 
     /// With a slew limit, re-solves `row` in `U` intersected with the slew
@@ -303,22 +396,32 @@ where
     /// cycle that creeps into the obstacle. Instead, among the QP's
     /// fallback and the vertices of `U`, keep the input whose held
     /// trajectory (RK4, four steps over the period, from `x`) keeps
-    /// `min h_j` over the hold largest; ties keep the QP's fallback.
-    /// Allocation-free (the vertices are cached).
-    fn hold_fallback(&self, out: &mut FilterOutput<M>, x: &SVector<f64, N>, j: usize) {
+    /// `min h_j` over the hold largest; ties keep the QP's fallback. With a
+    /// lag the held trajectory applies `u_applied` lagging towards each
+    /// candidate. Allocation-free (the vertices are cached).
+    fn hold_fallback(
+        &self,
+        out: &mut FilterOutput<M>,
+        x: &SVector<f64, N>,
+        j: usize,
+        u_applied: &SVector<f64, M>,
+    ) {
         const STEPS: usize = 4;
         let h = self.settings.timing.period / STEPS as f64;
+        let lag = self.settings.timing.lag;
         let score = |u: &SVector<f64, M>| -> f64 {
-            let rhs = |y: &SVector<f64, N>| self.model.dynamics(y, u);
+            let input = |s: f64| lagged(lag, u_applied, u, s);
+            let rhs = |s: f64, y: &SVector<f64, N>| self.model.dynamics(y, &input(s));
             let mut y = *x;
             let mut worst = f64::INFINITY;
-            for _ in 0..STEPS {
-                let k1 = rhs(&y);
-                let k2 = rhs(&(y + k1 * (0.5 * h)));
-                let k3 = rhs(&(y + k2 * (0.5 * h)));
-                let k4 = rhs(&(y + k3 * h));
+            for i in 0..STEPS {
+                let s = i as f64 * h;
+                let k1 = rhs(s, &y);
+                let k2 = rhs(s + 0.5 * h, &(y + k1 * (0.5 * h)));
+                let k3 = rhs(s + 0.5 * h, &(y + k2 * (0.5 * h)));
+                let k4 = rhs(s + h, &(y + k3 * h));
                 y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-                worst = worst.min(self.map.h(&self.clf, &y, j));
+                worst = worst.min(self.h_of(&y, j));
             }
             worst
         };
@@ -455,6 +558,13 @@ where
             return Err(FilterError::TimeWentBackwards { t, previous: prev });
         }
         let sampled = self.settings.timing.is_sampled();
+        let t_map = self.map_time.unwrap_or(t);
+        let t_eff = if sampled {
+            t + self.settings.timing.delay
+        } else {
+            t
+        };
+        self.w_drop = self.w_rate * (t_eff - t_map).max(0.0);
         // with a delay, the condition is imposed where the command takes
         // effect: the predicted state at t + delay (the actuator model
         // moves to t whatever the outcome of this call: time has passed)
@@ -481,7 +591,7 @@ where
             (self.active.unwrap_or_default(), None)
         };
         let mut out = if sampled {
-            let (preferred, loosest, nu) = self.held_rows(x, j);
+            let (preferred, loosest, nu, certifiable) = self.held_rows(x, j, &u_applied);
             let mut out = self.output_of(u_ref, j, &preferred);
             let mut row = preferred;
             if out.status == FilterStatus::Fallback && loosest.d < preferred.d {
@@ -490,11 +600,10 @@ where
             }
             self.slew_limit(&mut out, u_ref, &row);
             if out.status == FilterStatus::Fallback {
-                self.hold_fallback(&mut out, x, j);
+                self.hold_fallback(&mut out, x, j, &u_applied);
             }
             out.nu = nu;
-            // with a lag, the input still applied must meet the row too
-            out.guaranteed &= self.settings.timing.lag == 0.0 || row.c.dot(&u_applied) >= row.d;
+            out.guaranteed &= certifiable;
             out
         } else {
             self.solve_for(x, u_ref, j)
@@ -503,7 +612,7 @@ where
             if k == j {
                 out.h_active
             } else {
-                self.map.h(&self.clf, x, k)
+                self.h_of(x, k)
             }
         });
         if self.active.is_none() && out.h_max.is_some_and(|h| h < 0.0) {
@@ -513,6 +622,7 @@ where
         }
         let switched = self.active.is_some_and(|a| a != j);
         // commit
+        self.map_time = Some(t_map);
         self.active = Some(j);
         self.last_t = Some(t);
         if reselect && self.settings.delta_t > 0.0 {
@@ -548,8 +658,8 @@ where
     fn select_from(&self, x: &SVector<f64, N>, u_ref: &SVector<f64, M>, best: usize) -> usize {
         match (self.settings.selection, self.active) {
             (Selection::Hysteresis { eta }, Some(a)) => {
-                let ha = self.map.h(&self.clf, x, a);
-                if ha >= 0.0 && self.map.h(&self.clf, x, best) - ha < eta {
+                let ha = self.h_of(x, a);
+                if ha >= 0.0 && self.h_of(x, best) - ha < eta {
                     a
                 } else {
                     best

@@ -235,11 +235,13 @@ fn with_lag_h_stays_nonnegative_where_guaranteed() {
     for (rate, delay, lag) in [(100.0, 0.02, 0.05), (50.0, 0.03, 0.08)] {
         let told = TimingSettings::sampled(rate, delay, lag);
         let seen = closed_loops(told, rate, delay, lag, 23);
-        // claimed: where the precondition held
+        println!("{rate} Hz, {delay} s, {lag} s: {seen:?}");
+        // claimed: where the lag-aware row was met
         assert!(seen.min_guaranteed >= 0.0, "{rate} Hz: {seen:?}");
-        // observed (not claimed): everywhere on these seeded runs
         assert!(seen.min_all >= 0.0, "{rate} Hz: {seen:?}");
-        assert!(seen.guaranteed > seen.steps / 4, "{seen:?}");
+        // the lag-aware row (lag_bound.rs) is met on every step of these
+        // runs (the check that u_hat_a meets (P), before it, on 60-70 %)
+        assert_eq!(seen.guaranteed, seen.steps, "{seen:?}");
     }
 }
 

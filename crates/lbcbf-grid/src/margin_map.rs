@@ -737,6 +737,24 @@ impl MarginMap {
         &self.settings
     }
 
+    /// A Lipschitz constant `L` of every `W(q)` in the obstacles: when the
+    /// obstacle set moves by at most `delta` (Euclidean: every point of the
+    /// new set within `delta` of a point of the old one), no `W(q)` drops by
+    /// more than `L delta`. `W = min(phi(dist_T), b) - epsilon - rho` and
+    /// `dist_T` changes by at most `|T|_2 delta`, so
+    /// `L = |T|_2 phi'(phi^{-1}(b))` (`phi` is convex and capped at `b`).
+    /// A bound on the obstacles' speed `v_o` gives `W`'s rate `L v_o`.
+    pub fn w_lipschitz(&self) -> f64 {
+        let sigma = self
+            .bound
+            .t
+            .singular_values()
+            .iter()
+            .fold(0.0_f64, |a, &s| a.max(s));
+        let phi = self.bound.phi;
+        sigma * phi.slope(phi.inverse(self.settings.b))
+    }
+
     /// The number of points [`MarginMap::argmax`] walks on: the mesh
     /// vertices of [`crate::HullKind::FlipMesh`], the hull vertices of
     /// [`crate::HullKind::Quickhull`] (`None`: no hull, the argmax uses the

@@ -248,6 +248,97 @@ proptest! {
     }
 }
 
+/// The largest drop of any `W(q)` when obstacle `k` of `world` moves to
+/// `moved`, over the whole grid (brute force: two full builds).
+fn largest_drop<C: Clf<N>, const N: usize>(
+    world: &World,
+    clf: &C,
+    s: MarginSettings,
+    k: usize,
+    moved: Obstacle,
+) -> f64 {
+    let before = MarginMap::build(world, clf, 0.05, s).unwrap();
+    let after = MarginMap::build(&world.with_obstacle(k, moved).unwrap(), clf, 0.05, s).unwrap();
+    before
+        .w_values()
+        .iter()
+        .zip(after.w_values())
+        .map(|(a, b)| a - b)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn w_lipschitz_bounds_every_drop_when_an_obstacle_moves_and_is_nearly_attained() {
+    // the rover (Huber phi, T = I) and the multirotor (quadratic phi, an
+    // anisotropic T), a finite level b; each obstacle moved by delta in 8
+    // directions
+    let rover = RoverClf::new(RoverClfParams {
+        a_m: 0.18,
+        ..Default::default()
+    })
+    .unwrap();
+    let world = RandomDiskWorld::default().generate(3).unwrap();
+    let multirotor = multirotor_clf();
+    let mworld = RandomDiskWorld::default().generate(4).unwrap();
+    let delta = 0.03;
+    let mut cases: Vec<(f64, f64)> = Vec::new();
+    for (b, is_rover) in [(0.1, true), (0.5, true), (0.4, false)] {
+        let s = MarginSettings {
+            b,
+            ..Default::default()
+        };
+        let (w, l) = if is_rover {
+            (
+                &world,
+                MarginMap::build(&world, &rover, 0.05, s)
+                    .unwrap()
+                    .w_lipschitz(),
+            )
+        } else {
+            (
+                &mworld,
+                MarginMap::build(&mworld, &multirotor, 0.05, s)
+                    .unwrap()
+                    .w_lipschitz(),
+            )
+        };
+        assert!(l > 0.0 && l.is_finite(), "{l}");
+        let mut worst = f64::NEG_INFINITY;
+        for (k, o) in w.obstacles().iter().enumerate().take(3) {
+            for dir in 0..8 {
+                let a = std::f64::consts::TAU * dir as f64 / 8.0;
+                let c = [o.center[0] + delta * a.cos(), o.center[1] + delta * a.sin()];
+                let moved = Obstacle::ball(c, 0.25);
+                let drop = if is_rover {
+                    largest_drop(w, &rover, s, k, moved)
+                } else {
+                    largest_drop(w, &multirotor, s, k, moved)
+                };
+                assert!(
+                    drop <= l * delta * (1.0 + 1e-12) + 1e-15,
+                    "b {b}: drop {drop} > L delta {}",
+                    l * delta
+                );
+                worst = worst.max(drop);
+            }
+        }
+        cases.push((worst, l * delta));
+    }
+    // the bound is nearly attained (measured: 99.999 % for the rover, 92 %
+    // for the multirotor's anisotropic metric)
+    println!("largest drop vs L delta: {cases:?}");
+    for (worst, bound) in &cases {
+        assert!(*worst >= 0.85 * bound, "{cases:?}");
+    }
+    // without a level (b = inf) a quadratic phi has no finite constant
+    let s = MarginSettings {
+        b: f64::INFINITY,
+        ..Default::default()
+    };
+    let unbounded = MarginMap::build(&mworld, &multirotor, 0.1, s).unwrap();
+    assert!(unbounded.settings().b.is_infinite() && unbounded.w_lipschitz().is_infinite());
+}
+
 #[test]
 fn incremental_updates_equal_rebuilds() {
     // (b, d, index, parallel_update_threshold): 0 runs the updates' rows in

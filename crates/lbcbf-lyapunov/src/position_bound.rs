@@ -31,6 +31,15 @@ impl Phi {
         }
     }
 
+    /// `phi'(s)` for `s >= 0` (nondecreasing: `phi` is convex).
+    #[inline]
+    pub fn slope(&self, s: f64) -> f64 {
+        match *self {
+            Phi::Quadratic => s,
+            Phi::Huber { knee } => s.min(knee),
+        }
+    }
+
     /// `phi^{-1}(w)` for `w >= 0` (`+inf` maps to `+inf`): the metric distance
     /// beyond which an obstacle cannot lower `W(q)` below `w`.
     #[inline]

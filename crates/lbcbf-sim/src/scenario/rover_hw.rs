@@ -28,6 +28,12 @@ pub struct ObstacleMotion {
     /// new position \[m\] (people move obstacles away from the robot).
     /// Default `0.8`.
     pub keep_away: f64,
+    /// The obstacles' speed bound \[m/s\]: each update moves an obstacle
+    /// towards its drift position by at most `max_speed * update_period`
+    /// (after a pause near the robot it catches up at this speed). The
+    /// filter may be told it ([`HardwareTiming::obstacle_speed`]). Default `0.1`
+    /// (the drift alone is `2 pi amplitude / period`, 0.047 m/s).
+    pub max_speed: f64,
 }
 
 impl Default for ObstacleMotion {
@@ -37,6 +43,7 @@ impl Default for ObstacleMotion {
             period: 20.0,
             update_period: 0.1,
             keep_away: 0.8,
+            max_speed: 0.1,
         }
     }
 }
@@ -61,6 +68,12 @@ pub struct HardwareTiming {
     /// The filter's slew limit ([`TimingSettings::slew`]; only with
     /// `told`). Default [`HARDWARE_SLEW`].
     pub slew: f64,
+    /// The obstacles' speed bound the filter is told
+    /// ([`FilterSettings::obstacle_speed`], m/s; the truth is
+    /// [`ObstacleMotion::max_speed`]). Default `0`: the paper's assumption
+    /// that obstacles do not move between updates (the run breaks it by at
+    /// most one update's motion).
+    pub obstacle_speed: f64,
 }
 
 impl Default for HardwareTiming {
@@ -71,6 +84,7 @@ impl Default for HardwareTiming {
             told: Some(HARDWARE_MISMATCH),
             noise_std: 0.0,
             slew: HARDWARE_SLEW,
+            obstacle_speed: 0.0,
         }
     }
 }
@@ -157,10 +171,13 @@ pub fn rover_hw_with(
         "noise_std": timing.noise_std, "slew": timing.told.map(|_| timing.slew),
         "obstacle_drift_amplitude": motion.amplitude, "obstacle_drift_period": motion.period,
         "mocap_rate_hz": 1.0 / motion.update_period, "keep_away": motion.keep_away,
+        "obstacle_max_speed": motion.max_speed, "told_obstacle_speed": timing.obstacle_speed,
         "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 200,
         "mode": "sampled_data",
     }));
     let base: Vec<[f64; 2]> = world.obstacles().iter().map(|o| o.center).collect();
+    let mut now: Vec<Vector2<f64>> = base.iter().map(|&c| Vector2::from(c)).collect();
+    let step_max = motion.max_speed * motion.update_period;
     let radius = RandomDiskWorld::default().radius;
     let (lo, hi) = world.bounds();
     let mut hook = move |t: f64,
@@ -169,20 +186,29 @@ pub fn rover_hw_with(
                          f: Option<&mut SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>>|
           -> Result<Option<f64>, SimError> {
         let Some(f) = f else { return Ok(None) };
+        // the obstacles are observed at this tick, moved or not
+        f.set_map_time(t)?;
         let mut spent = 0.0;
         let mut moved = false;
-        for (k, c) in base.iter().enumerate() {
+        for (k, (c, cur)) in base.iter().zip(now.iter_mut()).enumerate() {
             let phase = std::f64::consts::TAU * (t / motion.period + k as f64 / base.len() as f64);
-            let nc = [
+            let target = Vector2::new(
                 (c[0] + motion.amplitude * phase.cos())
                     .clamp(lo.x + radius + 1e-6, hi.x - radius - 1e-6),
                 (c[1] + motion.amplitude * phase.sin())
                     .clamp(lo.y + radius + 1e-6, hi.y - radius - 1e-6),
-            ];
-            if (Vector2::from(nc) - p).norm() < motion.keep_away {
+            );
+            let to = target - *cur;
+            let nc = if to.norm() > step_max {
+                *cur + to * (step_max / to.norm())
+            } else {
+                target
+            };
+            if (nc - p).norm() < motion.keep_away || nc == *cur {
                 continue;
             }
-            let ob = Obstacle::ball(nc, radius);
+            *cur = nc;
+            let ob = Obstacle::ball([nc.x, nc.y], radius);
             let t0 = Instant::now();
             f.map_mut().set_obstacle(k, &ob)?;
             spent += t0.elapsed().as_nanos() as f64;
@@ -202,6 +228,7 @@ pub fn rover_hw_with(
             margin: family.margin(),
             filter: FilterSettings {
                 timing: timing.filter_timing(),
+                obstacle_speed: timing.obstacle_speed,
                 ..family.filter()
             },
             reference,
