@@ -182,17 +182,30 @@ impl<const M: usize> Predictor<M> {
             if span > 0.0 {
                 let n = (span / self.timing.predictor_step).ceil().max(1.0);
                 let h = span / n;
-                let input = |s: f64| lagged(lag, &ua, &target, s);
-                let rhs = |s: f64, y: &SVector<f64, N>| model.dynamics(y, &input(s));
-                for k in 0..n as usize {
-                    let s = k as f64 * h;
-                    let k1 = rhs(s, &x);
-                    let k2 = rhs(s + 0.5 * h, &(x + k1 * (0.5 * h)));
-                    let k3 = rhs(s + 0.5 * h, &(x + k2 * (0.5 * h)));
-                    let k4 = rhs(s + h, &(x + k3 * h));
+                // the lagged input target + (ua - target) e^{-s/lag} at the
+                // stages s, s + h/2, s + h: one exponential per segment, the
+                // decay carried from step to step by products
+                let half = if lag > 0.0 {
+                    (-0.5 * h / lag).exp()
+                } else {
+                    0.0
+                };
+                let gap = ua - target;
+                let mut decay = if lag > 0.0 { 1.0 } else { 0.0 };
+                for _ in 0..n as usize {
+                    let (u0, u1, u2) = (
+                        target + gap * decay,
+                        target + gap * (decay * half),
+                        target + gap * (decay * half * half),
+                    );
+                    let k1 = model.dynamics(&x, &u0);
+                    let k2 = model.dynamics(&(x + k1 * (0.5 * h)), &u1);
+                    let k3 = model.dynamics(&(x + k2 * (0.5 * h)), &u1);
+                    let k4 = model.dynamics(&(x + k3 * h), &u2);
                     x += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+                    decay *= half * half;
                 }
-                ua = input(span);
+                ua = lagged(lag, &ua, &target, span);
             }
             seg_t = seg_end;
             if seg_end >= t_end {
