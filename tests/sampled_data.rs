@@ -113,25 +113,24 @@ fn a_delay_and_a_lag_told_50_percent_wrong_still_keep_h_nonnegative_here() {
 }
 
 #[test]
-fn an_obstacle_speed_bound_keeps_h_nonnegative_where_static_margins_dip() {
-    // at 0.09x the tolerances the trajectory meets an obstacle update that
-    // lowers h below 0 (the obstacles move up to 0.1 m/s between 10 Hz
-    // updates); told that bound, the filter keeps W(q) - L v_o (t - t_map)
-    // and h >= 0 on every tolerance
-    let untold = run_at(HardwareTiming::default(), 0.09);
-    println!("obstacle speed untold at 0.09: min h {:.3e}", untold.min_h);
-    assert!(untold.min_h < 0.0, "the check can fail: {}", untold.min_h);
-    for scale in [1.0, 0.09] {
+fn an_obstacle_speed_bound_keeps_h_nonnegative_at_a_standing_margin() {
+    // the scenario's obstacles move at up to 0.1 m/s between 10 Hz
+    // updates; told that bound, the filter keeps W(q) - L v_o (t - t_map)
+    // >= V: h >= 0 on every tolerance, every tick certified, and the robot
+    // keeps the standing margin L v_o / gamma (0.018, about 0.16 m here)
+    let bound = ObstacleMotion::default().max_speed;
+    let static_run = run_at(HardwareTiming::default(), 1.0);
+    for scale in [1.0, 0.1] {
         let m = run_at(
             HardwareTiming {
-                obstacle_speed: ObstacleMotion::default().max_speed,
+                obstacle_speed: bound,
                 ..Default::default()
             },
             scale,
         );
         println!(
-            "obstacle speed told, tolerance x{scale}: min h {:.3e}, min clearance {:.3} m",
-            m.min_h, m.min_clearance
+            "obstacle speed told, tolerance x{scale}: min h {:.3e}, min clearance {:.3} m, variation {:.2}/s",
+            m.min_h, m.min_clearance, m.input_variation_per_s
         );
         assert!(!m.collided && m.input_violations == 0);
         assert!(
@@ -139,5 +138,9 @@ fn an_obstacle_speed_bound_keeps_h_nonnegative_where_static_margins_dip() {
             "x{scale}: {}",
             m.min_h
         );
+        assert_eq!(m.guaranteed_fraction, 1.0);
+        // h >= L v_o / gamma - (the drop since the last update): the margin
+        assert!(m.min_h >= 0.5 * 0.18 * bound, "{}", m.min_h);
+        assert!(m.min_clearance > 10.0 * static_run.min_clearance);
     }
 }

@@ -46,7 +46,7 @@ pub struct TimingSettings {
     /// limit is dropped for that call. Default `0`.
     pub slew: f64,
     /// The longest integration step of the predictor \[s\] (classical
-    /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.0025`.
+    /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.005`.
     pub predictor_step: f64,
 }
 
@@ -63,7 +63,7 @@ impl TimingSettings {
         delay: 0.0,
         lag: 0.0,
         slew: 0.0,
-        predictor_step: 0.0025,
+        predictor_step: 0.005,
     };
 
     /// A zero-order hold at `rate_hz` with `delay` and `lag` \[s\].

@@ -130,6 +130,7 @@ fn predictor_matches_a_fine_simulation() {
             pred.push(t, u).unwrap();
             p.send(t, u, 0);
         }
+        println!("rate {rate}, delay {delay}, lag {lag}: prediction error {worst:.2e}");
         assert!(
             worst < 1e-7,
             "rate {rate}, delay {delay}, lag {lag}: prediction error {worst}"
