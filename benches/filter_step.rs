@@ -81,18 +81,12 @@ fn filter_step(c: &mut Criterion) {
 /// the 20 ms delay with the 50 ms lag, hold tightening, slew box).
 fn timed_step(c: &mut Criterion) {
     use lbcbf::filter::TimingSettings;
-    use lbcbf::sim::scenario::{HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW};
+    use lbcbf::sim::scenario::{HARDWARE_RATE_HZ, HardwareTiming};
     let states = common::trajectory_states::<4>("rover-hw");
     let p = lbcbf::dynamics::RoverParams::HARDWARE;
     let u_ref = SVector::<f64, 2>::new(p.a_m, p.omega_m);
-    let told = TimingSettings {
-        slew: HARDWARE_SLEW,
-        ..TimingSettings::sampled(
-            HARDWARE_RATE_HZ,
-            HARDWARE_MISMATCH.command_delay,
-            HARDWARE_MISMATCH.actuator_lag,
-        )
-    };
+    // the scenario's own timing (delay, lag, slew, bound reuse)
+    let told = HardwareTiming::default().filter_timing();
     let mut g = c.benchmark_group("filter_step/rover_hw_100hz");
     for (label, timing) in [
         ("continuous", TimingSettings::CONTINUOUS),

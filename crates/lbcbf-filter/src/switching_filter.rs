@@ -88,13 +88,6 @@ fn w_rate_of(map: &MarginMap, speed: f64) -> Result<f64, FilterError> {
     Ok(rate)
 }
 
-/// How far the cached hold-margin box reaches beyond one period's reach
-/// (a relative widening): bigger reuses the bound longer, smaller is tighter.
-/// Measured on rover-hw (bench `filter_step/rover_hw_100hz/predicted`, the
-/// 60 s run): 2 costs 2.4 µs a step, 12 costs 0.93 µs, with `min h` 7.7e-4
-/// instead of 3.9e-4 and the intervention 46 instead of 44.
-const HOLD_BOX_GROW: f64 = 12.0;
-
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
     S: ControlAffine<N, M>,
@@ -337,7 +330,7 @@ where
             &y,
             &self.u_box,
             period,
-            HOLD_BOX_GROW,
+            self.settings.timing.bound_reuse,
         );
         let nu = 0.5 * m * period;
         let alpha = self.settings.alpha.alpha(row.h);

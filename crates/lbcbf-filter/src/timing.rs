@@ -45,6 +45,16 @@ pub struct TimingSettings {
     /// safety: when no input in the slew box meets the CBF condition, the
     /// limit is dropped for that call. Default `0`.
     pub slew: f64,
+    /// How far the box over which `M` is bounded reaches beyond one
+    /// period's reach, relative to its width (`>= 0`): the bound is cached
+    /// and reused while the state's reach stays in the box. Bigger reuses it
+    /// longer (cheaper steps), smaller is tighter (less conservative `nu`).
+    /// Measured on rover-hw at 100 Hz (bench
+    /// `filter_step/rover_hw_100hz/predicted`, the 60 s run): `2` costs
+    /// 2.4 µs a step, `12` costs 0.93 µs with `min h` 7.7e-4 instead of
+    /// 3.9e-4; at 50 Hz on the rover, `12` holds the rover far from
+    /// the goals. Default `2`.
+    pub bound_reuse: f64,
     /// The longest integration step of the predictor \[s\] (classical
     /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.005`.
     pub predictor_step: f64,
@@ -63,6 +73,7 @@ impl TimingSettings {
         delay: 0.0,
         lag: 0.0,
         slew: 0.0,
+        bound_reuse: 2.0,
         predictor_step: 0.005,
     };
 
@@ -107,6 +118,7 @@ impl TimingSettings {
             ("timing.delay", self.delay),
             ("timing.lag", self.lag),
             ("timing.slew", self.slew),
+            ("timing.bound_reuse", self.bound_reuse),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(name, v, ">= 0, finite [s]");

@@ -10,8 +10,8 @@ mod run;
 
 pub use cartpole::cartpole;
 pub use families::{
-    FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW, cartpole_model,
-    cartpole_track, multirotor_model, rover_hw_model, rover_model,
+    FamilySettings, HARDWARE_BOUND_REUSE, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW,
+    cartpole_model, cartpole_track, multirotor_model, rover_hw_model, rover_model,
 };
 pub use multirotor::multirotor;
 pub use navigate::{Navigation, ScanFeed, Window, navigate_rover};

@@ -8,7 +8,9 @@ use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
 use lbcbf_lyapunov::RoverClf;
 use nalgebra::{Vector2, Vector4};
 
-use super::families::{FamilySettings, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW};
+use super::families::{
+    FamilySettings, HARDWARE_BOUND_REUSE, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW,
+};
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, PositionNoise};
 use crate::error::SimError;
@@ -95,6 +97,7 @@ impl HardwareTiming {
         match self.told {
             Some(m) => TimingSettings {
                 slew: self.slew,
+                bound_reuse: HARDWARE_BOUND_REUSE,
                 ..TimingSettings::sampled(self.rate_hz, m.command_delay, m.actuator_lag)
             },
             None => TimingSettings::CONTINUOUS,
