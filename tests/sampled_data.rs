@@ -144,3 +144,33 @@ fn an_obstacle_speed_bound_keeps_h_nonnegative_at_a_standing_margin() {
         assert!(m.min_clearance > 10.0 * static_run.min_clearance);
     }
 }
+
+#[test]
+fn the_paper_scenarios_sampled_at_50_hz_keep_h_nonnegative() {
+    use lbcbf::sim::scenario::{FamilySettings, multirotor, rover};
+    let opts = ScenarioOptions {
+        sampled_rate_hz: Some(50.0),
+        ..Default::default()
+    };
+    let mut runs = vec![(
+        "multirotor-1".to_string(),
+        multirotor(1, FamilySettings::MULTIROTOR.b, &opts)
+            .unwrap()
+            .metrics,
+    )];
+    for w in 1..=4 {
+        runs.push((format!("rover-{w}"), rover(w, &opts).unwrap().metrics));
+    }
+    for (name, m) in runs {
+        println!(
+            "{name} at 50 Hz: min h {:.3e}, fallbacks {}, goal {:?}",
+            m.min_h, m.fallbacks, m.goal_time
+        );
+        assert!(!m.collided && m.input_violations == 0, "{name}");
+        assert!(
+            m.min_h >= 0.0 && m.time_h_negative == 0.0,
+            "{name}: {}",
+            m.min_h
+        );
+    }
+}

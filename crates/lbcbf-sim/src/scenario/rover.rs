@@ -3,7 +3,7 @@
 use lbcbf_geometry::RandomGridWorld;
 use nalgebra::Vector4;
 
-use super::families::FamilySettings;
+use super::families::{FamilySettings, HARDWARE_SLEW};
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::error::SimError;
 use crate::planner::{Connectivity, GridPlanner};
@@ -47,7 +47,18 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             d: family.grid,
             margin: family.margin(),
             filter: lbcbf_filter::FilterSettings {
-                timing: opts.filter_timing(),
+                // sampled (`--sampled-hz`): the hardware's slew limit too;
+                // without it the held rover creeps into a corner of C at
+                // a standstill (rover-3 at 50 Hz: h down to -9.3e-4 for
+                // 9 s, 1539 fallbacks; with it h >= 5.7e-3, none)
+                timing: lbcbf_filter::TimingSettings {
+                    slew: if opts.sampled_rate_hz.is_some() {
+                        HARDWARE_SLEW
+                    } else {
+                        0.0
+                    },
+                    ..opts.filter_timing()
+                },
                 ..family.filter()
             },
             reference: reference.clone(),
