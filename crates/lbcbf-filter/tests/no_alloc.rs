@@ -6,7 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use lbcbf_dynamics::{CartPole, Rover, RoverParams};
-use lbcbf_filter::{FilterSettings, LinearAlpha, Selection, SwitchingFilter};
+use lbcbf_filter::{FilterSettings, LinearAlpha, Selection, SwitchingFilter, TimingSettings};
 use lbcbf_geometry::{Boundary, RandomDiskWorld, World};
 use lbcbf_grid::{MarginMap, MarginSettings};
 use lbcbf_lyapunov::{CareSettings, QuadraticClf, RoverClf, RoverClfParams};
@@ -56,15 +56,32 @@ fn step_does_not_allocate() {
         },
     )
     .unwrap();
-    for selection in [
-        Selection::MaxH,
-        Selection::Hysteresis { eta: 0.01 },
-        Selection::LeastIntervention { window: 2 },
+    // the sampled-data filter too: prediction over a 20 ms delay with a
+    // 50 ms lag, the lag-aware hold row, the slew box, moving obstacles
+    let sampled = TimingSettings {
+        slew: 0.5,
+        ..TimingSettings::sampled(100.0, 0.02, 0.05)
+    };
+    for (selection, timing, obstacle_speed) in [
+        (Selection::MaxH, TimingSettings::CONTINUOUS, 0.0),
+        (
+            Selection::Hysteresis { eta: 0.01 },
+            TimingSettings::CONTINUOUS,
+            0.0,
+        ),
+        (
+            Selection::LeastIntervention { window: 2 },
+            TimingSettings::CONTINUOUS,
+            0.0,
+        ),
+        (Selection::MaxH, sampled, 0.1),
     ] {
         let settings = FilterSettings {
             alpha: LinearAlpha { gamma: 1.0 },
             delta_t: 0.0,
             selection,
+            timing,
+            obstacle_speed,
             ..Default::default()
         };
         let mut f = SwitchingFilter::new(
@@ -79,6 +96,9 @@ fn step_does_not_allocate() {
         let before = ALLOCATIONS.load(Ordering::SeqCst);
         for k in 1..2000 {
             let t = k as f64 * 0.01;
+            if k % 10 == 0 {
+                f.set_map_time(t).unwrap();
+            }
             let out = f.step(t, &x, &Vector2::new(0.18, (t * 1.3).sin())).unwrap();
             x[0] += 0.01 * x[2] * x[3].cos();
             x[1] += 0.01 * x[2] * x[3].sin();
