@@ -5,8 +5,10 @@
 
 use lbcbf::geometry::{Boundary, World};
 use lbcbf::map::{Cell, MapSettings, OccupancyGrid, free_world, margin_map, window_map};
+use lbcbf::sim::SimError;
 use lbcbf::sim::scenario::{
-    FamilySettings, Navigation, RunOutput, Window, navigate_rover, rover_hw_model,
+    FamilySettings, Navigation, RunOutput, Window, multirotor_model, navigate_multirotor,
+    navigate_rover, rover_hw_model,
 };
 use nalgebra::Vector2;
 
@@ -46,15 +48,42 @@ fn room(seed: u64) -> OccupancyGrid {
 }
 
 /// The rover from `start` straight at `goal` on `grid` with the filter on
-/// `map` (and the rolling window, if any); checks the safety claims and
-/// returns the run.
+/// `map` (and the rolling window, if any) at 50 Hz; checks the safety
+/// claims and returns the run.
 fn drive(
+    grid: &OccupancyGrid,
+    map: lbcbf::grid::MarginMap,
+    bounds: (Vector2<f64>, Vector2<f64>),
+    ends: (Vector2<f64>, Vector2<f64>),
+    horizon: f64,
+    window: Option<Window<'_>>,
+) -> RunOutput {
+    drive_with(
+        grid,
+        map,
+        bounds,
+        ends,
+        horizon,
+        window,
+        (navigate_rover, 50.0),
+    )
+}
+
+/// A navigation run of one model at a rate.
+type Navigate = (
+    for<'a, 'w> fn(Navigation<'a, 'w>) -> Result<RunOutput, SimError>,
+    f64,
+);
+
+/// [`drive`] with the model's navigation and the controller rate given.
+fn drive_with(
     grid: &OccupancyGrid,
     map: lbcbf::grid::MarginMap,
     bounds: (Vector2<f64>, Vector2<f64>),
     (start, goal): (Vector2<f64>, Vector2<f64>),
     horizon: f64,
     window: Option<Window<'_>>,
+    (navigate, rate_hz): Navigate,
 ) -> RunOutput {
     let r = 0.15;
     let (lo, hi) = bounds;
@@ -72,14 +101,14 @@ fn drive(
     let truth = grid.clone();
     let clearance =
         move |_t: f64, p: &Vector2<f64>| truth.clearance(p, r + 1.0, true).min(r + 1.0) - r;
-    let run = navigate_rover(Navigation {
+    let run = navigate(Navigation {
         world,
         map,
         offline_ms: 0.0,
         path: vec![start, goal],
         theta0: 0.0,
         horizon,
-        rate_hz: 50.0,
+        rate_hz,
         clearance: &clearance,
         settings: serde_json::json!({}),
         window,
@@ -129,6 +158,39 @@ fn the_rover_never_touches_a_cell() {
     println!(
         "goal reached in {reached} of 6 rooms (a straight path blocked by a post ends in front of it)"
     );
+}
+
+/// The planar multirotor (the map's `y` as height) through the same rooms
+/// at 200 Hz: no cell touched, `h >= 0` between samples, and it moves.
+#[test]
+fn the_multirotor_never_touches_a_cell() {
+    let (_, clf, _) = multirotor_model().unwrap();
+    let margin = FamilySettings::MULTIROTOR.margin();
+    for seed in 0..3u64 {
+        let grid = room(seed);
+        let (_, map) = margin_map(&grid, &clf, R, &MapSettings::default(), margin).unwrap();
+        let (lo, hi) = free_world(&grid, R, true).unwrap().bounds();
+        let mid = 0.5 * (lo.y + hi.y);
+        let ends = (Vector2::new(lo.x + 0.4, mid), Vector2::new(hi.x - 0.4, mid));
+        let run = drive_with(
+            &grid,
+            map,
+            (lo, hi),
+            ends,
+            30.0,
+            None,
+            (navigate_multirotor, 200.0),
+        );
+        let last = run.filtered.samples.last().unwrap();
+        println!(
+            "seed {seed}: goal {:?}, min clearance {:.3} m, at ({:.2}, {:.2})",
+            run.metrics.goal_time, run.metrics.min_clearance, last.x[0], last.x[2]
+        );
+        assert!(
+            last.x[0] - ends.0.x > 0.3,
+            "seed {seed}: stayed near the start"
+        );
+    }
 }
 
 /// The rolling window: a 12 m corridor with posts, a 3 m window re-centred

@@ -51,11 +51,16 @@ fn figure<DB: DrawingBackend>(
     path: &[Vector2<f64>],
 ) -> Res {
     root.fill(&WHITE).map_err(err)?;
+    // the position's state indices (rover [0, 1], multirotor [0, 2])
+    let (ix, iy) = match run.position_indices[..] {
+        [a, b] => (a, b),
+        _ => (0, 1),
+    };
     let xs: Vec<(f64, f64)> = run
         .filtered
         .samples
         .iter()
-        .map(|s| (s.x[0], s.x[1]))
+        .map(|s| (s.x[ix], s.x[iy]))
         .collect();
     // the crop: path and trajectory with 1.5 m around, square
     let pts = xs.iter().copied().chain(path.iter().map(|p| (p.x, p.y)));
@@ -107,7 +112,7 @@ fn figure<DB: DrawingBackend>(
         chart
             .draw_series(cells)
             .map_err(err)?
-            .label(format!("C at t = {:.1} s (this v, theta)", s.t))
+            .label(format!("C at t = {:.1} s (this velocity, attitude)", s.t))
             .legend(|(x, y)| {
                 Rectangle::new(
                     [(x, y - 4), (x + 12, y + 4)],

@@ -9,10 +9,15 @@ use std::time::Instant;
 use clap::Parser;
 use lbcbf::geometry::{Boundary, World};
 use lbcbf::grid::GridAlignment;
+use lbcbf::lyapunov::Clf;
 use lbcbf::map::{
     DistanceField, MapSettings, OccupancyGrid, RollingWindow, free_world, margin_map, window_map,
 };
-use lbcbf::sim::scenario::{FamilySettings, Navigation, Window, navigate_rover, rover_hw_model};
+use lbcbf::sim::SimError;
+use lbcbf::sim::scenario::{
+    FamilySettings, Navigation, RunOutput, Window, multirotor_model, navigate_multirotor,
+    navigate_rover, rover_hw_model,
+};
 use nalgebra::Vector2;
 use pathfinding::prelude::astar;
 
@@ -37,8 +42,9 @@ pub struct Args {
     /// Goal `X,Y` (m).
     #[arg(long, value_parser = parse_pose)]
     goal: Pose,
-    /// The robot model (the TurtleBot-like rover).
-    #[arg(long, default_value = "rover", value_parser = ["rover"])]
+    /// The robot model: the TurtleBot-like rover, or the planar multirotor
+    /// (the map's y axis as height, gravity along -y; the paper's V-A CLF).
+    #[arg(long, default_value = "rover", value_parser = ["rover", "multirotor"])]
     model: String,
     /// Robot radius (m).
     #[arg(long, default_value_t = 0.2)]
@@ -172,13 +178,36 @@ fn plan(
     Ok(path)
 }
 
+/// A navigation run of one model (`lbcbf_sim::scenario::navigate_*`).
+type NavigateFn = for<'a, 'w> fn(Navigation<'a, 'w>) -> Result<RunOutput, SimError>;
+
 /// Runs `cargo xtask navigate`.
 pub fn run(args: &Args) -> Result<(), String> {
+    match args.model.as_str() {
+        "multirotor" => {
+            let (_, clf, _) = multirotor_model().map_err(|e| e.to_string())?;
+            run_with(args, clf, FamilySettings::MULTIROTOR, navigate_multirotor)
+        }
+        _ => {
+            let (_, clf) = rover_hw_model().map_err(|e| e.to_string())?;
+            run_with(args, clf, FamilySettings::ROVER_HW, navigate_rover)
+        }
+    }
+}
+
+/// [`run`] for the model whose CLF is `clf` (its family's margin settings).
+fn run_with<C, const N: usize>(
+    args: &Args,
+    clf: C,
+    family: FamilySettings,
+    navigate: NavigateFn,
+) -> Result<(), String>
+where
+    C: Clf<N> + Clone + Send + 'static,
+{
     let t0 = Instant::now();
     let grid = OccupancyGrid::load(&args.map).map_err(|e| e.to_string())?;
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let (_, clf) = rover_hw_model().map_err(|e| e.to_string())?;
-    let family = FamilySettings::ROVER_HW;
     let margin = lbcbf::grid::MarginSettings {
         alignment: GridAlignment::CellCenters,
         ..family.margin()
@@ -328,7 +357,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         args.seconds
     ));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
-    let run = navigate_rover(Navigation {
+    let run = navigate(Navigation {
         world,
         map,
         offline_ms: load_ms + w_ms,
@@ -338,7 +367,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         rate_hz: args.rate_hz,
         clearance: &clearance,
         settings: serde_json::json!({
-            "map": args.map.display().to_string(), "robot_radius": r,
+            "map": args.map.display().to_string(), "model": args.model, "robot_radius": r,
             "plan_clearance": args.plan_clearance, "rate_hz": args.rate_hz,
             "spacing_cells": args.spacing_cells, "horizon": args.seconds,
             "mode": "sampled_data", "unknown_is_obstacle": true, "window": args.window,

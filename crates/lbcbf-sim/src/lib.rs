@@ -17,7 +17,7 @@
 //! - [`Dopri5`]: adaptive Dormand–Prince 5(4) with PI step control.
 //! - [`simulate`]: one closed-loop run, recorded as a [`Trajectory`].
 //! - [`GridPlanner`] (A* with `pathfinding`) and the references:
-//!   [`MultirotorBangBang`] (23), [`RoverPathTracker`], [`CartPoleOperator`],
+//!   [`MultirotorBangBang`] (23), [`RoverPathTracker`], [`MultirotorPathTracker`], [`CartPoleOperator`],
 //!   [`RoverOperator`].
 //! - [`Metrics`]: min `h`, time with `h < 0`, collisions (parry ground
 //!   truth), inputs outside `U`, goal, intervention, switches, filter time.
@@ -74,5 +74,7 @@ pub use error::SimError;
 pub use integrator::{Dopri5, Dopri5Settings, Dopri5Stats, Observed};
 pub use metrics::{Metrics, TimeStats};
 pub use planner::{Connectivity, GridPlanner};
-pub use references::{CartPoleOperator, MultirotorBangBang, RoverOperator, RoverPathTracker};
+pub use references::{
+    CartPoleOperator, MultirotorBangBang, MultirotorPathTracker, RoverOperator, RoverPathTracker,
+};
 pub use trajectory::{Sample, Trajectory};

@@ -2,7 +2,7 @@
 //! rover's path tracking, and the "aggressive operators".
 
 use lbcbf_filter::Controller;
-use nalgebra::{SVector, Vector1, Vector2};
+use nalgebra::{SMatrix, SVector, Vector1, Vector2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -86,8 +86,7 @@ impl Controller<6, 2> for MultirotorBangBang {
 /// on purpose (high `v_max`): without the filter it cuts corners.
 #[derive(Debug, Clone)]
 pub struct RoverPathTracker {
-    path: Vec<Vector2<f64>>,
-    progress: usize,
+    path: PathProgress,
     /// Lookahead distance \[m\]. Default `0.5`.
     pub lookahead: f64,
     /// Desired cruise speed \[m/s\]. Default `1.5`.
@@ -104,19 +103,8 @@ impl RoverPathTracker {
     /// Tracks `path` (from the start to the goal), densified to points
     /// `0.05 m` apart.
     pub fn new(path: Vec<Vector2<f64>>) -> Self {
-        let mut dense = Vec::new();
-        for w in path.windows(2) {
-            let n = ((w[1] - w[0]).norm() / 0.05).ceil().max(1.0) as usize;
-            for k in 0..n {
-                dense.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
-            }
-        }
-        if let Some(last) = path.last() {
-            dense.push(*last);
-        }
         Self {
-            path: dense,
-            progress: 0,
+            path: PathProgress::new(&path),
             lookahead: 0.5,
             v_max: 1.5,
             k_v: 2.0,
@@ -130,17 +118,9 @@ impl Controller<4, 2> for RoverPathTracker {
     fn control(&mut self, _t: f64, x: &SVector<f64, 4>) -> SVector<f64, 2> {
         let p = Vector2::new(x[0], x[1]);
         let (v, th) = (x[2], x[3]);
-        let Some(goal) = self.path.last().copied() else {
+        let Some((target, goal)) = self.path.target(&p, self.lookahead) else {
             return Vector2::new(-self.k_v * v, 0.0);
         };
-        // pure pursuit with monotone progress: the first path point at least
-        // `lookahead` ahead of the last target
-        while self.progress + 1 < self.path.len()
-            && (self.path[self.progress] - p).norm() < self.lookahead
-        {
-            self.progress += 1;
-        }
-        let target = self.path[self.progress];
         let d = target - p;
         let e = wrap(d.y.atan2(d.x) - th);
         let to_goal = (goal - p).norm();
@@ -151,6 +131,119 @@ impl Controller<4, 2> for RoverPathTracker {
             self.v_max * (1.0 - e.abs() / std::f64::consts::FRAC_PI_3).max(0.0) * to_goal.min(1.0)
         };
         Vector2::new(self.k_v * (v_d - v), self.k_theta * e)
+    }
+}
+
+/// A path densified to points `0.05 m` apart, followed with monotone
+/// progress (pure pursuit's target).
+#[derive(Debug, Clone)]
+struct PathProgress {
+    points: Vec<Vector2<f64>>,
+    progress: usize,
+}
+
+impl PathProgress {
+    fn new(path: &[Vector2<f64>]) -> Self {
+        let mut points = Vec::new();
+        for w in path.windows(2) {
+            let n = ((w[1] - w[0]).norm() / 0.05).ceil().max(1.0) as usize;
+            for k in 0..n {
+                points.push(w[0] + (w[1] - w[0]) * (k as f64 / n as f64));
+            }
+        }
+        if let Some(last) = path.last() {
+            points.push(*last);
+        }
+        Self {
+            points,
+            progress: 0,
+        }
+    }
+
+    /// The target (the first point at least `lookahead` ahead of the last
+    /// target, seen from `p`) and the goal; `None` for an empty path.
+    fn target(&mut self, p: &Vector2<f64>, lookahead: f64) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        let goal = *self.points.last()?;
+        while self.progress + 1 < self.points.len()
+            && (self.points[self.progress] - p).norm() < lookahead
+        {
+            self.progress += 1;
+        }
+        Some((self.points[self.progress], goal))
+    }
+
+    /// The point `lookahead` along the path beyond the nearest one (found
+    /// with monotone progress) and the goal; `None` for an empty path. It
+    /// never waits for the robot to come within `lookahead` of it.
+    fn ahead(&mut self, p: &Vector2<f64>, lookahead: f64) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        let goal = *self.points.last()?;
+        while self.progress + 1 < self.points.len()
+            && (self.points[self.progress + 1] - p).norm()
+                <= (self.points[self.progress] - p).norm()
+        {
+            self.progress += 1;
+        }
+        let k = (self.progress + (lookahead / 0.05).ceil() as usize).min(self.points.len() - 1);
+        Some((self.points[k], goal))
+    }
+}
+
+/// Path tracking for the planar multirotor: the LQR of the CLF around a
+/// moving set point, `u = u_eq - K (x - x_ref)` clipped to `[0, f_max]^2`,
+/// with `x_ref` at the point `lookahead` along the path beyond the nearest
+/// one and a reference velocity of `v_max` towards it (zero within
+/// `goal_radius` of the goal). Without the filter it cuts corners.
+#[derive(Debug, Clone)]
+pub struct MultirotorPathTracker {
+    path: PathProgress,
+    k: SMatrix<f64, 2, 6>,
+    u_eq: Vector2<f64>,
+    /// `f_max` (inputs in `[0, f_max]^2`).
+    pub thrust_max: f64,
+    /// Lookahead distance \[m\]. Default `0.5`.
+    pub lookahead: f64,
+    /// Cruise speed \[m/s\]. Default `0.5`.
+    pub v_max: f64,
+    /// Hover at the goal within this distance \[m\]. Default `0.1`.
+    pub goal_radius: f64,
+}
+
+impl MultirotorPathTracker {
+    /// Tracks `path` with the LQR gain `k` (`du = -K dx`) around the hover
+    /// input `u_eq`, inputs in `[0, thrust_max]^2`.
+    pub fn new(
+        path: Vec<Vector2<f64>>,
+        k: SMatrix<f64, 2, 6>,
+        u_eq: Vector2<f64>,
+        thrust_max: f64,
+    ) -> Self {
+        Self {
+            path: PathProgress::new(&path),
+            k,
+            u_eq,
+            thrust_max,
+            lookahead: 0.5,
+            v_max: 0.5,
+            goal_radius: 0.1,
+        }
+    }
+}
+
+impl Controller<6, 2> for MultirotorPathTracker {
+    fn control(&mut self, _t: f64, x: &SVector<f64, 6>) -> SVector<f64, 2> {
+        let p = Vector2::new(x[0], x[2]);
+        let Some((target, goal)) = self.path.ahead(&p, self.lookahead) else {
+            return self.u_eq;
+        };
+        let d = target - p;
+        let v = if (goal - p).norm() <= self.goal_radius || d.norm() == 0.0 {
+            Vector2::zeros()
+        } else {
+            d * (self.v_max / d.norm())
+        };
+        let x_ref = SVector::<f64, 6>::from([target.x, v.x, target.y, v.y, 0.0, 0.0]);
+        let u = self.u_eq - self.k * (x - x_ref);
+        u.map(|f| f.clamp(0.0, self.thrust_max))
     }
 }
 

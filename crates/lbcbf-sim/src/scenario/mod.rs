@@ -14,7 +14,7 @@ pub use families::{
     cartpole_model, cartpole_track, multirotor_model, rover_hw_model, rover_model,
 };
 pub use multirotor::multirotor;
-pub use navigate::{Navigation, ScanFeed, Window, navigate_rover};
+pub use navigate::{Navigation, ScanFeed, Window, navigate_multirotor, navigate_rover};
 pub use rover::rover;
 pub use rover_hw::{HardwareTiming, ObstacleMotion, rover_hw, rover_hw_with};
 pub use run::{RunOutput, ScenarioOptions, Snapshot};
