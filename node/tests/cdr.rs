@@ -86,7 +86,11 @@ fn valid_payloads() -> Vec<(Topic, Vec<u8>)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0009_0001),
+        ..ProptestConfig::default()
+    })]
 
     /// Random bytes on any topic: an error or a message, never a panic.
     #[test]

@@ -37,7 +37,11 @@ fn hits_from(seed: u64, n: usize) -> Vec<Vector2<f64>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0003_0003),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn scans_equal_a_fresh_build_with_the_hits_as_balls(

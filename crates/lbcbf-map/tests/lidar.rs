@@ -77,7 +77,11 @@ fn brute(grid: &OccupancyGrid, p: &Vector2<f64>, a: f64, max: f64) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(ProptestConfig {
+        cases: 32,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0008_0003),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn ranges_match_a_brute_force_over_the_cells(seed in any::<u64>(), px in 0.1f64..3.9, py in 0.1f64..2.9, heading in -4.0f64..4.0) {

@@ -245,7 +245,11 @@ fn every_malformed_field_is_a_typed_error() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0008_0001),
+        ..ProptestConfig::default()
+    })]
 
     /// No input panics: random bytes as the YAML, and as the image.
     #[test]

@@ -40,30 +40,37 @@ fn random_map(w: usize, h: usize, res: f64, origin: [f64; 2], seed: u64) -> Occu
     OccupancyGrid::new(w, h, res, origin, cells).unwrap()
 }
 
-/// The same map as a world of parry squares (the shape path).
-fn shape_world(grid: &OccupancyGrid, r: f64, unknown_is_obstacle: bool) -> World {
+/// The same map as a world of parry squares (the shape path), walled at
+/// the bounding box of the free cells as the map path is: every cell beyond
+/// it is an obstacle up to the map's edge, so the wall is exactly as near
+/// (an edge column or row of obstacle cells is cut off; found by this
+/// test). `None` when no cell is free.
+fn shape_world(grid: &OccupancyGrid, r: f64, unknown_is_obstacle: bool) -> Option<World> {
     let res = grid.resolution();
     let o = grid.origin();
+    let (i0, i1, j0, j1) = grid.free_box(unknown_is_obstacle)?;
     let mut obstacles = Vec::new();
-    for j in 0..grid.height() {
-        for i in 0..grid.width() {
+    for j in j0..j1 {
+        for i in i0..i1 {
             if grid.blocked(i, j, unknown_is_obstacle) {
                 let c = o + Vector2::new(i as f64 + 0.5, j as f64 + 0.5) * res;
                 obstacles.push(Obstacle::square([c.x, c.y], res));
             }
         }
     }
-    let hi = grid.upper();
-    World::new(
-        [o.x, o.y],
-        [hi.x, hi.y],
-        obstacles,
-        r,
-        None,
-        None,
-        Boundary::Walls,
+    let at = |i: usize, j: usize| [o.x + i as f64 * res, o.y + j as f64 * res];
+    Some(
+        World::new(
+            at(i0, j0),
+            at(i1, j1),
+            obstacles,
+            r,
+            None,
+            None,
+            Boundary::Walls,
+        )
+        .unwrap(),
     )
-    .unwrap()
 }
 
 fn compare<C: Clf<N>, const N: usize>(
@@ -74,12 +81,10 @@ fn compare<C: Clf<N>, const N: usize>(
     margin: MarginSettings,
 ) -> (f64, f64, usize) {
     let d = settings.spacing_cells as f64 * grid.resolution();
-    let oracle = MarginMap::build(
-        &shape_world(grid, r, settings.unknown_is_obstacle),
-        clf,
-        d,
-        margin,
-    );
+    let oracle = match shape_world(grid, r, settings.unknown_is_obstacle) {
+        Some(world) => MarginMap::build(&world, clf, d, margin),
+        None => Err(lbcbf_grid::GridError::EmptyFreeSpace { cells: 0 }),
+    };
     let map = margin_map(grid, clf, r, settings, margin);
     let (oracle, map) = match (oracle, map) {
         (Ok(o), Ok((_, m))) => (o, m),
@@ -128,7 +133,11 @@ fn anisotropic() -> QuadraticClf<4> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x0008_0002),
+        ..ProptestConfig::default()
+    })]
 
     /// The rover's bound is Euclidean: the map's W equals the shape path's.
     #[test]
@@ -251,8 +260,13 @@ fn anisotropic_loss_is_measured() {
         assert!(excess <= 1e-12);
         let (_, map) =
             margin_map(&grid, &anisotropic(), 0.1, &MapSettings::default(), margin).unwrap();
-        let exact =
-            MarginMap::build(&shape_world(&grid, 0.1, true), &anisotropic(), 0.1, margin).unwrap();
+        let exact = MarginMap::build(
+            &shape_world(&grid, 0.1, true).unwrap(),
+            &anisotropic(),
+            0.1,
+            margin,
+        )
+        .unwrap();
         kept_map += map.kept();
         kept_exact += exact.kept();
         total += loss;
