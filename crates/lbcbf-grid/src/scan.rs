@@ -75,10 +75,6 @@ impl MarginMap {
         // beyond this Euclidean distance a hit cannot give phi < b
         let reach = grow + self.s_b / smin;
         let nx = self.grid.nx();
-        // a point beyond `reach` gets `m > s_b`, which changes no `W` (the
-        // pruning distance caps at `s_b`): only the disk is stamped (with a
-        // little slack against rounding)
-        let reach2 = reach * reach * (1.0 + 1e-12);
         for p in hits {
             let (i0, i1, j0, j1) = if reach.is_finite() {
                 self.grid
@@ -87,27 +83,11 @@ impl MarginMap {
                 (0, nx, 0, self.grid.ny())
             };
             for j in j0..j1 {
-                let dy = self.grid.point_ij(i0, j).y - p.y;
-                if dy * dy > reach2 {
-                    continue;
-                }
                 for i in i0..i1 {
                     let k = j * nx + i;
-                    let dq = self.grid.point_ij(i, j) - p;
-                    let d2 = dq.norm_squared();
-                    if d2 > reach2 {
-                        continue;
-                    }
-                    // `m < dist[k]` needs `|q - p| < dist[k] / smin + grow`:
-                    // points surely farther skip the square root
-                    let cur = layer.dist[k];
-                    let thr = cur / smin + grow;
-                    if d2 > thr * thr * (1.0 + 1e-9) {
-                        continue;
-                    }
-                    let e = d2.sqrt() - grow;
+                    let e = (self.grid.point_ij(i, j) - p).norm() - grow;
                     let m = smin * e.max(0.0);
-                    if m < cur {
+                    if m < layer.dist[k] {
                         if layer.dist[k] == f64::INFINITY {
                             layer.stamped.push(k as u32);
                         }
