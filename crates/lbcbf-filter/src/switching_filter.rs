@@ -65,7 +65,8 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     /// `L v_o (t_eff - t_map)` at the current step.
     w_drop: f64,
     /// A map waiting to replace the current one ([`SwitchingFilter::offer_map`]).
-    offered: Option<Box<MarginMap>>,
+    /// (with its `L v_o`, computed when offered).
+    offered: Option<(Box<MarginMap>, f64)>,
     /// Maps swapped in so far.
     swaps: usize,
 }
@@ -184,8 +185,8 @@ where
     /// `W(q)` has no finite Lipschitz constant.
     pub fn offer_map(&mut self, map: MarginMap) -> Result<(), FilterError> {
         map.check_clf(&self.clf)?;
-        w_rate_of(&map, self.settings.obstacle_speed)?;
-        self.offered = Some(Box::new(map));
+        let rate = w_rate_of(&map, self.settings.obstacle_speed)?;
+        self.offered = Some((Box::new(map), rate));
         Ok(())
     }
 
@@ -202,18 +203,16 @@ where
     /// Swaps the offered map in when `x` is in its `C` (see
     /// [`SwitchingFilter::offer_map`]); returns whether it did.
     fn try_swap(&mut self, x: &SVector<f64, N>) -> Result<bool, FilterError> {
-        let Some(map) = self.offered.as_deref() else {
+        let Some((map, _)) = self.offered.as_ref() else {
             return Ok(false);
         };
         let best = map.argmax(&self.clf, x, None)?;
         if !(best.h >= 0.0) {
             return Ok(false);
         }
-        if let Some(map) = self.offered.take() {
+        if let Some((map, rate)) = self.offered.take() {
             self.map = *map;
-            // checked by offer_map
-            self.w_rate =
-                w_rate_of(&self.map, self.settings.obstacle_speed).unwrap_or(f64::INFINITY);
+            self.w_rate = rate;
         }
         self.active = Some(best.index);
         // re-select at this very step (the index is re-chosen in the new map)
