@@ -136,7 +136,7 @@ fn aabb_distance2(q: &Vector2<f64>, lo: &Vector2<f64>, hi: &Vector2<f64>) -> f64
 /// The static field as metric distances to the inflated obstacles:
 /// `sigma_min (euclidean - r)_+`, checked (length, no NaN, `>= 0`).
 fn static_metric(
-    euclidean: &[f64],
+    mut euclidean: Vec<f64>,
     len: usize,
     sigma_min: f64,
     r: f64,
@@ -148,19 +148,20 @@ fn static_metric(
             got: euclidean.len().to_string(),
         });
     }
-    euclidean
-        .iter()
-        .map(|&e| {
-            if !(e >= 0.0) {
-                return Err(GridError::StaticField {
-                    what: "distance",
-                    expected: ">= 0 (inf: no obstacle)".into(),
-                    got: e.to_string(),
-                });
-            }
-            Ok(sigma_min * (e - r).max(0.0))
-        })
-        .collect()
+    // checked first, then mapped: two tight loops (a fallible collect runs
+    // one point at a time)
+    if let Some(e) = euclidean.iter().find(|e| !(**e >= 0.0)) {
+        return Err(GridError::StaticField {
+            what: "distance",
+            expected: ">= 0 (inf: no obstacle)".into(),
+            got: e.to_string(),
+        });
+    }
+    // in place: no second array to allocate and first touch
+    for e in &mut euclidean {
+        *e = sigma_min * (*e - r).max(0.0);
+    }
+    Ok(euclidean)
 }
 
 /// Whether the AABB bound `sigma_min dist(q, AABB) <= dist_T` rules the
@@ -213,6 +214,20 @@ impl MarginMap {
         settings: MarginSettings,
         euclidean: &[f64],
     ) -> Result<Self, GridError> {
+        Self::build_inner(world, clf, d, settings, Some(euclidean.to_vec()))
+    }
+
+    /// [`MarginMap::build_with_static`] taking the distances by value: the
+    /// map keeps their array (converted in place) instead of a copy, which
+    /// saves allocating and first touching one array per build (a rolling
+    /// window's re-centre).
+    pub fn build_with_static_owned<C: Clf<N>, const N: usize>(
+        world: &World,
+        clf: &C,
+        d: f64,
+        settings: MarginSettings,
+        euclidean: Vec<f64>,
+    ) -> Result<Self, GridError> {
         Self::build_inner(world, clf, d, settings, Some(euclidean))
     }
 
@@ -221,7 +236,7 @@ impl MarginMap {
         clf: &C,
         d: f64,
         settings: MarginSettings,
-        euclidean: Option<&[f64]>,
+        euclidean: Option<Vec<f64>>,
     ) -> Result<Self, GridError> {
         settings.validate()?;
         let n_q = clf.embedding().n_q();
@@ -274,10 +289,11 @@ impl MarginMap {
             slots,
             static_dist,
             scan: Default::default(),
+            // zeroed (no fill pass): `compute_all` writes every point
             dist: vec![0.0; cells],
-            nearest: vec![NO_OBSTACLE; cells],
+            nearest: vec![0; cells],
             w: vec![0.0; cells],
-            lift: vec![f64::NEG_INFINITY; cells],
+            lift: vec![0.0; cells],
             eta,
             centre,
             pyramid: MaxPyramid::build(&[], 0, 0),
@@ -341,8 +357,7 @@ impl MarginMap {
     /// slots and wins ties.
     #[inline]
     fn with_static(&self, k: usize, slots: impl FnOnce(f64) -> (f64, u32)) -> (f64, u32) {
-        let s = self.static_dist.get(k).copied().unwrap_or(f64::INFINITY);
-        let s = s.min(self.scan.dist.get(k).copied().unwrap_or(f64::INFINITY));
+        let s = self.static_at(k);
         if s < self.s_b {
             let (d, n) = slots(s);
             if n == NO_OBSTACLE {
@@ -353,6 +368,59 @@ impl MarginMap {
         } else {
             slots(self.s_b)
         }
+    }
+
+    /// The static field's and the scan layer's distance at point `k`.
+    #[inline]
+    fn static_at(&self, k: usize) -> f64 {
+        let s = self.static_dist.get(k).copied().unwrap_or(f64::INFINITY);
+        s.min(self.scan.dist.get(k).copied().unwrap_or(f64::INFINITY))
+    }
+
+    /// [`Self::with_static`] at a point no slot can reach (outside every
+    /// slot's [`Self::influence_box`]): what the search would return.
+    #[inline]
+    fn static_only(&self, k: usize) -> (f64, u32) {
+        let s = self.static_at(k);
+        if s < self.s_b {
+            (s, STATIC_FIELD)
+        } else {
+            (self.s_b, NO_OBSTACLE)
+        }
+    }
+
+    /// The box of grid points beyond the reach of every slot, when every
+    /// slot's influence box is a strip along a side of the grid (walls, as
+    /// in an occupancy map's world); `None` otherwise. There a point's
+    /// nearest obstacle is the static field's (or none) without a search:
+    /// a window of a map is built in the time of its walls' strips.
+    fn interior(&self) -> Option<IndexBox> {
+        let (nx, ny) = (self.grid.nx(), self.grid.ny());
+        let mut inner = IndexBox {
+            i0: 0,
+            i1: nx,
+            j0: 0,
+            j1: ny,
+        };
+        for s in self.slots.iter().flatten() {
+            let b = self.influence_box(&s.lo, &s.hi);
+            if b.i0 >= b.i1 || b.j0 >= b.j1 {
+                continue; // it reaches no point
+            }
+            let (across, along) = (b.i0 == 0 && b.i1 == nx, b.j0 == 0 && b.j1 == ny);
+            if across && b.j0 == 0 {
+                inner.j0 = inner.j0.max(b.j1);
+            } else if across && b.j1 == ny {
+                inner.j1 = inner.j1.min(b.j0);
+            } else if along && b.i0 == 0 {
+                inner.i0 = inner.i0.max(b.i1);
+            } else if along && b.i1 == nx {
+                inner.i1 = inner.i1.min(b.i0);
+            } else {
+                return None;
+            }
+        }
+        (inner.i0 < inner.i1 && inner.j0 < inner.j1).then_some(inner)
     }
 
     /// Recomputes point `k` from scratch (its nearest obstacle among the
@@ -401,13 +469,16 @@ impl MarginMap {
     /// Recomputes the points `i0..i1` of row `j` (`cells` holds that row's
     /// `dist`, `nearest`, `w`, `lift` from `i0` on). With `change = None`
     /// every point is computed from scratch; with `Some(change)` only the
-    /// points the replaced slot can affect. Returns (recomputed, kept delta).
+    /// points the replaced slot can affect. Points in `interior` (from
+    /// scratch only; [`Self::interior`]) skip the slot search. Returns
+    /// (recomputed, kept delta).
     fn compute_row(
         &self,
         j: usize,
         i0: usize,
         cells: RowMut<'_>,
         change: Option<&Change>,
+        interior: Option<IndexBox>,
     ) -> (usize, isize) {
         let RowMut {
             dist,
@@ -421,11 +492,19 @@ impl MarginMap {
         for t in 0..dist.len() {
             let i = i0 + t;
             let q = self.grid.point_ij(i, j);
-            let was = w[t] > 0.0;
+            // from scratch (`compute_all`) `w` is all zero: not read, so its
+            // freshly allocated pages are first touched by a write (a read
+            // first maps the shared zero page, and the write then copies it
+            // with a TLB shootdown on every core running the pool)
+            let was = change.is_some() && w[t] > 0.0;
             match change {
                 None => {
                     let k = j * self.grid.nx() + i;
-                    let (d, n) = self.with_static(k, |limit| self.nearest_of(&q, limit, prev));
+                    let (d, n) = if interior.is_some_and(|b| b.contains(i, j)) {
+                        self.static_only(k)
+                    } else {
+                        self.with_static(k, |limit| self.nearest_of(&q, limit, prev))
+                    };
                     (dist[t], nearest[t]) = (d, n);
                     prev = n;
                 }
@@ -473,8 +552,14 @@ impl MarginMap {
 
     /// Runs [`Self::compute_row`] over the index box `[i0, i1) x [j0, j1)`,
     /// in parallel (rayon) from `parallel_threshold` points on (a change:
-    /// `parallel_update_threshold` points in reach).
-    fn compute_box(&mut self, bx: IndexBox, change: Option<&Change>) -> usize {
+    /// `parallel_update_threshold` points in reach). `interior`: see
+    /// [`Self::compute_row`].
+    fn compute_box(
+        &mut self,
+        bx: IndexBox,
+        change: Option<&Change>,
+        interior: Option<IndexBox>,
+    ) -> usize {
         let IndexBox { i0, i1, j0, j1 } = bx;
         if i0 >= i1 || j0 >= j1 {
             return 0;
@@ -501,7 +586,9 @@ impl MarginMap {
                 };
                 (j, a, cells)
             });
-        let run = |(j, a, cells): (usize, usize, RowMut<'_>)| self.compute_row(j, a, cells, change);
+        let run = |(j, a, cells): (usize, usize, RowMut<'_>)| {
+            self.compute_row(j, a, cells, change, interior)
+        };
         // the work: the points of the box, or for a change at most those of
         // its two rounded boxes `{q : dist(q, AABB) <= pad}` (what
         // `row_range` keeps)
@@ -568,11 +655,13 @@ impl MarginMap {
     }
 
     fn compute_all(&mut self) {
-        let cells = self.grid.len();
         let (nx, ny) = (self.grid.nx(), self.grid.ny());
-        self.w = vec![0.0; cells];
+        // every point is written below (`w` is not read: see `compute_row`)
         self.kept = 0;
-        self.pyramid = MaxPyramid::build(&self.w, nx, ny);
+        // built after the values (reading the zeros first would map the
+        // zero page; see `compute_row`)
+        self.pyramid = MaxPyramid::build(&[], 0, 0);
+        let interior = self.interior();
         self.compute_box(
             IndexBox {
                 i0: 0,
@@ -581,7 +670,9 @@ impl MarginMap {
                 j1: ny,
             },
             None,
+            interior,
         );
+        self.pyramid = MaxPyramid::build(&self.w, nx, ny);
         self.refresh_hull();
     }
 
@@ -631,7 +722,7 @@ impl MarginMap {
             aabbs,
             pad: self.s_b / self.metric.sigma_min(),
         };
-        let touched = self.compute_box(bx, Some(&change));
+        let touched = self.compute_box(bx, Some(&change), None);
         self.repair_hull(bx);
         touched
     }
@@ -821,5 +912,125 @@ impl MarginMap {
     /// Recomputes every point from scratch (what an update must equal).
     pub fn rebuild(&mut self) {
         self.compute_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::GridAlignment;
+    use lbcbf_geometry::Boundary;
+    use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+
+    /// A seeded static field over `grid`: distances as from a few point
+    /// obstacles (some inside the walls' reach, some in the middle).
+    fn field(grid: &Grid, seed: u64) -> Vec<f64> {
+        let mut s = seed;
+        let mut next = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (lo, span) = (
+            grid.origin(),
+            Vector2::new(grid.nx() as f64, grid.ny() as f64) * grid.d(),
+        );
+        let hits: Vec<Vector2<f64>> = (0..6)
+            .map(|_| lo + Vector2::new(next() * span.x, next() * span.y))
+            .collect();
+        (0..grid.len())
+            .map(|k| {
+                let q = grid.point(k);
+                hits.iter()
+                    .map(|h| (q - h).norm())
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect()
+    }
+
+    /// In a walled world the points beyond the walls' reach skip the
+    /// search: at every one of them the stored nearest obstacle is what the
+    /// full search returns, for the rover's Euclidean bound and an
+    /// anisotropic one, both alignments, with and without a robot radius;
+    /// with an obstacle of its own the world takes no shortcut.
+    #[test]
+    fn interior_points_equal_the_full_search() {
+        let rover = RoverClf::new(RoverClfParams {
+            a_m: 0.18,
+            ..Default::default()
+        })
+        .unwrap();
+        let s = nalgebra::Matrix4::new(
+            3.0, 0.4, 1.0, 0.2, //
+            0.4, 1.0, 0.1, 0.5, //
+            1.0, 0.1, 2.0, 0.3, //
+            0.2, 0.5, 0.3, 1.5,
+        );
+        let aniso = lbcbf_lyapunov::QuadraticClf::new(
+            s,
+            lbcbf_dynamics::Embedding::new(4, &[0, 1]).unwrap(),
+        )
+        .unwrap();
+        let mut shortcuts = 0;
+        for (case, (r, alignment)) in [
+            (0.0, GridAlignment::CellCenters),
+            (0.2, GridAlignment::CellCenters),
+            (0.1, GridAlignment::Nodes),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let world = World::new(
+                [-1.0, 0.5],
+                [3.0, 3.5],
+                Vec::new(),
+                r,
+                None,
+                None,
+                Boundary::Walls,
+            )
+            .unwrap();
+            let settings = MarginSettings {
+                b: 0.05,
+                alignment,
+                ..Default::default()
+            };
+            let grid = Grid::for_world(&world, 0.05, 2, settings.max_cells, alignment).unwrap();
+            let e = field(&grid, case as u64);
+            let maps = [
+                MarginMap::build_with_static(&world, &rover, 0.05, settings, &e).unwrap(),
+                MarginMap::build_with_static(&world, &aniso, 0.05, settings, &e).unwrap(),
+            ];
+            for map in maps {
+                let inner = map.interior().expect("walls only: an interior");
+                assert!(inner.i0 > 0 && inner.i1 < map.grid.nx());
+                for k in 0..map.grid.len() {
+                    let (i, j) = (k % map.grid.nx(), k / map.grid.nx());
+                    let q = map.grid.point_ij(i, j);
+                    let full = map.with_static(k, |limit| map.nearest_of(&q, limit, NO_OBSTACLE));
+                    // (in the walls' strips an exact tie may go to another
+                    // obstacle: the search starts from the neighbour's)
+                    assert_eq!(map.dist[k], full.0, "case {case}, point {k}");
+                    if inner.contains(i, j) {
+                        assert_eq!(map.nearest[k], full.1, "case {case}, point {k}");
+                        shortcuts += 1;
+                    }
+                }
+            }
+            let crowded = World::new(
+                [-1.0, 0.5],
+                [3.0, 3.5],
+                vec![lbcbf_geometry::Obstacle::ball([1.0, 2.0], 0.2)],
+                r,
+                None,
+                None,
+                Boundary::Walls,
+            )
+            .unwrap();
+            let map = MarginMap::build_with_static(&crowded, &rover, 0.05, settings, &e).unwrap();
+            assert!(map.interior().is_none(), "an obstacle inside: no shortcut");
+        }
+        assert!(shortcuts > 10_000, "the shortcut ran at {shortcuts} points");
     }
 }

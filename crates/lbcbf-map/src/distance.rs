@@ -38,8 +38,9 @@ pub struct DistanceField {
     ny: usize,
     /// The whole lattice's size (outside the computed part: distance 0).
     full: (usize, usize),
-    /// Squared distances in lattice units, `(a - a0) + (b - b0) nx`.
-    d2: Vec<f64>,
+    /// Distances \[m\] (the root taken once, at construction),
+    /// `(a - a0) + (b - b0) nx`.
+    dist: Vec<f64>,
 }
 
 impl DistanceField {
@@ -118,20 +119,25 @@ impl DistanceField {
                 }
             }
         }
-        let d2 = if any {
-            euclidean_squared_distance_transform(&img).into_raw()
+        let half = 0.5 * grid.resolution();
+        let dist = if any {
+            let mut d = euclidean_squared_distance_transform(&img).into_raw();
+            for v in &mut d {
+                *v = v.sqrt() * half;
+            }
+            d
         } else {
             vec![f64::INFINITY; nx * ny]
         };
         Ok(Self {
             origin: grid.origin(),
-            half: 0.5 * grid.resolution(),
+            half,
             a0,
             b0,
             nx,
             ny,
             full: (2 * w + 1, 2 * h + 1),
-            d2,
+            dist,
         })
     }
 
@@ -152,7 +158,7 @@ impl DistanceField {
             return Some(0.0); // outside the computed box: inside an obstacle cell
         }
         let k = (b - self.b0) * self.nx + (a - self.a0);
-        Some(self.d2[k].sqrt() * self.half)
+        Some(self.dist[k])
     }
 
     /// [`DistanceField::at`] at every point of the regular grid
@@ -180,20 +186,31 @@ impl DistanceField {
         let (full_x, full_y) = (self.full.0 as i64, self.full.1 as i64);
         let (ca0, cb0) = (self.a0 as i64, self.b0 as i64);
         let (cnx, cny) = (self.nx as i64, self.ny as i64);
+        // outside the map, or outside the computed box: 0. Per row, the
+        // points `i` with `a = a0 + i m` in both ranges are one run
+        let (lo_a, hi_a) = (ca0.max(0), (ca0 + cnx).min(full_x));
+        let (lo_b, hi_b) = (cb0.max(0), (cb0 + cny).min(full_y));
+        let n = nx as i64;
+        // the first `i` with `a >= lo_a`, and one past the last with `a < hi_a`
+        let first = ((lo_a - a0).max(0) + m - 1) / m;
+        let last = if hi_a > a0 {
+            ((hi_a - a0 + m - 1) / m).min(n)
+        } else {
+            0
+        };
+        let (first, last) = (first.min(n) as usize, last.max(0) as usize);
         let mut out = Vec::with_capacity(nx * ny);
         for j in 0..ny as i64 {
             let b = b0 + j * m;
-            for i in 0..nx as i64 {
-                let a = a0 + i * m;
-                // outside the map, or outside the computed box: 0
-                let inside = a >= 0 && b >= 0 && a < full_x && b < full_y;
-                let computed = a >= ca0 && b >= cb0 && a < ca0 + cnx && b < cb0 + cny;
-                out.push(if inside && computed {
-                    self.d2[((b - cb0) * cnx + (a - ca0)) as usize].sqrt() * self.half
-                } else {
-                    0.0
-                });
+            if b < lo_b || b >= hi_b || first >= last {
+                out.resize(out.len() + nx, 0.0);
+                continue;
             }
+            let row = &self.dist[((b - cb0) * cnx) as usize..((b - cb0 + 1) * cnx) as usize];
+            out.resize(out.len() + first, 0.0);
+            let start = (a0 + first as i64 * m - ca0) as usize;
+            out.extend(row[start..].iter().step_by(m as usize).take(last - first));
+            out.resize(out.len() + (nx - last), 0.0);
         }
         Some(out)
     }

@@ -84,6 +84,7 @@ pub use yaml::{MapMeta, MapMode};
 use lbcbf_geometry::{Boundary, Metric, World};
 use lbcbf_grid::{Grid, MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
+use nalgebra::Vector2;
 
 /// How a map becomes obstacles and a grid, with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,19 +115,23 @@ pub fn free_world(
     robot_radius: f64,
     unknown_is_obstacle: bool,
 ) -> Result<World, MapError> {
-    walled_world(grid, robot_radius, grid.free_box(unknown_is_obstacle))
+    walled_world(
+        Frame::of(grid),
+        robot_radius,
+        grid.free_box(unknown_is_obstacle),
+    )
 }
 
 /// The walled world of the cells `free` (a free box; `None`: no free cell).
 fn walled_world(
-    grid: &OccupancyGrid,
+    frame: Frame,
     robot_radius: f64,
     free: Option<(usize, usize, usize, usize)>,
 ) -> Result<World, MapError> {
     let (i0, i1, j0, j1) = free.ok_or(MapError::Grid(lbcbf_grid::GridError::EmptyFreeSpace {
-        cells: grid.cells().len(),
+        cells: frame.cells,
     }))?;
-    let (o, res) = (grid.origin(), grid.resolution());
+    let (o, res) = (frame.origin, frame.resolution);
     let at = |i: usize, j: usize| [o.x + i as f64 * res, o.y + j as f64 * res];
     Ok(World::new(
         at(i0, j0),
@@ -137,6 +142,27 @@ fn walled_world(
         None,
         Boundary::Walls,
     )?)
+}
+
+/// Where the cell indices of a grid (or of a box of one) are read: the
+/// world position of its cell `(0, 0)`'s corner, the cell size, the number
+/// of cells.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Frame {
+    pub(crate) origin: Vector2<f64>,
+    pub(crate) resolution: f64,
+    pub(crate) cells: usize,
+}
+
+impl Frame {
+    /// The frame of a whole grid.
+    pub(crate) fn of(grid: &OccupancyGrid) -> Self {
+        Self {
+            origin: grid.origin(),
+            resolution: grid.resolution(),
+            cells: grid.cells().len(),
+        }
+    }
 }
 
 /// The distances \[m\] from every point of `points` (a grid over the map's
@@ -180,7 +206,15 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
     let free = grid.free_box(settings.unknown_is_obstacle);
     let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
     let field = DistanceField::around(grid, settings.unknown_is_obstacle, reach, free)?;
-    build_on(grid, free, &field, clf, robot_radius, settings, margin)
+    build_on(
+        Frame::of(grid),
+        free,
+        &field,
+        clf,
+        robot_radius,
+        settings,
+        margin,
+    )
 }
 
 impl MapSettings {
@@ -210,11 +244,12 @@ fn field_reach<C: Clf<N>, const N: usize>(
     Ok(bound.phi.inverse(margin.b) / sigma_min + robot_radius + resolution)
 }
 
-/// The walled world of `grid`'s free box `free` and `W(q)` over it, with the
-/// obstacle distances read from `field` (a field of `grid`'s cells, or of a
-/// larger map that contains them, exact up to [`field_reach`]).
+/// The walled world of the free box `free` (cells of `frame`) and `W(q)`
+/// over it, with the obstacle distances read from `field` (a field of the
+/// frame's cells, or of a larger map that contains them, exact up to
+/// [`field_reach`]).
 fn build_on<C: Clf<N>, const N: usize>(
-    grid: &OccupancyGrid,
+    frame: Frame,
     free: Option<(usize, usize, usize, usize)>,
     field: &DistanceField,
     clf: &C,
@@ -222,11 +257,11 @@ fn build_on<C: Clf<N>, const N: usize>(
     settings: &MapSettings,
     margin: MarginSettings,
 ) -> Result<(World, MarginMap), MapError> {
-    let world = walled_world(grid, robot_radius, free)?;
-    let d = settings.spacing_cells as f64 * grid.resolution();
+    let world = walled_world(frame, robot_radius, free)?;
+    let d = settings.spacing_cells as f64 * frame.resolution;
     let n_q = clf.embedding().n_q();
     let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
     let e = distances_on(field, &points)?;
-    let map = MarginMap::build_with_static(&world, clf, d, margin, &e)?;
+    let map = MarginMap::build_with_static_owned(&world, clf, d, margin, e)?;
     Ok((world, map))
 }

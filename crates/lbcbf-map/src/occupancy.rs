@@ -188,15 +188,38 @@ impl OccupancyGrid {
     /// The bounding box `(i0, i1, j0, j1)` (half-open, in cells) of the
     /// cells that are not obstacles; `None` when every cell is one.
     pub fn free_box(&self, unknown_is_obstacle: bool) -> Option<(usize, usize, usize, usize)> {
-        let (mut i0, mut i1, mut j0, mut j1) = (self.width, 0, self.height, 0);
-        for j in 0..self.height {
-            for i in 0..self.width {
-                if !self.blocked(i, j, unknown_is_obstacle) {
-                    (i0, i1, j0, j1) = (i0.min(i), i1.max(i + 1), j0.min(j), j1.max(j + 1));
-                }
+        self.free_box_within(0, self.width, 0, self.height, unknown_is_obstacle)
+    }
+
+    /// [`OccupancyGrid::free_box`] of the cells `[i0, i1) x [j0, j1)`
+    /// (clipped to the grid), in this grid's cell indices.
+    pub fn free_box_within(
+        &self,
+        i0: usize,
+        i1: usize,
+        j0: usize,
+        j1: usize,
+        unknown_is_obstacle: bool,
+    ) -> Option<(usize, usize, usize, usize)> {
+        let (i1, j1) = (i1.min(self.width), j1.min(self.height));
+        if i0 >= i1 {
+            return None;
+        }
+        let open = |c: &Cell| match c {
+            Cell::Free => true,
+            Cell::Unknown => !unknown_is_obstacle,
+            Cell::Occupied => false,
+        };
+        let (mut a0, mut a1, mut b0, mut b1) = (i1, i0, j1, j0);
+        for j in j0..j1 {
+            let row = &self.cells[j * self.width + i0..j * self.width + i1];
+            if let Some(first) = row.iter().position(open) {
+                let last = row.iter().rposition(open).unwrap_or(first);
+                (a0, a1) = (a0.min(i0 + first), a1.max(i0 + last + 1));
+                (b0, b1) = (b0.min(j), b1.max(j + 1));
             }
         }
-        (i0 < i1).then_some((i0, i1, j0, j1))
+        (a0 < a1).then_some((a0, a1, b0, b1))
     }
 
     /// The sub-grid of cells `[i0, i1) x [j0, j1)` (clipped to the grid), at

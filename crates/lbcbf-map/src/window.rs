@@ -8,7 +8,7 @@ use nalgebra::Vector2;
 use crate::distance::DistanceField;
 use crate::error::MapError;
 use crate::occupancy::OccupancyGrid;
-use crate::{MapSettings, build_on, field_reach, margin_map};
+use crate::{Frame, MapSettings, build_on, field_reach, margin_map};
 
 /// A window's side must be positive and finite.
 fn check_size(size: f64) -> Result<(), MapError> {
@@ -22,25 +22,44 @@ fn check_size(size: f64) -> Result<(), MapError> {
     Ok(())
 }
 
-/// The cells of the square window of side `size` \[m\] centred (to the
-/// nearest cell) at `centre`, clipped to the map.
-fn window_cells(
+/// The cell box `(i0, i1, j0, j1)` (half-open) of the square window of
+/// side `size` \[m\] centred (to the nearest cell) at `centre`, clipped
+/// to the map.
+fn window_box(
     grid: &OccupancyGrid,
     centre: &Vector2<f64>,
     size: f64,
-) -> Result<OccupancyGrid, MapError> {
+) -> Result<(usize, usize, usize, usize), MapError> {
     check_size(size)?;
     let res = grid.resolution();
     let rel = (centre - grid.origin()) / res;
     let half = (0.5 * size / res).round();
     let lo = |c: f64| (c.round() - half).max(0.0) as usize;
     let hi = |c: f64| (c.round() + half).max(0.0) as usize;
-    grid.crop(lo(rel.x), hi(rel.x), lo(rel.y), hi(rel.y))
-        .ok_or(MapError::InvalidSetting {
+    let (i0, i1) = (lo(rel.x), hi(rel.x).min(grid.width()));
+    let (j0, j1) = (lo(rel.y), hi(rel.y).min(grid.height()));
+    if i0 >= i1 || j0 >= j1 {
+        return Err(MapError::InvalidSetting {
             name: "window centre",
             value: centre.x,
             expected: "a window that overlaps the map",
-        })
+        });
+    }
+    Ok((i0, i1, j0, j1))
+}
+
+/// The cells of [`window_box`].
+fn window_cells(
+    grid: &OccupancyGrid,
+    centre: &Vector2<f64>,
+    size: f64,
+) -> Result<OccupancyGrid, MapError> {
+    let (i0, i1, j0, j1) = window_box(grid, centre, size)?;
+    grid.crop(i0, i1, j0, j1).ok_or(MapError::InvalidSetting {
+        name: "window centre",
+        value: centre.x,
+        expected: "a window that overlaps the map",
+    })
 }
 
 /// The world and `W(q)` of the square window of side `size` \[m\] centred
@@ -65,8 +84,11 @@ pub fn window_map<C: Clf<N>, const N: usize>(
 /// A rolling window that re-centres without a distance transform: the
 /// whole map's distance field is computed once, exact up to the reach
 /// where `W(q)` saturates ([`RollingWindow::new`], offline); each
-/// re-centre ([`RollingWindow::at`]) crops the window, reads the field at
-/// its grid points and builds `W(q)` and the argmax index over them.
+/// re-centre ([`RollingWindow::at`]) finds the window's free box (no copy
+/// of its cells), reads the field at its grid points (a strided copy) and
+/// builds `W(q)` and the argmax index over them. Only the points within
+/// reach of the window's walls search for their nearest obstacle; the rest
+/// take the field's distance as it is.
 ///
 /// For the rover's Euclidean bound the result is [`window_map`]'s: an
 /// obstacle outside the window lies beyond the window's wall, so it is
@@ -133,10 +155,21 @@ impl RollingWindow {
                 expected: "the CLF the window was made for (its field is exact up to a shorter reach)",
             });
         }
-        let sub = window_cells(&self.grid, centre, self.size)?;
-        let free = sub.free_box(self.settings.unknown_is_obstacle);
+        // the window's cells as window_map crops them: the same frame (its
+        // origin computed as the crop's), read in place
+        let (i0, i1, j0, j1) = window_box(&self.grid, centre, self.size)?;
+        let res = self.grid.resolution();
+        let frame = Frame {
+            origin: self.grid.origin() + Vector2::new(i0 as f64, j0 as f64) * res,
+            resolution: res,
+            cells: (i1 - i0) * (j1 - j0),
+        };
+        let free = self
+            .grid
+            .free_box_within(i0, i1, j0, j1, self.settings.unknown_is_obstacle)
+            .map(|(a0, a1, b0, b1)| (a0 - i0, a1 - i0, b0 - j0, b1 - j0));
         build_on(
-            &sub,
+            frame,
             free,
             &self.field,
             clf,
