@@ -43,10 +43,14 @@ fn bench(c: &mut Criterion) {
     let centres: Vec<Vector2<f64>> = (0..10)
         .map(|k| Vector2::new(-10.0 + 2.0 * k as f64, 0.5))
         .collect();
+    // `iter`: each map is dropped inside the timing, as on a robot, where
+    // the window a swap retires is freed and its memory reused by the next
+    // (`iter_with_large_drop` keeps a batch of maps alive, so every build
+    // first touches fresh pages)
     let mut g = c.benchmark_group("window_recentre");
     let mut k = 0usize;
     g.bench_function("window_map (baseline)", |b| {
-        b.iter_with_large_drop(|| {
+        b.iter(|| {
             k += 1;
             window_map(
                 &grid,
@@ -62,7 +66,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     g.bench_function("rolling_window_at", |b| {
-        b.iter_with_large_drop(|| {
+        b.iter(|| {
             k += 1;
             rolling
                 .at(&clf, black_box(&centres[k % centres.len()]))

@@ -109,6 +109,15 @@ struct Change {
     pad: f64,
 }
 
+/// Where a build from scratch can skip the slot search.
+#[derive(Debug, Clone, Copy, Default)]
+struct Fresh {
+    /// Points beyond every slot's reach ([`MarginMap::interior`]).
+    interior: Option<IndexBox>,
+    /// Every slot a half-plane ([`MarginMap::walls_only`]).
+    walls_only: bool,
+}
+
 /// One row's per-point data.
 struct RowMut<'a> {
     dist: &'a mut [f64],
@@ -423,6 +432,47 @@ impl MarginMap {
         (inner.i0 < inner.i1 && inner.j0 < inner.j1).then_some(inner)
     }
 
+    /// Whether every obstacle slot is a half-plane (the walls, as in an
+    /// occupancy map's world): then a point's nearest obstacle is found by
+    /// measuring each wall in closed form ([`Self::walls_nearest`]).
+    fn walls_only(&self) -> bool {
+        self.slots.iter().all(|s| {
+            matches!(
+                s,
+                Some(Slot {
+                    metric: MetricObstacle::HalfPlane { .. },
+                    ..
+                })
+            )
+        })
+    }
+
+    /// [`Self::with_static`] with the slot search at point `k` (`y = T q`)
+    /// when every slot is a half-plane ([`Self::walls_only`]): each wall
+    /// measured, no pruning and no branch on the neighbour's nearest. The
+    /// same distance as the search, by the same arithmetic; an exact tie
+    /// between the field and a wall goes to the field.
+    #[inline]
+    fn walls_nearest(&self, k: usize, y: &Vector2<f64>) -> (f64, u32) {
+        let s = self.static_at(k);
+        let (mut best, mut arg) = (s.min(self.s_b), NO_OBSTACLE);
+        for (idx, slot) in self.slots.iter().enumerate() {
+            if let Some(slot) = slot {
+                let d = slot.metric.distance(y);
+                if d < best {
+                    (best, arg) = (d, idx as u32);
+                }
+            }
+        }
+        if arg != NO_OBSTACLE {
+            (best, arg)
+        } else if s < self.s_b {
+            (s, STATIC_FIELD)
+        } else {
+            (self.s_b, NO_OBSTACLE)
+        }
+    }
+
     /// Recomputes point `k` from scratch (its nearest obstacle among the
     /// slots, the static field and the scan layer; `W`, the lift, the kept
     /// count). The caller refreshes the pyramid and the hull.
@@ -469,16 +519,16 @@ impl MarginMap {
     /// Recomputes the points `i0..i1` of row `j` (`cells` holds that row's
     /// `dist`, `nearest`, `w`, `lift` from `i0` on). With `change = None`
     /// every point is computed from scratch; with `Some(change)` only the
-    /// points the replaced slot can affect. Points in `interior` (from
-    /// scratch only; [`Self::interior`]) skip the slot search. Returns
-    /// (recomputed, kept delta).
+    /// points the replaced slot can affect. From scratch, `fresh` says where
+    /// the search can be skipped ([`Fresh`]). Returns (recomputed, kept
+    /// delta).
     fn compute_row(
         &self,
         j: usize,
         i0: usize,
         cells: RowMut<'_>,
         change: Option<&Change>,
-        interior: Option<IndexBox>,
+        fresh: Fresh,
     ) -> (usize, isize) {
         let RowMut {
             dist,
@@ -500,8 +550,10 @@ impl MarginMap {
             match change {
                 None => {
                     let k = j * self.grid.nx() + i;
-                    let (d, n) = if interior.is_some_and(|b| b.contains(i, j)) {
+                    let (d, n) = if fresh.interior.is_some_and(|b| b.contains(i, j)) {
                         self.static_only(k)
+                    } else if fresh.walls_only {
+                        self.walls_nearest(k, &self.metric.apply(&q))
                     } else {
                         self.with_static(k, |limit| self.nearest_of(&q, limit, prev))
                     };
@@ -552,14 +604,9 @@ impl MarginMap {
 
     /// Runs [`Self::compute_row`] over the index box `[i0, i1) x [j0, j1)`,
     /// in parallel (rayon) from `parallel_threshold` points on (a change:
-    /// `parallel_update_threshold` points in reach). `interior`: see
+    /// `parallel_update_threshold` points in reach). `fresh`: see
     /// [`Self::compute_row`].
-    fn compute_box(
-        &mut self,
-        bx: IndexBox,
-        change: Option<&Change>,
-        interior: Option<IndexBox>,
-    ) -> usize {
+    fn compute_box(&mut self, bx: IndexBox, change: Option<&Change>, fresh: Fresh) -> usize {
         let IndexBox { i0, i1, j0, j1 } = bx;
         if i0 >= i1 || j0 >= j1 {
             return 0;
@@ -587,7 +634,7 @@ impl MarginMap {
                 (j, a, cells)
             });
         let run = |(j, a, cells): (usize, usize, RowMut<'_>)| {
-            self.compute_row(j, a, cells, change, interior)
+            self.compute_row(j, a, cells, change, fresh)
         };
         // the work: the points of the box, or for a change at most those of
         // its two rounded boxes `{q : dist(q, AABB) <= pad}` (what
@@ -661,7 +708,10 @@ impl MarginMap {
         // built after the values (reading the zeros first would map the
         // zero page; see `compute_row`)
         self.pyramid = MaxPyramid::build(&[], 0, 0);
-        let interior = self.interior();
+        let fresh = Fresh {
+            interior: self.interior(),
+            walls_only: self.walls_only(),
+        };
         self.compute_box(
             IndexBox {
                 i0: 0,
@@ -670,7 +720,7 @@ impl MarginMap {
                 j1: ny,
             },
             None,
-            interior,
+            fresh,
         );
         self.pyramid = MaxPyramid::build(&self.w, nx, ny);
         self.refresh_hull();
@@ -722,7 +772,7 @@ impl MarginMap {
             aabbs,
             pad: self.s_b / self.metric.sigma_min(),
         };
-        let touched = self.compute_box(bx, Some(&change), None);
+        let touched = self.compute_box(bx, Some(&change), Fresh::default());
         self.repair_hull(bx);
         touched
     }
@@ -950,8 +1000,10 @@ mod tests {
     }
 
     /// In a walled world the points beyond the walls' reach skip the
-    /// search: at every one of them the stored nearest obstacle is what the
-    /// full search returns, for the rover's Euclidean bound and an
+    /// search, and the others measure each wall in closed form: at every
+    /// point the stored distance (and `W`, the lift, where the nearest
+    /// obstacle is the same) is what the full search returns, and beyond
+    /// the walls' reach the nearest obstacle too, for the rover's Euclidean bound and an
     /// anisotropic one, both alignments, with and without a robot radius;
     /// with an obstacle of its own the world takes no shortcut.
     #[test]
@@ -972,7 +1024,7 @@ mod tests {
             lbcbf_dynamics::Embedding::new(4, &[0, 1]).unwrap(),
         )
         .unwrap();
-        let mut shortcuts = 0;
+        let (mut shortcuts, mut ties, mut points) = (0, 0, 0);
         for (case, (r, alignment)) in [
             (0.0, GridAlignment::CellCenters),
             (0.2, GridAlignment::CellCenters),
@@ -1004,6 +1056,8 @@ mod tests {
             ];
             for map in maps {
                 let inner = map.interior().expect("walls only: an interior");
+                assert!(map.walls_only(), "walls only: measured in closed form");
+                points += map.grid.len();
                 assert!(inner.i0 > 0 && inner.i1 < map.grid.nx());
                 for k in 0..map.grid.len() {
                     let (i, j) = (k % map.grid.nx(), k / map.grid.nx());
@@ -1012,6 +1066,12 @@ mod tests {
                     // (in the walls' strips an exact tie may go to another
                     // obstacle: the search starts from the neighbour's)
                     assert_eq!(map.dist[k], full.0, "case {case}, point {k}");
+                    if map.nearest[k] == full.1 {
+                        let values = map.cell_values(&q, i, j, full.0, full.1);
+                        assert_eq!((map.w[k], map.lift[k]), values, "case {case}, point {k}");
+                    } else {
+                        ties += 1;
+                    }
                     if inner.contains(i, j) {
                         assert_eq!(map.nearest[k], full.1, "case {case}, point {k}");
                         shortcuts += 1;
@@ -1030,7 +1090,10 @@ mod tests {
             .unwrap();
             let map = MarginMap::build_with_static(&crowded, &rover, 0.05, settings, &e).unwrap();
             assert!(map.interior().is_none(), "an obstacle inside: no shortcut");
+            assert!(!map.walls_only());
         }
         assert!(shortcuts > 10_000, "the shortcut ran at {shortcuts} points");
+        // exact ties (a wall as near as the field, inside both) are few
+        assert!(ties * 20 < points, "{ties} ties of {points} points");
     }
 }
