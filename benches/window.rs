@@ -2,7 +2,8 @@
 //! x 50 m map at 0.03 m (1000 x 1667 cells, rows of shelves), an 8 m window
 //! of the rover-hw CLF. The one-shot `window_map` (the window's own
 //! distance transform, the baseline of the same run) against
-//! `RollingWindow::at` (the whole map's field, computed once).
+//! `RollingWindow::at` (the whole map's field, computed once), hot and
+//! after an idle pause.
 
 use std::hint::black_box;
 
@@ -72,6 +73,26 @@ fn bench(c: &mut Criterion) {
                 .at(&clf, black_box(&centres[k % centres.len()]))
                 .unwrap()
                 .1
+        })
+    });
+    // the same after 3 ms idle (as between a robot's re-centres, or a
+    // navigate run's): the pool's second worker sleeps and the caches go
+    // cold, so this is the time a re-centre takes in practice
+    g.bench_function("rolling_window_at after idle", |b| {
+        b.iter_custom(|n| {
+            let mut t = std::time::Duration::ZERO;
+            for _ in 0..n {
+                std::thread::sleep(std::time::Duration::from_millis(3));
+                k += 1;
+                let s = std::time::Instant::now();
+                black_box(
+                    rolling
+                        .at(&clf, black_box(&centres[k % centres.len()]))
+                        .unwrap(),
+                );
+                t += s.elapsed();
+            }
+            t
         })
     });
     g.finish();

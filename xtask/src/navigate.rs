@@ -306,8 +306,12 @@ where
     let kept = map.kept();
     let points = map.grid().len();
     // the rolling window's whole-map distance field, computed once on a
-    // second thread while the first (one-shot) window drives; re-centres use
-    // it when it is ready (before that: a one-shot window)
+    // second thread while the first (one-shot) window drives. The first
+    // re-centre waits for it: the simulation runs faster than real time,
+    // and a robot needs seconds to leave the first window's centre by a
+    // quarter of its side, where the field takes a fraction of one (the
+    // wait is not counted as the re-centre's time; if the field fails, a
+    // one-shot window)
     let mut field_job = args.window.map(|size| {
         let (g, c) = (grid.clone(), clf.clone());
         std::thread::spawn(move || {
@@ -321,7 +325,6 @@ where
     let mut recentres: Vec<(f64, bool)> = Vec::new();
     let mut rebuild = |p: &Vector2<f64>| {
         if rolling.is_none()
-            && field_job.as_ref().is_some_and(|j| j.is_finished())
             && let Some(Ok(Ok((w, ms)))) = field_job.take().map(|j| j.join())
         {
             rolling = Some(w);

@@ -141,6 +141,45 @@ impl DistanceField {
         })
     }
 
+    /// The points of one parity class of the lattice, `a = 2 a' + p`,
+    /// `b = 2 b' + p` (`p = 1`: the cell centres; `p = 0`: the cell
+    /// corners), as a field of their own (a lattice of one cell's spacing):
+    /// the same distances at those points, a quarter of the memory, and
+    /// rows read without a stride for grids of one cell's spacing.
+    pub(crate) fn parity_class(&self, p: usize) -> Self {
+        let p = p % 2;
+        // the sub-lattice index range of the points `a0 <= a < a0 + n`
+        let range = |a0: usize, n: usize| {
+            let lo = if a0 <= p { 0 } else { (a0 - p).div_ceil(2) };
+            let hi = if a0 + n > p {
+                (a0 + n - 1 - p) / 2 + 1
+            } else {
+                0
+            };
+            (lo, hi.max(lo))
+        };
+        let (x0, x1) = range(self.a0, self.nx);
+        let (y0, y1) = range(self.b0, self.ny);
+        let mut dist = Vec::with_capacity((x1 - x0) * (y1 - y0));
+        for bb in y0..y1 {
+            let b = 2 * bb + p - self.b0;
+            let row = &self.dist[b * self.nx..(b + 1) * self.nx];
+            let start = 2 * x0 + p - self.a0;
+            dist.extend(row[start..].iter().step_by(2).take(x1 - x0));
+        }
+        let full = |n: usize| if n > p { (n - 1 - p) / 2 + 1 } else { 0 };
+        Self {
+            origin: self.origin + Vector2::new(1.0, 1.0) * (p as f64 * self.half),
+            half: 2.0 * self.half,
+            a0: x0,
+            b0: y0,
+            nx: x1 - x0,
+            ny: y1 - y0,
+            full: (full(self.full.0), full(self.full.1)),
+            dist,
+        }
+    }
+
     /// The distance \[m\] at `q`, which must be a lattice point (within
     /// `1e-6` of a half cell); points outside the map are at distance `0`
     /// (outside is unknown space). `None` off the lattice.
@@ -222,7 +261,8 @@ mod tests {
     use crate::occupancy::Cell;
 
     /// The bulk read equals `at` point by point, on and off the map and the
-    /// computed box, and refuses grids off the lattice.
+    /// computed box, and refuses grids off the lattice; a parity class
+    /// holds the same distances at its points.
     #[test]
     fn on_grid_equals_at() {
         let (w, h) = (23, 17);
@@ -261,6 +301,22 @@ mod tests {
                             field.at(&q),
                             "({i}, {j}) of {oa}, {ob}, {m}"
                         );
+                    }
+                }
+            }
+            // each parity class: the same distance at each of its points
+            for p in 0..2 {
+                let class = field.parity_class(p);
+                for b in -3..(2 * h as i32 + 4) {
+                    for a in -3..(2 * w as i32 + 4) {
+                        let q = grid.origin() + Vector2::new(f64::from(a), f64::from(b)) * 0.05;
+                        let on = a.rem_euclid(2) as usize == p && b.rem_euclid(2) as usize == p;
+                        let got = class.at(&q);
+                        if on {
+                            assert_eq!(got, field.at(&q), "class {p} at ({a}, {b})");
+                        } else {
+                            assert!(got.is_none(), "class {p}: ({a}, {b}) is not its point");
+                        }
                     }
                 }
             }

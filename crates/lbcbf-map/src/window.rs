@@ -1,7 +1,7 @@
 //! A rolling window of a map: `W(q)` over the cells around the robot.
 
 use lbcbf_geometry::World;
-use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_grid::{GridAlignment, MarginMap, MarginSettings};
 use lbcbf_lyapunov::Clf;
 use nalgebra::Vector2;
 
@@ -122,7 +122,13 @@ impl RollingWindow {
         settings.validate()?;
         check_size(size)?;
         let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
-        let field = DistanceField::within(&grid, settings.unknown_is_obstacle, reach)?;
+        // only the lattice points the windows' grid points fall on: cell
+        // centres for cell-centred grids of an odd spacing (in cells), cell
+        // corners otherwise
+        let centres =
+            margin.alignment == GridAlignment::CellCenters && settings.spacing_cells % 2 == 1;
+        let field = DistanceField::within(&grid, settings.unknown_is_obstacle, reach)?
+            .parity_class(usize::from(centres));
         Ok(Self {
             grid,
             field,
