@@ -41,7 +41,11 @@ pub(crate) struct Slot {
 /// For each point, obstacles are pruned by the bound
 /// `dist_T >= sigma_min(T) dist(q, AABB)`: only an obstacle that could give
 /// `phi < b` (or beat the nearest one so far, for `b = ∞`) is measured.
-/// Large grids are built in parallel (rayon).
+/// Large grids are built in parallel (rayon). When every slot is a wall (an
+/// occupancy map's world, whose cells come as the static field of
+/// [`MarginMap::build_with_static`]), the points beyond the walls' reach
+/// take the field's distance without a search, and the others measure the
+/// walls in closed form.
 ///
 /// # Updating
 ///
