@@ -73,8 +73,8 @@ pub enum GeometryError {
         /// Attempts made.
         attempts: usize,
     },
-    /// A random-world specification is out of range.
-    #[error("random-world setting `{name}` = {value} is out of range ({expected})")]
+    /// A setting (of a random-world specification, of GJK) is out of range.
+    #[error("setting `{name}` = {value} is out of range ({expected})")]
     InvalidSetting {
         /// Field name.
         name: &'static str,

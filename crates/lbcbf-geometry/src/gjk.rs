@@ -2,6 +2,8 @@
 
 use nalgebra::Vector2;
 
+use crate::error::GeometryError;
+
 /// Settings of [`gjk_distance`], with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GjkSettings {
@@ -18,6 +20,30 @@ impl Default for GjkSettings {
             tolerance: 1e-12,
             max_iterations: 200,
         }
+    }
+}
+
+impl GjkSettings {
+    /// Checks every field against its documented range: `tolerance`
+    /// positive and finite, `max_iterations >= 1`. [`gjk_distance`] takes
+    /// the settings as given (with `max_iterations = 0` it returns the
+    /// distance to the first support point, an upper bound).
+    pub fn validate(&self) -> Result<(), GeometryError> {
+        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
+            return Err(GeometryError::InvalidSetting {
+                name: "tolerance",
+                value: self.tolerance,
+                expected: "positive and finite",
+            });
+        }
+        if self.max_iterations == 0 {
+            return Err(GeometryError::InvalidSetting {
+                name: "max_iterations",
+                value: 0.0,
+                expected: ">= 1",
+            });
+        }
+        Ok(())
     }
 }
 
@@ -128,5 +154,34 @@ mod tests {
         assert!((d - 1.0).abs() < 1e-14, "{d}");
         let inside = |dir: Vector2<f64>| Vector2::new(dir.x.signum(), dir.y.signum());
         assert_eq!(gjk_distance(inside, &GjkSettings::default()), 0.0);
+    }
+
+    #[test]
+    fn settings_are_validated() {
+        assert!(GjkSettings::default().validate().is_ok());
+        for tolerance in [0.0, -1e-9, f64::NAN, f64::INFINITY] {
+            let s = GjkSettings {
+                tolerance,
+                ..Default::default()
+            };
+            assert!(matches!(
+                s.validate(),
+                Err(GeometryError::InvalidSetting {
+                    name: "tolerance",
+                    ..
+                })
+            ));
+        }
+        let s = GjkSettings {
+            max_iterations: 0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            s.validate(),
+            Err(GeometryError::InvalidSetting {
+                name: "max_iterations",
+                ..
+            })
+        ));
     }
 }
