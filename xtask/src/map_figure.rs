@@ -1,6 +1,7 @@
 //! The figure of a navigation run: the map's cells (occupied dark, unknown
-//! light), the planned path, the trajectory coloured by speed, and the set
-//! `C` at the last sample.
+//! light), the planned path, the trajectory coloured by speed, the set `C`
+//! at the last sample, and the people (their tracks, and their disks at
+//! the snapshot).
 
 use std::path::Path;
 
@@ -13,6 +14,26 @@ use plotters::prelude::*;
 use crate::figures::{ensure_font, err, plane_chart, speed_color};
 
 type Res = Result<(), String>;
+
+/// The people of a run: their logged positions `(t, one per person)` and
+/// their radius (none without `--people`).
+#[derive(Debug, Clone, Copy)]
+pub struct PeopleTracks<'a> {
+    /// `(t, positions)` at every update (empty: no people).
+    pub log: &'a [(f64, Vec<Vector2<f64>>)],
+    /// Their disks' radius \[m\].
+    pub radius: f64,
+}
+
+/// A disk of radius `r` at `c` as a polygon in data coordinates.
+fn disk(c: &Vector2<f64>, r: f64) -> Vec<(f64, f64)> {
+    (0..24)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 24.0;
+            (c.x + r * a.cos(), c.y + r * a.sin())
+        })
+        .collect()
+}
 
 /// Row runs of equal cells in the crop `[i0, i1) x [j0, j1)`, as rectangles.
 fn cell_runs(
@@ -49,6 +70,7 @@ fn figure<DB: DrawingBackend>(
     run: &RunOutput,
     grid: &OccupancyGrid,
     path: &[Vector2<f64>],
+    people: PeopleTracks<'_>,
 ) -> Res {
     root.fill(&WHITE).map_err(err)?;
     // the position's state indices (rover [0, 1], multirotor [0, 2])
@@ -147,6 +169,37 @@ fn figure<DB: DrawingBackend>(
         .map_err(err)?
         .label(format!("trajectory (colour: speed, max {vmax:.2} m/s)"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], speed_color(0.7)));
+    let violet = RGBColor(150, 60, 170);
+    let count = people.log.first().map_or(0, |(_, p)| p.len());
+    for k in 0..count {
+        let track = people
+            .log
+            .iter()
+            .filter_map(|(_, p)| p.get(k))
+            .map(|p| (p.x, p.y));
+        let series = chart
+            .draw_series(LineSeries::new(track, violet.mix(0.6).stroke_width(1)))
+            .map_err(err)?;
+        if k == 0 {
+            series
+                .label(format!("people's tracks ({count}); disks at the snapshot"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], violet));
+        }
+    }
+    if let (Some(s), false) = (&run.snapshot, people.log.is_empty()) {
+        let at = people
+            .log
+            .partition_point(|(t, _)| *t <= s.t)
+            .saturating_sub(1);
+        chart
+            .draw_series(
+                people.log[at]
+                    .1
+                    .iter()
+                    .map(|c| Polygon::new(disk(c, people.radius), violet.filled())),
+            )
+            .map_err(err)?;
+    }
     if let (Some(s), Some(g)) = (run.world.start(), run.world.goal()) {
         chart
             .draw_series([
@@ -166,18 +219,26 @@ fn figure<DB: DrawingBackend>(
 }
 
 /// Writes `navigate.png` and `navigate.svg` into `dir`.
-pub fn draw(dir: &Path, run: &RunOutput, grid: &OccupancyGrid, path: &[Vector2<f64>]) -> Res {
+pub fn draw(
+    dir: &Path,
+    run: &RunOutput,
+    grid: &OccupancyGrid,
+    path: &[Vector2<f64>],
+    people: PeopleTracks<'_>,
+) -> Res {
     ensure_font()?;
     figure(
         SVGBackend::new(&dir.join("navigate.svg"), (900, 900)).into_drawing_area(),
         run,
         grid,
         path,
+        people,
     )?;
     figure(
         BitMapBackend::new(&dir.join("navigate.png"), (900, 900)).into_drawing_area(),
         run,
         grid,
         path,
+        people,
     )
 }

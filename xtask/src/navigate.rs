@@ -428,7 +428,12 @@ where
         serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?,
     )
     .map_err(|e| e.to_string())?;
-    map_figure::draw(&args.out, &run, &grid, &path)?;
+    let people = people.borrow();
+    let tracks = map_figure::PeopleTracks {
+        log: if args.people > 0 { &people.log } else { &[] },
+        radius: person_radius,
+    };
+    map_figure::draw(&args.out, &run, &grid, &path, tracks)?;
     println!(
         "navigate {}: {} x {} cells, load {load_ms:.1} ms, W(q) {w_ms:.1} ms ({kept} of {points} points kept); \
          goal {} after {:.1} s, collided {}, min h {:.2e}, min clearance {:.3} m -> {}",
