@@ -9,7 +9,7 @@ use lbcbf_filter::{
 };
 use lbcbf_lyapunov::Clf;
 use lbcbf_sim::{LoopMode, LoopSettings, Trajectory};
-use nalgebra::SVector;
+use nalgebra::{SVector, Vector2};
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -90,6 +90,8 @@ pub trait DynFilter: Send + Sync + Debug {
     fn boxed_clone(&self) -> Box<dyn DynFilter>;
     /// Whether steps may run in parallel off the interpreter.
     fn parallel(&self) -> bool;
+    /// Replaces the margin map's scan layer (`MarginMap::set_scan`).
+    fn set_scan(&mut self, hits: &[Vector2<f64>], rho: f64) -> PyResult<usize>;
     /// The Rust closed loop with a constant reference (lbcbf-sim).
     fn simulate(
         &mut self,
@@ -147,6 +149,10 @@ where
 
     fn parallel(&self) -> bool {
         self.model().parallel()
+    }
+
+    fn set_scan(&mut self, hits: &[Vector2<f64>], rho: f64) -> PyResult<usize> {
+        self.map_mut().set_scan(hits, rho).map_err(py_err)
     }
 
     fn simulate(
@@ -483,6 +489,32 @@ impl SafetyFilter {
         } else {
             Ok(u.into_any())
         }
+    }
+
+    /// Replaces the range-sensor layer of the filter's margin map with the
+    /// scan returns `hits` (a `(k, 2)` array of world points [m]), each a
+    /// disk of radius `rho` [m] (the bound of the range noise). `W(q)` drops
+    /// near the returns; only the grid points within reach of the old and
+    /// the new returns are recomputed, and the call returns how many. Pass
+    /// the returns the map does not explain (its cells are in `W(q)`
+    /// already): people, things moved since the map was made. An empty
+    /// `(0, 2)` array clears the layer.
+    fn set_scan(&mut self, hits: Mat2<'_>, rho: f64) -> PyResult<usize> {
+        let a = hits.as_array();
+        if a.ncols() != 2 {
+            return Err(bad_argument(format!(
+                "hits: expected an array of shape (k, 2), got {:?}",
+                a.shape()
+            )));
+        }
+        let points: Vec<Vector2<f64>> = a
+            .rows()
+            .into_iter()
+            .map(|r| Vector2::new(r[0], r[1]))
+            .collect();
+        // the batch workers are copies of the map before the scan
+        self.workers.clear();
+        self.inner.set_scan(&points, rho)
     }
 
     /// Forgets the active index, the clock and the pending commands (the

@@ -57,3 +57,36 @@ def test_map_errors(tmp_path):
     with pytest.raises(lbcbf.GeometryError):
         lbcbf.World.from_map(y, -0.1)
     assert issubclass(lbcbf.MapError, ValueError)
+
+
+def test_set_scan_brakes_for_a_return_and_clears(tmp_path):
+    """A scan return ahead of the robot lowers W there: the filter that let
+    the reference through brakes, and clearing the scan gives it back."""
+    world = lbcbf.World.from_map(write_map(tmp_path), robot_radius=0.1)
+    model = lbcbf.Rover.hardware()
+    clf = lbcbf.RoverClf(a_m=model.a_m)
+    mm = lbcbf.MarginMap(world, clf, b=0.1, spacing=0.05)
+    f = lbcbf.SafetyFilter(model, clf, mm, gamma=1.0)
+    x = np.array([0.5, 0.35, 0.1, 0.0])  # below the post, heading +x along free floor
+    u_ref = [0.05, 0.0]
+    u0, info0 = f.step(0.0, x, u_ref)
+    assert info0["status"] == "nominal"
+    touched = f.set_scan(np.array([[0.72, 0.35], [0.74, 0.37]]), 0.03)
+    assert touched > 0
+    f.reset()
+    u1, info1 = f.step(0.0, x, u_ref)
+    assert info1["status"] == "modified" and u1[0] < u0[0]
+    assert info1["h"] < info0["h"]
+    assert f.set_scan(np.empty((0, 2)), 0.03) > 0  # cleared: those points again
+    f.reset()
+    u2, info2 = f.step(0.0, x, u_ref)
+    assert info2["status"] == "nominal" and np.allclose(u2, u0)
+    # typed errors, and the map is left as it was
+    with pytest.raises(lbcbf.GridError):
+        f.set_scan(np.array([[np.nan, 0.3]]), 0.03)
+    with pytest.raises(lbcbf.GridError):
+        f.set_scan(np.array([[0.7, 0.3]]), -1.0)
+    with pytest.raises(lbcbf.FilterError, match="shape"):
+        f.set_scan(np.zeros((2, 3)), 0.03)
+    f.reset()
+    assert f.step(0.0, x, u_ref)[1]["status"] == "nominal"
