@@ -394,7 +394,13 @@ impl MarginMap {
     /// slot's [`Self::influence_box`]): what the search would return.
     #[inline]
     fn static_only(&self, k: usize) -> (f64, u32) {
-        let s = self.static_at(k);
+        self.static_nearest(self.static_at(k))
+    }
+
+    /// The nearest obstacle when no slot is nearer than the field's (and the
+    /// scan's) distance `s`: the field within `s_b`, else none.
+    #[inline]
+    fn static_nearest(&self, s: f64) -> (f64, u32) {
         if s < self.s_b {
             (s, STATIC_FIELD)
         } else {
@@ -470,10 +476,8 @@ impl MarginMap {
         }
         if arg != NO_OBSTACLE {
             (best, arg)
-        } else if s < self.s_b {
-            (s, STATIC_FIELD)
         } else {
-            (self.s_b, NO_OBSTACLE)
+            self.static_nearest(s)
         }
     }
 

@@ -22,6 +22,15 @@ fn check_size(size: f64) -> Result<(), MapError> {
     Ok(())
 }
 
+/// The error of a window that does not overlap the map.
+fn off_map(centre: &Vector2<f64>) -> MapError {
+    MapError::InvalidSetting {
+        name: "window centre",
+        value: centre.x,
+        expected: "a window that overlaps the map",
+    }
+}
+
 /// The cell box `(i0, i1, j0, j1)` (half-open) of the square window of
 /// side `size` \[m\] centred (to the nearest cell) at `centre`, clipped
 /// to the map.
@@ -39,11 +48,7 @@ fn window_box(
     let (i0, i1) = (lo(rel.x), hi(rel.x).min(grid.width()));
     let (j0, j1) = (lo(rel.y), hi(rel.y).min(grid.height()));
     if i0 >= i1 || j0 >= j1 {
-        return Err(MapError::InvalidSetting {
-            name: "window centre",
-            value: centre.x,
-            expected: "a window that overlaps the map",
-        });
+        return Err(off_map(centre));
     }
     Ok((i0, i1, j0, j1))
 }
@@ -55,11 +60,7 @@ fn window_cells(
     size: f64,
 ) -> Result<OccupancyGrid, MapError> {
     let (i0, i1, j0, j1) = window_box(grid, centre, size)?;
-    grid.crop(i0, i1, j0, j1).ok_or(MapError::InvalidSetting {
-        name: "window centre",
-        value: centre.x,
-        expected: "a window that overlaps the map",
-    })
+    grid.crop(i0, i1, j0, j1).ok_or_else(|| off_map(centre))
 }
 
 /// The world and `W(q)` of the square window of side `size` \[m\] centred
