@@ -15,6 +15,7 @@ use lbcbf_map::{MapError, MapSettings};
 use lbcbf_validate::require;
 
 use crate::error::NodeError;
+use crate::security::{PlainTcp, TlsConfig};
 
 /// A setting out of range as [`NodeError::InvalidConfig`], named by its
 /// field in the file ([`CRATE_FIELDS`]; the node's own names are fields).
@@ -258,8 +259,8 @@ impl Default for TfConfig {
     }
 }
 
-/// Zenoh.
-#[derive(Debug, Clone, PartialEq, Eq, Deserialize, Default)]
+/// Zenoh: endpoints, TLS and who may talk to the node ([`crate::security`]).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ZenohConfig {
     /// Endpoints to listen on (e.g. `tcp/127.0.0.1:7447`). Default none.
@@ -270,6 +271,34 @@ pub struct ZenohConfig {
     /// Multicast scouting (finding peers on the LAN). Default `false`: only
     /// the endpoints above.
     pub multicast_scouting: bool,
+    /// TLS certificates for `tls/` endpoints (mutual TLS by default).
+    /// Default none: no `tls/` endpoint.
+    pub tls: Option<TlsConfig>,
+    /// Where plain `tcp/` endpoints are allowed: `loopback` (default),
+    /// `any` or `off`.
+    pub plain_tcp: PlainTcp,
+    /// Zenoh access control on the node's session: peers may put only on
+    /// its inputs and subscribe only to its outputs. Default `true`.
+    pub access_control: bool,
+    /// With mutual TLS: only peers whose certificate has one of these
+    /// common names may talk to the node. Default empty: every peer that
+    /// reaches an endpoint (and, with mutual TLS, holds a certificate
+    /// signed by the CA).
+    pub allowed_peers: Vec<String>,
+}
+
+impl Default for ZenohConfig {
+    fn default() -> Self {
+        Self {
+            listen: Vec::new(),
+            connect: Vec::new(),
+            multicast_scouting: false,
+            tls: None,
+            plain_tcp: PlainTcp::Loopback,
+            access_control: true,
+            allowed_peers: Vec::new(),
+        }
+    }
 }
 
 /// The whole configuration, with documented defaults; [`NodeConfig::validate`]
@@ -345,8 +374,8 @@ impl Default for NodeConfig {
 
 impl NodeConfig {
     /// Reads the YAML file `path` (missing fields take their defaults) and
-    /// validates it. A relative `map.file` is resolved against the file's
-    /// folder.
+    /// validates it. A relative `map.file` or TLS file is resolved against
+    /// the file's folder.
     pub fn load(path: &Path) -> Result<Self, NodeError> {
         let file_error = |message: String| NodeError::ConfigFile {
             path: path.to_path_buf(),
@@ -354,10 +383,19 @@ impl NodeConfig {
         };
         let text = std::fs::read_to_string(path).map_err(|e| file_error(e.to_string()))?;
         let mut cfg: Self = serde_saphyr::from_str(&text).map_err(|e| file_error(e.to_string()))?;
-        if let Some(f) = &cfg.map.file
-            && f.is_relative()
-        {
-            cfg.map.file = Some(path.parent().unwrap_or(Path::new("")).join(f));
+        let folder = path.parent().unwrap_or(Path::new(""));
+        let resolve = |f: &mut PathBuf| {
+            if f.is_relative() {
+                *f = folder.join(&*f);
+            }
+        };
+        if let Some(f) = &mut cfg.map.file {
+            resolve(f);
+        }
+        if let Some(t) = &mut cfg.zenoh.tls {
+            for f in [&mut t.root_ca, &mut t.certificate, &mut t.private_key] {
+                resolve(f);
+            }
         }
         cfg.validate()?;
         Ok(cfg)
@@ -566,6 +604,7 @@ impl NodeConfig {
                 });
             }
         }
+        crate::security::validate(self)?;
         for (field, f) in [
             ("tf.odom_frame", &self.tf.odom_frame),
             ("tf.base_frame", &self.tf.base_frame),

@@ -66,6 +66,7 @@ mod error;
 mod map_input;
 pub mod msgs;
 mod safety;
+pub mod security;
 pub mod tf;
 mod transport;
 mod twist_map;
@@ -76,5 +77,6 @@ pub use config::{
 pub use error::NodeError;
 pub use map_input::{build_map, grid_of};
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
+pub use security::{PlainTcp, TlsConfig};
 pub use transport::{RunSummary, run, zenoh_config};
 pub use twist_map::TwistMapping;

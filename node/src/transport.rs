@@ -12,13 +12,15 @@ use crate::error::NodeError;
 use crate::map_input::build_map;
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::safety::{SafetyNode, Topic, decode_for};
+use crate::security::{acl, tls_entries};
 
 fn zerr(e: impl std::fmt::Display) -> NodeError {
     NodeError::Zenoh(e.to_string())
 }
 
 /// The Zenoh configuration of `cfg`: peer mode, the listen and connect
-/// endpoints, multicast scouting as configured (off by default).
+/// endpoints, multicast scouting as configured (off by default), TLS and
+/// the access-control list ([`crate::security`]).
 pub fn zenoh_config(cfg: &NodeConfig) -> Result<zenoh::Config, NodeError> {
     let mut z = zenoh::Config::default();
     let json = |v: &[String]| {
@@ -39,6 +41,12 @@ pub fn zenoh_config(cfg: &NodeConfig) -> Result<zenoh::Config, NodeError> {
         },
     )
     .map_err(zerr)?;
+    for (key, value) in tls_entries(cfg) {
+        z.insert_json5(key, &value).map_err(zerr)?;
+    }
+    if let Some(acl) = acl(cfg) {
+        z.insert_json5("access_control", &acl).map_err(zerr)?;
+    }
     Ok(z)
 }
 

@@ -32,6 +32,21 @@ fn an_empty_file_is_the_defaults_and_a_relative_map_is_beside_it() {
     let c = load("map: {file: maps/room.yaml}").unwrap();
     let f = c.map.file.unwrap();
     assert!(f.is_absolute() && f.ends_with("maps/room.yaml"), "{f:?}");
+    // TLS files too; mutual TLS and the name check on by default
+    let c = load(
+        "zenoh: {listen: [tls/127.0.0.1:7448], plain_tcp: off, allowed_peers: [base-bridge],\n  \
+         tls: {root_ca: pki/ca.pem, certificate: pki/node.crt, private_key: pki/node.key}}",
+    )
+    .unwrap();
+    let t = c.zenoh.tls.unwrap();
+    assert!(t.root_ca.is_absolute() && t.private_key.ends_with("pki/node.key"));
+    assert!(t.mtls && t.verify_name);
+    assert_eq!(c.zenoh.plain_tcp, lbcbf_node::PlainTcp::Off);
+    assert!(c.zenoh.access_control);
+    // a plain endpoint off loopback is refused unless asked for
+    let e = load("zenoh: {connect: [tcp/10.0.0.2:7447]}").unwrap_err();
+    assert!(e.to_string().contains("zenoh.connect"), "{e}");
+    load("zenoh: {connect: [tcp/10.0.0.2:7447], plain_tcp: any}").unwrap();
 }
 
 #[test]

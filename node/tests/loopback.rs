@@ -10,27 +10,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
-use common::{Base, room};
+use common::{Base, free_port, room, start};
 use lbcbf_node::msgs::{DiagnosticStatus, RosMessage, Twist};
 use lbcbf_node::{NodeConfig, run, zenoh_config};
 use zenoh::Wait;
-
-/// The node on its own thread for at most 20 s (until `stop` is set).
-fn start(
-    cfg: &NodeConfig,
-) -> (
-    Arc<AtomicBool>,
-    std::thread::JoinHandle<Result<lbcbf_node::RunSummary, lbcbf_node::NodeError>>,
-) {
-    let stop = Arc::new(AtomicBool::new(false));
-    let (cfg, flag) = (cfg.clone(), Arc::clone(&stop));
-    (stop, std::thread::spawn(move || run(cfg, Some(20.0), flag)))
-}
-
-fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    l.local_addr().unwrap().port()
-}
 
 #[test]
 fn the_node_filters_and_stops_over_loopback() {
@@ -44,6 +27,7 @@ fn the_node_filters_and_stops_over_loopback() {
     // the client: connect to the node only
     let mut client_cfg = NodeConfig::default();
     client_cfg.zenoh.connect = vec![endpoint];
+    client_cfg.zenoh.access_control = false;
     let mut zc = zenoh_config(&client_cfg).unwrap();
     zc.insert_json5("connect/timeout_ms", "5000").unwrap();
     let session = zenoh::open(zc).wait().unwrap();
@@ -173,6 +157,7 @@ fn a_map_file_replaces_the_map_topic() {
     let (stop, node) = start(&cfg);
     let mut client_cfg = NodeConfig::default();
     client_cfg.zenoh.connect = vec![endpoint];
+    client_cfg.zenoh.access_control = false;
     let session = zenoh::open(zenoh_config(&client_cfg).unwrap())
         .wait()
         .unwrap();

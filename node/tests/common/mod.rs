@@ -178,3 +178,23 @@ pub fn lidar() -> Lidar {
     })
     .unwrap()
 }
+
+/// The node on its own thread for at most 20 s (until `stop` is set).
+pub fn start(
+    cfg: &NodeConfig,
+) -> (
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::thread::JoinHandle<Result<lbcbf_node::RunSummary, lbcbf_node::NodeError>>,
+) {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (cfg, flag) = (cfg.clone(), std::sync::Arc::clone(&stop));
+    (
+        stop,
+        std::thread::spawn(move || lbcbf_node::run(cfg, Some(20.0), flag)),
+    )
+}
+
+pub fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().port()
+}

@@ -1,0 +1,235 @@
+//! Who may talk to the node: TLS (mutual by default) on its endpoints,
+//! plain TCP only where configured, and a Zenoh access-control list that
+//! lets peers put only on the node's inputs and subscribe only to its
+//! outputs.
+//!
+//! The list is Zenoh's own (`access_control` in a session's configuration,
+//! default permission `deny`): the node's session accepts `put` messages on
+//! its input keys (the planner's command, odometry, the map, scans, TF) and
+//! subscriptions to its output keys (the command and the status), from
+//! every peer or, with `zenoh.allowed_peers`, only from peers whose TLS
+//! certificate carries one of those common names; it sends puts on its
+//! outputs only. Everything else a peer sends (a put on another key, a
+//! subscription to an input, a query, a liveliness token) is dropped by
+//! Zenoh before it reaches the node.
+
+use std::net::IpAddr;
+use std::path::PathBuf;
+
+use serde::Deserialize;
+
+use crate::config::NodeConfig;
+use crate::error::NodeError;
+use crate::safety::Topic;
+
+/// TLS on the node's `tls/` endpoints (Zenoh's TLS transport, rustls).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TlsConfig {
+    /// The certificate authority (PEM) that signs the peers' certificates
+    /// (and the node's, for peers that check it).
+    pub root_ca: PathBuf,
+    /// The node's certificate (PEM), presented on its listen and connect
+    /// endpoints.
+    pub certificate: PathBuf,
+    /// The node's private key (PEM).
+    pub private_key: PathBuf,
+    /// Mutual TLS: a peer connecting to the node must present a
+    /// certificate signed by `root_ca`. Default `true`.
+    #[serde(default = "yes")]
+    pub mtls: bool,
+    /// When connecting, check that the peer's certificate names the host
+    /// of the endpoint. Default `true`.
+    #[serde(default = "yes")]
+    pub verify_name: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Where plain (unencrypted, unauthenticated) TCP endpoints are allowed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PlainTcp {
+    /// On loopback only (`127.0.0.0/8`, `::1`, `localhost`): a bridge or
+    /// router on the robot itself. The default.
+    #[default]
+    Loopback,
+    /// Anywhere: anyone who reaches the endpoint can connect.
+    Any,
+    /// Nowhere: TLS endpoints only.
+    Off,
+}
+
+/// The node's input topics in this configuration (the keys peers may put
+/// on).
+fn inputs(cfg: &NodeConfig) -> Vec<String> {
+    Topic::ALL
+        .iter()
+        .map(|t| cfg.key(t.name(cfg)))
+        .collect::<Vec<_>>()
+}
+
+/// The node's output topics (the keys it puts on, peers may subscribe to).
+fn outputs(cfg: &NodeConfig) -> Vec<String> {
+    vec![cfg.key(&cfg.topics.cmd_out), cfg.key(&cfg.topics.status)]
+}
+
+fn on_loopback(host: &str) -> bool {
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost" || host.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// The protocol and the host of a Zenoh endpoint (`tcp/127.0.0.1:7447`,
+/// `tls/[::1]:7448#...`).
+fn split_endpoint(e: &str) -> Option<(&str, &str)> {
+    let (proto, rest) = e.split_once('/')?;
+    let addr = rest.split(['?', '#']).next()?;
+    let host = match addr.rsplit_once(':') {
+        Some((h, port)) if port.parse::<u16>().is_ok() => h,
+        _ => return None,
+    };
+    Some((proto, host))
+}
+
+/// Checks every endpoint: `tcp/` or `tls/` with a host and a port; `tls/`
+/// only with `zenoh.tls`; `tcp/` only where `zenoh.plain_tcp` allows it;
+/// `zenoh.allowed_peers` only with mutual TLS.
+pub(crate) fn validate(cfg: &NodeConfig) -> Result<(), NodeError> {
+    let z = &cfg.zenoh;
+    for (field, list) in [("zenoh.listen", &z.listen), ("zenoh.connect", &z.connect)] {
+        for e in list {
+            let bad = |expected| NodeError::InvalidConfig {
+                field,
+                value: e.clone(),
+                expected,
+            };
+            let (proto, host) = split_endpoint(e)
+                .ok_or_else(|| bad("an endpoint `tcp/HOST:PORT` or `tls/HOST:PORT`"))?;
+            match proto {
+                "tls" if z.tls.is_none() => {
+                    return Err(bad("a tls/ endpoint needs zenoh.tls (certificates)"));
+                }
+                "tls" => {}
+                "tcp" => match z.plain_tcp {
+                    PlainTcp::Any => {}
+                    PlainTcp::Loopback if on_loopback(host) => {}
+                    PlainTcp::Loopback => {
+                        return Err(bad(
+                            "plain tcp/ on loopback only (zenoh.plain_tcp: loopback); \
+                             tls/ or zenoh.plain_tcp: any elsewhere",
+                        ));
+                    }
+                    PlainTcp::Off => return Err(bad("tls/ only (zenoh.plain_tcp: off)")),
+                },
+                _ => return Err(bad("the tcp/ or tls/ protocol")),
+            }
+        }
+    }
+    if !z.allowed_peers.is_empty() && !z.tls.as_ref().is_some_and(|t| t.mtls) {
+        return Err(NodeError::InvalidConfig {
+            field: "zenoh.allowed_peers",
+            value: z.allowed_peers.join(","),
+            expected: "certificate common names, with zenoh.tls and mtls: true",
+        });
+    }
+    if z.allowed_peers.iter().any(|p| p.is_empty()) {
+        return Err(NodeError::InvalidConfig {
+            field: "zenoh.allowed_peers",
+            value: z.allowed_peers.join(","),
+            expected: "non-empty certificate common names",
+        });
+    }
+    Ok(())
+}
+
+fn quoted(v: &[String]) -> String {
+    let q: Vec<String> = v.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", q.join(","))
+}
+
+/// The TLS settings of Zenoh's configuration (`transport/link/tls`), as
+/// `(key, json5 value)` pairs.
+pub(crate) fn tls_entries(cfg: &NodeConfig) -> Vec<(&'static str, String)> {
+    let Some(t) = &cfg.zenoh.tls else {
+        return Vec::new();
+    };
+    let path = |p: &PathBuf| format!("{:?}", p.display().to_string());
+    vec![
+        ("transport/link/tls/root_ca_certificate", path(&t.root_ca)),
+        (
+            "transport/link/tls/listen_certificate",
+            path(&t.certificate),
+        ),
+        (
+            "transport/link/tls/listen_private_key",
+            path(&t.private_key),
+        ),
+        (
+            "transport/link/tls/connect_certificate",
+            path(&t.certificate),
+        ),
+        (
+            "transport/link/tls/connect_private_key",
+            path(&t.private_key),
+        ),
+        ("transport/link/tls/enable_mtls", t.mtls.to_string()),
+        (
+            "transport/link/tls/verify_name_on_connect",
+            t.verify_name.to_string(),
+        ),
+    ]
+}
+
+/// The access-control list of Zenoh's configuration (`access_control`), as
+/// one json5 value; `None` with `zenoh.access_control: false`.
+pub(crate) fn acl(cfg: &NodeConfig) -> Option<String> {
+    if !cfg.zenoh.access_control {
+        return None;
+    }
+    let subject = if cfg.zenoh.allowed_peers.is_empty() {
+        r#"{ id: "peers" }"#.to_string()
+    } else {
+        format!(
+            r#"{{ id: "peers", cert_common_names: {} }}"#,
+            quoted(&cfg.zenoh.allowed_peers)
+        )
+    };
+    let (i, o) = (quoted(&inputs(cfg)), quoted(&outputs(cfg)));
+    Some(format!(
+        r#"{{
+  enabled: true,
+  default_permission: "deny",
+  rules: [
+    {{ id: "inputs_in", permission: "allow", flows: ["ingress"], messages: ["put"], key_exprs: {i} }},
+    {{ id: "inputs_sub", permission: "allow", flows: ["egress"], messages: ["declare_subscriber"], key_exprs: {i} }},
+    {{ id: "outputs_out", permission: "allow", flows: ["egress"], messages: ["put"], key_exprs: {o} }},
+    {{ id: "outputs_sub", permission: "allow", flows: ["ingress"], messages: ["declare_subscriber"], key_exprs: {o} }},
+  ],
+  subjects: [ {subject} ],
+  policies: [ {{ rules: ["inputs_in", "inputs_sub", "outputs_out", "outputs_sub"], subjects: ["peers"] }} ],
+}}"#
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoints_split_into_protocol_and_host() {
+        assert_eq!(
+            split_endpoint("tcp/127.0.0.1:7447"),
+            Some(("tcp", "127.0.0.1"))
+        );
+        assert_eq!(
+            split_endpoint("tls/[::1]:7448#iface=lo"),
+            Some(("tls", "[::1]"))
+        );
+        assert_eq!(split_endpoint("tcp/127.0.0.1"), None);
+        assert_eq!(split_endpoint("127.0.0.1:7447"), None);
+        assert!(on_loopback("127.0.0.1") && on_loopback("[::1]") && on_loopback("localhost"));
+        assert!(!on_loopback("192.168.1.10") && !on_loopback("robot.local"));
+    }
+}
