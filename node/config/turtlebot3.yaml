@@ -11,6 +11,10 @@ topics:
   tf_static: tf_static
   stamped: false           # true for Nav2's TwistStamped (Kilted's default)
 key_prefix: ""             # a namespace, as zenoh-bridge-ros2dds --namespace
+key_format: bridge         # or rmw_zenoh (ROS 2's Zenoh middleware, no bridge)
+rmw_zenoh:
+  domain_id: 0             # ROS_DOMAIN_ID
+  node_name: lbcbf_safety_filter
 rate_hz: 50
 delay_ms: 20               # measured command delay of the base (here: 20 ms)
 lag_ms: 0
@@ -53,3 +57,12 @@ zenoh:
   listen: []
   connect: ["tcp/127.0.0.1:7447"]   # zenoh-bridge-ros2dds on the robot
   multicast_scouting: false
+  plain_tcp: loopback      # plain tcp/ only to 127.0.0.1 (any, off); else tls/
+  access_control: true     # peers put only on the inputs, subscribe only to the outputs
+  allowed_peers: []        # with mutual TLS: the certificate common names allowed
+  # tls:                   # for tls/ endpoints (docs/ros2.md, "Who may command it")
+  #   root_ca: pki/robot-ca.pem
+  #   certificate: pki/lbcbf-node.crt
+  #   private_key: pki/lbcbf-node.key
+  #   mtls: true
+  #   verify_name: true

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
+import zenoh.ext
 from rosbags.typesys import Stores, get_typestore
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -211,6 +212,69 @@ class ZenohLink:
         self.session.close()
 
 
+# The node's topics and their ROS types (for rmw_zenoh's keys)
+ROS_TYPES = {
+    "cmd_vel_nav": "geometry_msgs/msg/Twist",
+    "cmd_vel": "geometry_msgs/msg/Twist",
+    "odom": "nav_msgs/msg/Odometry",
+    "map": "nav_msgs/msg/OccupancyGrid",
+    "scan": "sensor_msgs/msg/LaserScan",
+    "tf": "tf2_msgs/msg/TFMessage",
+    "tf_static": "tf2_msgs/msg/TFMessage",
+    "lbcbf/status": "diagnostic_msgs/msg/DiagnosticStatus",
+}
+
+
+def dds_name(ros_type: str) -> str:
+    pkg, kind, name = ros_type.split("/")
+    return f"{pkg}::{kind}::dds_::{name}_"
+
+
+class RmwZenohLink(ZenohLink):
+    """The same session speaking rmw_zenoh's keys, built here from its
+    design (`<domain>/<namespace>/<topic>/<DDS type>/<type hash>`) with the
+    type hashes from rosbags (`hash_rihs01`, Jazzy's and Kilted's message
+    definitions), and putting an rmw_zenoh attachment (zenoh-ext
+    serialization) on each sample; it records the node's attachments."""
+
+    def __init__(self, endpoint: str, prefix: str, domain: int = 0):
+        super().__init__(endpoint, prefix)
+        self.domain = domain
+        self.seq = 0
+        self.attachments: list[tuple[str, int, int, bytes]] = []
+        jazzy, kilted = get_typestore(Stores.ROS2_JAZZY), get_typestore(Stores.ROS2_KILTED)
+        self.hashes = {}
+        for t in set(ROS_TYPES.values()):
+            assert jazzy.hash_rihs01(t) == kilted.hash_rihs01(t), t
+            self.hashes[t] = jazzy.hash_rihs01(t)
+
+    def key(self, topic: str) -> str:
+        t = ROS_TYPES[topic]
+        return f"{self.domain}/{self.prefix}/{topic}/{dds_name(t)}/{self.hashes[t]}"
+
+    def subscribe(self, topic: str, on_bytes) -> None:
+        def on_sample(s):
+            if s.attachment is not None:
+                fields = zenoh.ext.z_deserialize(
+                    tuple[str, zenoh.ext.Int64, str, zenoh.ext.Int64, str, bytes], s.attachment)
+                names = (fields[0], fields[2], fields[4])
+                assert names == ("sequence_number", "source_timestamp", "source_gid"), names
+                self.attachments.append((topic, int(fields[1]), int(fields[3]), bytes(fields[5])))
+            on_bytes(bytes(s.payload.to_bytes()))
+        self.subs.append(self.session.declare_subscriber(self.key(topic), on_sample))
+
+    def put(self, topic: str, payload: bytes) -> None:
+        self.seq += 1
+        att = zenoh.ext.z_serialize(("sequence_number", zenoh.ext.Int64(self.seq), "source_timestamp",
+                                     zenoh.ext.Int64(time.time_ns()), "source_gid", bytes(16)))
+        self.session.put(self.key(topic), payload, attachment=att)
+
+    def graph(self) -> list[str]:
+        """The liveliness tokens under this domain (the ROS graph)."""
+        return sorted(str(r.ok.key_expr) for r in self.session.liveliness().get(f"@ros2_lv/{self.domain}/**")
+                      if r.ok is not None)
+
+
 class Robot:
     """The simulated base and its link to the node (Zenoh, or DDS through a bridge)."""
 
@@ -306,32 +370,39 @@ def node_process(*args: str) -> subprocess.Popen:
     )
 
 
-def launch(*extra: str, stock: bool = False):
+def launch(*extra: str, stock: bool = False, link=ZenohLink):
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     prefix = f"harness{port}"
     proc = node_process("--listen", endpoint, "--key-prefix", prefix, *extra)
     time.sleep(0.3)
-    return proc, Robot(ZenohLink(endpoint, prefix), stock=stock)
+    return proc, Robot(link(endpoint, prefix), stock=stock)
 
 
-@pytest.fixture()
-def node():
-    proc, robot = launch()
+def served(*extra: str, stock: bool = False, link=ZenohLink):
+    """A fixture's body: the node and the robot, closed and killed after."""
+    proc, robot = launch(*extra, stock=stock, link=link)
     yield proc, robot
     robot.close()
     proc.kill()
     proc.wait(timeout=10)
+
+
+@pytest.fixture()
+def node():
+    yield from served()
 
 
 @pytest.fixture()
 def stock_node():
     """The node as a stock TurtleBot on Nav2 (Kilted) needs it: TwistStamped."""
-    proc, robot = launch("--stamped", stock=True)
-    yield proc, robot
-    robot.close()
-    proc.kill()
-    proc.wait(timeout=10)
+    yield from served("--stamped", stock=True)
+
+
+@pytest.fixture()
+def rmw_node():
+    """The node in rmw_zenoh's key format."""
+    yield from served("--rmw-zenoh", link=RmwZenohLink)
 
 
 def drive(robot: Robot, occ: np.ndarray, seconds: float, cmd: tuple[float, float], odom: bool = True,
@@ -594,3 +665,36 @@ def scenario_stock(proc, robot: Robot) -> dict:
 
 def test_a_stock_turtlebot_odometry_in_odom_tf_and_twist_stamped(stock_node):
     scenario_stock(*stock_node)
+
+
+def test_the_node_in_rmw_zenohs_format_drives_stops_and_is_in_the_graph(rmw_node):
+    """Keys, type hashes and attachments built independently (rosbags'
+    hashes, zenoh-ext's Python serializer): the drive and the stale-odometry
+    stop as above, the node's tokens in the ROS graph, an attachment with
+    rising sequence numbers on every command."""
+    proc, robot = rmw_node
+    link = robot.link
+    occ = room()
+    send_map(robot, occ)
+    result = scenario_drive(proc, robot, occ, seconds=4.0)
+    scenario_stale_odometry(robot, occ)
+    graph = link.graph()
+    node = [k for k in graph if "/NN/" in k]
+    assert len(node) == 1 and node[0].endswith(f"/%/%{link.prefix}/lbcbf_safety_filter"), graph
+    zid = node[0].split("/")[2]
+    for topic, kind in [("cmd_vel_nav", "MS"), ("odom", "MS"), ("map", "MS"), ("scan", "MS"),
+                        ("cmd_vel", "MP"), ("lbcbf/status", "MP")]:
+        t = ROS_TYPES[topic]
+        mangled = f"/{link.prefix}/{topic}".replace("/", "%")
+        want = f"/{zid}/0/"
+        hits = [k for k in graph if want in k and f"/{kind}/" in k
+                and f"/{mangled}/{dds_name(t)}/{link.hashes[t]}/" in k]
+        assert len(hits) == 1, (topic, graph)
+    cmds = [a for a in link.attachments if a[0] == "cmd_vel"]
+    assert len(cmds) > 100
+    seqs = [a[1] for a in cmds]
+    assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
+    assert len({a[3] for a in cmds}) == 1 and len(cmds[0][3]) == 16
+    ages = [time.time_ns() - a[2] for a in cmds]
+    assert all(0 <= a < 60e9 for a in ages)
+    assert result["min_clearance_m"] > 0.0

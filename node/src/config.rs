@@ -15,6 +15,7 @@ use lbcbf_map::{MapError, MapSettings};
 use lbcbf_validate::require;
 
 use crate::error::NodeError;
+use crate::rmw_zenoh::KeyFormat;
 use crate::security::{PlainTcp, TlsConfig};
 
 /// A setting out of range as [`NodeError::InvalidConfig`], named by its
@@ -301,6 +302,26 @@ impl Default for ZenohConfig {
     }
 }
 
+/// rmw_zenoh's naming of the node (with `key_format: rmw_zenoh`).
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RmwZenohConfig {
+    /// The ROS domain id (`ROS_DOMAIN_ID`). Default `0`.
+    pub domain_id: u32,
+    /// The node's name in the ROS graph (letters, digits, `_`; not
+    /// starting with a digit). Default `lbcbf_safety_filter`.
+    pub node_name: String,
+}
+
+impl Default for RmwZenohConfig {
+    fn default() -> Self {
+        Self {
+            domain_id: 0,
+            node_name: "lbcbf_safety_filter".into(),
+        }
+    }
+}
+
 /// The whole configuration, with documented defaults; [`NodeConfig::validate`]
 /// checks every range.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -309,8 +330,15 @@ pub struct NodeConfig {
     /// Topics.
     pub topics: Topics,
     /// A prefix for every key (a namespace, as zenoh-bridge-ros2dds's
-    /// `--namespace`), without slashes at either end. Default empty.
+    /// `--namespace`; with rmw_zenoh, the node's ROS namespace), without
+    /// slashes at either end. Default empty.
     pub key_prefix: String,
+    /// The key format: `bridge` (zenoh-bridge-ros2dds's topic names, the
+    /// default) or `rmw_zenoh` (ROS 2's Zenoh middleware: domain, name,
+    /// type and hash, liveliness tokens, attachments).
+    pub key_format: KeyFormat,
+    /// rmw_zenoh's domain id and node name.
+    pub rmw_zenoh: RmwZenohConfig,
     /// The control rate \[Hz\], in `[1, 1000]`. Default `50`.
     pub rate_hz: f64,
     /// The command delay the filter compensates \[ms\], `>= 0`. Default `0`.
@@ -353,6 +381,8 @@ impl Default for NodeConfig {
         Self {
             topics: Topics::default(),
             key_prefix: String::new(),
+            key_format: KeyFormat::Bridge,
+            rmw_zenoh: RmwZenohConfig::default(),
             rate_hz: 50.0,
             delay_ms: 0.0,
             lag_ms: 0.0,
@@ -432,6 +462,15 @@ impl NodeConfig {
             t.to_string()
         } else {
             format!("{p}/{t}")
+        }
+    }
+
+    /// The Zenoh key of `topic`, of type `ros_type`, in the configured
+    /// key format.
+    pub fn topic_key(&self, topic: &str, ros_type: &str) -> String {
+        match self.key_format {
+            KeyFormat::Bridge => self.key(topic),
+            KeyFormat::RmwZenoh => crate::rmw_zenoh::topic_key(self, topic, ros_type),
         }
     }
 
@@ -605,6 +644,17 @@ impl NodeConfig {
             }
         }
         crate::security::validate(self)?;
+        let name = &self.rmw_zenoh.node_name;
+        if name.is_empty()
+            || name.starts_with(|c: char| c.is_ascii_digit())
+            || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        {
+            return Err(NodeError::InvalidConfig {
+                field: "rmw_zenoh.node_name",
+                value: name.clone(),
+                expected: "a ROS node name (letters, digits, _; not starting with a digit)",
+            });
+        }
         for (field, f) in [
             ("tf.odom_frame", &self.tf.odom_frame),
             ("tf.base_frame", &self.tf.base_frame),

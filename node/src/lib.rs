@@ -6,7 +6,9 @@
 //! # Wire
 //!
 //! Topics are Zenoh keys named as zenoh-bridge-ros2dds maps ROS 2 topics
-//! (the topic name without its leading slash, behind an optional prefix);
+//! (the topic name without its leading slash, behind an optional prefix),
+//! or as rmw_zenoh names them ([`rmw_zenoh`]: domain, name, type and type
+//! hash, with liveliness tokens and attachments);
 //! payloads are ROS 2 CDR (little-endian, with the 4-byte encapsulation
 //! header; [`cdr`]). In: `geometry_msgs/Twist` on `cmd_vel_nav` (the
 //! planner's command), `nav_msgs/Odometry` on `odom`, `nav_msgs/OccupancyGrid`
@@ -14,7 +16,8 @@
 //! every period: `geometry_msgs/Twist` on `cmd_vel`, and
 //! `diagnostic_msgs/DiagnosticStatus` on `lbcbf/status` (the filter's
 //! status, active index, `h`, the time the filter took, the reason of a
-//! stop).
+//! stop). Who may connect and what they may put is [`security`]'s: TLS,
+//! plain TCP on loopback only by default, and Zenoh access control.
 //!
 //! # The model behind a Twist
 //!
@@ -65,6 +68,7 @@ mod config;
 mod error;
 mod map_input;
 pub mod msgs;
+pub mod rmw_zenoh;
 mod safety;
 pub mod security;
 pub mod tf;
@@ -72,10 +76,12 @@ mod transport;
 mod twist_map;
 
 pub use config::{
-    Barrier, MapConfig, NodeConfig, Robot, ScanConfig, TfConfig, Topics, ZenohConfig,
+    Barrier, MapConfig, NodeConfig, RmwZenohConfig, Robot, ScanConfig, TfConfig, Topics,
+    ZenohConfig,
 };
 pub use error::NodeError;
 pub use map_input::{build_map, grid_of};
+pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
 pub use security::{PlainTcp, TlsConfig};
 pub use transport::{RunSummary, run, zenoh_config};

@@ -75,6 +75,10 @@ struct Args {
     /// A prefix for every key (a namespace).
     #[arg(long)]
     key_prefix: Option<String>,
+    /// Speak rmw_zenoh's keys (domain, name, type, hash), with liveliness
+    /// tokens and attachments, instead of zenoh-bridge-ros2dds's.
+    #[arg(long)]
+    rmw_zenoh: bool,
     /// Stop after this many seconds (default: run until killed).
     #[arg(long)]
     seconds: Option<f64>,
@@ -125,6 +129,9 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
     }
     if let Some(p) = &args.key_prefix {
         c.key_prefix = p.clone();
+    }
+    if args.rmw_zenoh {
+        c.key_format = lbcbf_node::KeyFormat::RmwZenoh;
     }
     c.validate()?;
     Ok(c)

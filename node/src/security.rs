@@ -9,9 +9,11 @@
 //! subscriptions to its output keys (the command and the status), from
 //! every peer or, with `zenoh.allowed_peers`, only from peers whose TLS
 //! certificate carries one of those common names; it sends puts on its
-//! outputs only. Everything else a peer sends (a put on another key, a
-//! subscription to an input, a query, a liveliness token) is dropped by
-//! Zenoh before it reaches the node.
+//! outputs only; with rmw_zenoh's key format, it also declares its
+//! liveliness tokens and answers the ROS graph's queries of them.
+//! Everything else a peer sends (a put on another key, a subscription to
+//! an input, a query, a liveliness token) is dropped by Zenoh before it
+//! reaches the node.
 
 use std::net::IpAddr;
 use std::path::PathBuf;
@@ -20,7 +22,7 @@ use serde::Deserialize;
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::safety::Topic;
+use crate::rmw_zenoh::{KeyFormat, endpoints};
 
 /// TLS on the node's `tls/` endpoints (Zenoh's TLS transport, rustls).
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
@@ -62,18 +64,23 @@ pub enum PlainTcp {
     Off,
 }
 
-/// The node's input topics in this configuration (the keys peers may put
-/// on).
+/// The node's input keys in this configuration (those it subscribes to:
+/// the keys peers may put on).
 fn inputs(cfg: &NodeConfig) -> Vec<String> {
-    Topic::ALL
-        .iter()
-        .map(|t| cfg.key(t.name(cfg)))
-        .collect::<Vec<_>>()
+    keys(cfg, false)
 }
 
-/// The node's output topics (the keys it puts on, peers may subscribe to).
+/// The node's output keys (it puts on them, peers may subscribe to them).
 fn outputs(cfg: &NodeConfig) -> Vec<String> {
-    vec![cfg.key(&cfg.topics.cmd_out), cfg.key(&cfg.topics.status)]
+    keys(cfg, true)
+}
+
+fn keys(cfg: &NodeConfig, publishers: bool) -> Vec<String> {
+    endpoints(cfg)
+        .iter()
+        .filter(|e| e.publisher == publishers)
+        .map(|e| cfg.topic_key(&e.topic, e.ros_type))
+        .collect()
 }
 
 fn on_loopback(host: &str) -> bool {
@@ -197,19 +204,37 @@ pub(crate) fn acl(cfg: &NodeConfig) -> Option<String> {
         )
     };
     let (i, o) = (quoted(&inputs(cfg)), quoted(&outputs(cfg)));
+    let rule = |id: &str, flow: &str, messages: &str, keys: &str| {
+        format!(
+            r#"{{ id: "{id}", permission: "allow", flows: ["{flow}"], messages: [{messages}], key_exprs: {keys} }}"#
+        )
+    };
+    let mut rules = vec![
+        rule("inputs_in", "ingress", r#""put""#, &i),
+        rule("inputs_sub", "egress", r#""declare_subscriber""#, &i),
+        rule("outputs_out", "egress", r#""put""#, &o),
+        rule("outputs_sub", "ingress", r#""declare_subscriber""#, &o),
+    ];
+    if cfg.key_format == KeyFormat::RmwZenoh {
+        // the node's own liveliness tokens (the ROS graph) and the graph's
+        // queries of them
+        let g = quoted(&[format!("@ros2_lv/{}/**", cfg.rmw_zenoh.domain_id)]);
+        rules.push(rule("graph_out", "egress", r#""liveliness_token""#, &g));
+        rules.push(rule(
+            "graph_in",
+            "ingress",
+            r#""liveliness_query", "declare_liveliness_subscriber""#,
+            &g,
+        ));
+    }
+    let ids: Vec<String> = rules
+        .iter()
+        .filter_map(|r| r.split('"').nth(1).map(str::to_string))
+        .collect();
     Some(format!(
-        r#"{{
-  enabled: true,
-  default_permission: "deny",
-  rules: [
-    {{ id: "inputs_in", permission: "allow", flows: ["ingress"], messages: ["put"], key_exprs: {i} }},
-    {{ id: "inputs_sub", permission: "allow", flows: ["egress"], messages: ["declare_subscriber"], key_exprs: {i} }},
-    {{ id: "outputs_out", permission: "allow", flows: ["egress"], messages: ["put"], key_exprs: {o} }},
-    {{ id: "outputs_sub", permission: "allow", flows: ["ingress"], messages: ["declare_subscriber"], key_exprs: {o} }},
-  ],
-  subjects: [ {subject} ],
-  policies: [ {{ rules: ["inputs_in", "inputs_sub", "outputs_out", "outputs_sub"], subjects: ["peers"] }} ],
-}}"#
+        r#"{{ enabled: true, default_permission: "deny", rules: [{}], subjects: [{subject}], policies: [{{ rules: {}, subjects: ["peers"] }}] }}"#,
+        rules.join(", "),
+        quoted(&ids),
     ))
 }
 

@@ -11,6 +11,7 @@ use crate::config::NodeConfig;
 use crate::error::NodeError;
 use crate::map_input::build_map;
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
+use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
 use crate::safety::{SafetyNode, Topic, decode_for};
 use crate::security::{acl, tls_entries};
 
@@ -67,6 +68,66 @@ fn command(cfg: &NodeConfig, twist: Twist, ros_time: f64) -> Vec<u8> {
     }
 }
 
+/// One of the node's publishers: with rmw_zenoh's key format, each sample
+/// carries its attachment (sequence number, source time, GID).
+struct Output {
+    publisher: zenoh::pubsub::Publisher<'static>,
+    gid: Option<[u8; 16]>,
+    sequence: i64,
+}
+
+impl Output {
+    /// The `k`-th of the node's publishers (`0`: the command, `1`: the
+    /// status), as [`endpoints`] lists them after the subscriptions.
+    fn declare(session: &zenoh::Session, cfg: &NodeConfig, k: usize) -> Result<Self, NodeError> {
+        let eps = endpoints(cfg);
+        let index = eps.iter().position(|e| e.publisher).unwrap_or(0) + k;
+        let e = &eps[index.min(eps.len() - 1)];
+        let publisher = session
+            .declare_publisher(cfg.topic_key(&e.topic, e.ros_type))
+            .wait()
+            .map_err(zerr)?;
+        let gid = (cfg.key_format == KeyFormat::RmwZenoh).then(|| {
+            // the token of entity `index + 1` (the node's is first)
+            let tokens = liveliness_tokens(cfg, &session.zid().to_string());
+            gid(&tokens[index + 1])
+        });
+        Ok(Self {
+            publisher,
+            gid,
+            sequence: 0,
+        })
+    }
+
+    /// Puts `bytes`, stamped `ros_time` \[s\] in the attachment.
+    fn put(&mut self, bytes: Vec<u8>, ros_time: f64) -> Result<(), NodeError> {
+        let put = self.publisher.put(bytes);
+        match &self.gid {
+            Some(g) => {
+                self.sequence += 1;
+                // whole nanoseconds of the wall clock
+                #[allow(clippy::cast_possible_truncation)]
+                let ns = (ros_time * 1e9) as i64;
+                put.attachment(attachment(self.sequence, ns, g))
+                    .wait()
+                    .map_err(zerr)
+            }
+            None => put.wait().map_err(zerr),
+        }
+    }
+}
+
+/// Whether the node subscribes to `topic` in `cfg` (no scan without the
+/// scan layer, no map topic with a map file, no TF without TF).
+pub(crate) fn subscribes(cfg: &NodeConfig, topic: Topic) -> bool {
+    match topic {
+        Topic::Scan => cfg.scan.enabled,
+        Topic::Map => cfg.map.file.is_none(),
+        Topic::Tf | Topic::TfStatic => cfg.tf.enabled,
+        Topic::Cmd | Topic::Odom => true,
+    }
+}
+
 fn lock(node: &Mutex<SafetyNode>) -> MutexGuard<'_, SafetyNode> {
     // a panic elsewhere must not stop the stop-publishing loop
     node.lock().unwrap_or_else(PoisonError::into_inner)
@@ -116,19 +177,14 @@ pub fn run(
     let node = Arc::new(Mutex::new(node));
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
-        if topic == Topic::Scan && !cfg.scan.enabled {
-            continue;
-        }
-        if topic == Topic::Map && cfg.map.file.is_some() {
-            continue;
-        }
-        if matches!(topic, Topic::Tf | Topic::TfStatic) && !cfg.tf.enabled {
+        if !subscribes(&cfg, topic) {
             continue;
         }
         let node = Arc::clone(&node);
         let decoder = cfg.clone();
+        let key = cfg.topic_key(topic.name(&cfg), input_type(&cfg, topic).0);
         let sub = session
-            .declare_subscriber(cfg.key(topic.name(&cfg)))
+            .declare_subscriber(key)
             .callback(move |sample| {
                 let bytes = sample.payload().to_bytes();
                 let msg = decode_for(&decoder, topic, &bytes);
@@ -139,14 +195,16 @@ pub fn run(
             .map_err(zerr)?;
         subscribers.push(sub);
     }
-    let cmd_out = session
-        .declare_publisher(cfg.key(&cfg.topics.cmd_out))
-        .wait()
-        .map_err(zerr)?;
-    let status_out = session
-        .declare_publisher(cfg.key(&cfg.topics.status))
-        .wait()
-        .map_err(zerr)?;
+    let mut cmd_out = Output::declare(&session, &cfg, 0)?;
+    let mut status_out = Output::declare(&session, &cfg, 1)?;
+    // rmw_zenoh: the node and its endpoints in the ROS graph while it runs
+    let mut tokens = Vec::new();
+    if cfg.key_format == KeyFormat::RmwZenoh {
+        for key in liveliness_tokens(&cfg, &session.zid().to_string()) {
+            let token = session.liveliness().declare_token(key);
+            tokens.push(token.wait().map_err(zerr)?);
+        }
+    }
     let period = Duration::from_secs_f64(cfg.period());
     let mut deadline = Instant::now();
     let mut summary = RunSummary::default();
@@ -167,11 +225,8 @@ pub fn run(
             let status = n.status(&tick, t);
             (tick, status, n.take_map_request())
         };
-        cmd_out
-            .put(command(&cfg, tick.twist, epoch + t))
-            .wait()
-            .map_err(zerr)?;
-        status_out.put(status.to_cdr()).wait().map_err(zerr)?;
+        cmd_out.put(command(&cfg, tick.twist, epoch + t), epoch + t)?;
+        status_out.put(status.to_cdr(), epoch + t)?;
         summary.ticks += 1;
         summary.stops += u64::from(tick.stop.is_some());
         if let Some((generation, grid, frame)) = request {
@@ -189,10 +244,9 @@ pub fn run(
     }
     // one last stop: the base must not keep the last command
     let t = start.elapsed().as_secs_f64();
-    let _ = cmd_out
-        .put(command(&cfg, Twist::default(), epoch + t))
-        .wait();
+    let _ = cmd_out.put(command(&cfg, Twist::default(), epoch + t), epoch + t);
     drop(subscribers);
+    drop(tokens);
     session.close().wait().map_err(zerr)?;
     Ok(summary)
 }

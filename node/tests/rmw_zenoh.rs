@@ -1,0 +1,214 @@
+//! rmw_zenoh's key format: topic keys, liveliness tokens and attachments
+//! as ros2/rmw_zenoh's design writes them, then the node in that format on
+//! loopback (its tokens in the graph, its commands on rmw_zenoh's keys with
+//! attachments). Bounded: about 5 s.
+
+mod common;
+
+use std::sync::atomic::Ordering;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use common::{Base, free_port, room, start};
+use lbcbf_node::msgs::{RosMessage, Twist};
+use lbcbf_node::rmw_zenoh::{attachment, dds_type, gid, liveliness_tokens, read_attachment};
+use lbcbf_node::{KeyFormat, NodeConfig, zenoh_config};
+use zenoh::Wait;
+
+const TWIST: &str = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
+
+fn rmw(prefix: &str, domain: u32) -> NodeConfig {
+    NodeConfig {
+        key_format: KeyFormat::RmwZenoh,
+        key_prefix: prefix.into(),
+        rmw_zenoh: lbcbf_node::RmwZenohConfig {
+            domain_id: domain,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
+#[test]
+fn topic_keys_are_domain_name_type_and_hash() {
+    assert_eq!(
+        dds_type("geometry_msgs/msg/Twist"),
+        "geometry_msgs::msg::dds_::Twist_"
+    );
+    let cfg = rmw("", 0);
+    assert_eq!(
+        cfg.topic_key("cmd_vel", "geometry_msgs/msg/Twist"),
+        format!("0/cmd_vel/geometry_msgs::msg::dds_::Twist_/{TWIST}")
+    );
+    // a namespace prefixes relative names, not absolute ones
+    let cfg = rmw("robot1", 7);
+    assert_eq!(
+        cfg.topic_key("cmd_vel", "geometry_msgs/msg/Twist"),
+        format!("7/robot1/cmd_vel/geometry_msgs::msg::dds_::Twist_/{TWIST}")
+    );
+    assert!(
+        cfg.topic_key("/tf", "tf2_msgs/msg/TFMessage")
+            .starts_with("7/tf/tf2_msgs::msg::dds_::TFMessage_/RIHS01_")
+    );
+    // the bridge's format is the plain name behind the prefix
+    let mut bridge = cfg.clone();
+    bridge.key_format = KeyFormat::Bridge;
+    assert_eq!(
+        bridge.topic_key("cmd_vel", "geometry_msgs/msg/Twist"),
+        "robot1/cmd_vel"
+    );
+}
+
+#[test]
+fn liveliness_tokens_name_the_node_and_each_endpoint() {
+    let mut cfg = rmw("robot1", 7);
+    cfg.tf.enabled = false;
+    let t = liveliness_tokens(&cfg, "aac3178e146ba6f1fc6e6a4085e77f21");
+    let node = "%/%robot1/lbcbf_safety_filter";
+    assert_eq!(
+        t[0],
+        format!("@ros2_lv/7/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/{node}")
+    );
+    // subscriptions (command, odometry, scan, map), then the publishers
+    let kinds: Vec<&str> = t[1..]
+        .iter()
+        .map(|k| k.split('/').nth(5).unwrap())
+        .collect();
+    assert_eq!(kinds, ["MS", "MS", "MS", "MS", "MP", "MP"]);
+    assert_eq!(
+        t[1],
+        format!(
+            "@ros2_lv/7/aac3178e146ba6f1fc6e6a4085e77f21/0/1/MS/{node}/%robot1%cmd_vel_nav/\
+             geometry_msgs::msg::dds_::Twist_/{TWIST}/::,:,:,:,,"
+        )
+    );
+    let qos = |i: usize| t[i].rsplit('/').next().unwrap().to_string();
+    assert_eq!(qos(3), "2::,5:,:,:,,"); // scans: best effort, depth 5
+    assert_eq!(qos(4), ":1:,1:,:,:,,"); // the map: transient local, depth 1
+    assert!(t[5].contains("/MP/") && t[5].contains("/%robot1%cmd_vel/"));
+    assert!(t[6].contains("/%robot1%lbcbf%status/diagnostic_msgs::msg::dds_::DiagnosticStatus_/"));
+    // every token: 13 chunks, none empty (a Zenoh key has no `//`)
+    for k in &t[1..] {
+        assert_eq!(k.split('/').count(), 13, "{k}");
+        assert!(!k.contains("//"), "{k}");
+    }
+}
+
+#[test]
+fn attachments_are_zenoh_ext_serialized() {
+    let g: [u8; 16] = std::array::from_fn(|i| i as u8);
+    let a = attachment(42, 1_700_000_000_123_456_789, &g);
+    // LEB128 lengths, little-endian integers, the GID as a sequence of 16
+    let mut want = vec![15u8];
+    want.extend_from_slice(b"sequence_number");
+    want.extend_from_slice(&42i64.to_le_bytes());
+    want.push(16);
+    want.extend_from_slice(b"source_timestamp");
+    want.extend_from_slice(&1_700_000_000_123_456_789i64.to_le_bytes());
+    want.push(10);
+    want.extend_from_slice(b"source_gid");
+    want.push(16);
+    want.extend_from_slice(&g);
+    assert_eq!(a, want);
+    assert_eq!(
+        read_attachment(&a),
+        Some((42, 1_700_000_000_123_456_789, g))
+    );
+    assert_eq!(read_attachment(&a[..a.len() - 1]), None);
+    assert_eq!(read_attachment(b"junk"), None);
+    // a GID is the token's 128-bit hash: equal tokens, equal GIDs
+    assert_eq!(gid("@ros2_lv/0/a"), gid("@ros2_lv/0/a"));
+    assert_ne!(gid("@ros2_lv/0/a"), gid("@ros2_lv/0/b"));
+}
+
+#[test]
+fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut cfg = rmw(&format!("rmw{port}"), 0);
+    cfg.zenoh.listen = vec![endpoint.clone()];
+    cfg.scan.enabled = false;
+    cfg.tf.enabled = false;
+    let (stop, node) = start(&cfg);
+    let mut client = NodeConfig::default();
+    client.zenoh.connect = vec![endpoint];
+    client.zenoh.access_control = false;
+    let mut zc = zenoh_config(&client).unwrap();
+    zc.insert_json5("connect/timeout_ms", "5000").unwrap();
+    let session = zenoh::open(zc).wait().unwrap();
+    let (tx, rx) = mpsc::channel::<(Twist, Option<(i64, i64, [u8; 16])>)>();
+    let _sub = session
+        .declare_subscriber(cfg.topic_key("cmd_vel", Twist::TYPE))
+        .callback(move |s| {
+            let a = s.attachment().and_then(|a| read_attachment(&a.to_bytes()));
+            let _ = tx.send((Twist::from_cdr(&s.payload().to_bytes()).unwrap(), a));
+        })
+        .wait()
+        .unwrap();
+    let put = |topic: &str, ros_type: &str, bytes: Vec<u8>| {
+        session
+            .put(cfg.topic_key(topic, ros_type), bytes)
+            .wait()
+            .unwrap()
+    };
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let map = room(80, 60, None).to_cdr();
+    let t0 = Instant::now();
+    let mut k = 0;
+    while t0.elapsed() < Duration::from_secs(3) {
+        if k % 25 == 0 {
+            put("map", "nav_msgs/msg/OccupancyGrid", map.clone());
+        }
+        put(
+            "odom",
+            "nav_msgs/msg/Odometry",
+            base.odometry("map").to_cdr(),
+        );
+        put("cmd_vel_nav", Twist::TYPE, Twist::planar(0.2, 0.0).to_cdr());
+        std::thread::sleep(Duration::from_millis(20));
+        k += 1;
+    }
+    // the graph: the node's token and its endpoints', under its session
+    let replies = session
+        .liveliness()
+        .get("@ros2_lv/0/**")
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .unwrap();
+    let mut tokens = Vec::new();
+    while let Ok(r) = replies.recv_timeout(Duration::from_secs(2)) {
+        match r {
+            Some(r) => tokens.extend(r.result().ok().map(|s| s.key_expr().to_string())),
+            None => break,
+        }
+    }
+    let node_token = tokens
+        .iter()
+        .find(|t| t.contains("/NN/"))
+        .unwrap_or_else(|| panic!("no node token in {tokens:?}"));
+    let zid = node_token.split('/').nth(2).unwrap().to_string();
+    let want = liveliness_tokens(&cfg, &zid);
+    tokens.sort();
+    let mut sorted = want.clone();
+    sorted.sort();
+    assert_eq!(tokens, sorted);
+    // the commands: moving ones, each with an attachment of rising sequence
+    // numbers and the publisher's GID
+    let cmds: Vec<_> = rx.try_iter().collect();
+    assert!(cmds.iter().filter(|(t, _)| t.linear[0] > 0.0).count() > 20);
+    let gid_cmd = gid(want
+        .iter()
+        .find(|t| t.contains("/MP/") && t.contains("%cmd_vel/"))
+        .unwrap());
+    let mut last = 0;
+    for (_, a) in &cmds {
+        let (seq, ts, g) = a.expect("an attachment on every sample");
+        assert!(seq > last, "{seq} after {last}");
+        assert!(ts > 1_600_000_000_000_000_000, "{ts}");
+        assert_eq!(g, gid_cmd);
+        last = seq;
+    }
+    stop.store(true, Ordering::Relaxed);
+    node.join().unwrap().unwrap();
+    session.close().wait().unwrap();
+}
