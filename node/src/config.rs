@@ -16,6 +16,7 @@ use lbcbf_validate::require;
 
 use crate::error::NodeError;
 use crate::rmw_zenoh::KeyFormat;
+use crate::safety::Topic;
 use crate::security::{PlainTcp, TlsConfig};
 
 /// A setting out of range as [`NodeError::InvalidConfig`], named by its
@@ -471,6 +472,17 @@ impl NodeConfig {
         match self.key_format {
             KeyFormat::Bridge => self.key(topic),
             KeyFormat::RmwZenoh => crate::rmw_zenoh::topic_key(self, topic, ros_type),
+        }
+    }
+
+    /// Whether the node subscribes to `topic` (no scan without the scan
+    /// layer, no map topic with a map file, no TF without TF).
+    pub fn subscribes(&self, topic: Topic) -> bool {
+        match topic {
+            Topic::Scan => self.scan.enabled,
+            Topic::Map => self.map.file.is_none(),
+            Topic::Tf | Topic::TfStatic => self.tf.enabled,
+            Topic::Cmd | Topic::Odom => true,
         }
     }
 

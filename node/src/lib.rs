@@ -72,6 +72,7 @@ pub mod rmw_zenoh;
 mod safety;
 pub mod security;
 pub mod tf;
+#[cfg(feature = "transport")]
 mod transport;
 mod twist_map;
 
@@ -84,5 +85,6 @@ pub use map_input::{build_map, grid_of};
 pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
 pub use security::{PlainTcp, TlsConfig};
+#[cfg(feature = "transport")]
 pub use transport::{RunSummary, run, zenoh_config};
 pub use twist_map::TwistMapping;

@@ -18,6 +18,7 @@
 //!   `"sequence_number"`, an `i64`; `"source_timestamp"`, an `i64` in ns;
 //!   `"source_gid"`, 16 bytes (the 128-bit XXH3 of the publisher's token).
 
+#[cfg(feature = "transport")]
 use zenoh_ext::{ZDeserializer, ZSerializer};
 
 use crate::config::NodeConfig;
@@ -168,7 +169,7 @@ pub fn command_type(cfg: &NodeConfig) -> &'static str {
 pub fn endpoints(cfg: &NodeConfig) -> Vec<Endpoint> {
     let mut out = Vec::new();
     for topic in Topic::ALL {
-        if crate::transport::subscribes(cfg, topic) {
+        if cfg.subscribes(topic) {
             let (ros_type, qos) = input_type(cfg, topic);
             out.push(Endpoint {
                 publisher: false,
@@ -266,6 +267,7 @@ pub fn gid(token: &str) -> [u8; 16] {
     g
 }
 
+#[cfg(feature = "transport")]
 /// A sample's attachment: its sequence number, its source time \[ns\] and
 /// its publisher's GID, serialized with zenoh-ext.
 pub fn attachment(sequence_number: i64, source_timestamp: i64, gid: &[u8; 16]) -> Vec<u8> {
@@ -279,6 +281,7 @@ pub fn attachment(sequence_number: i64, source_timestamp: i64, gid: &[u8; 16]) -
     s.finish().to_bytes().into_owned()
 }
 
+#[cfg(feature = "transport")]
 /// The attachment's fields, or `None` if the bytes are not one.
 pub fn read_attachment(bytes: &[u8]) -> Option<(i64, i64, [u8; 16])> {
     let z = zenoh::bytes::ZBytes::from(bytes.to_vec());
@@ -289,6 +292,7 @@ pub fn read_attachment(bytes: &[u8]) -> Option<(i64, i64, [u8; 16])> {
     d.done().then_some((seq, ts, g))
 }
 
+#[cfg(feature = "transport")]
 /// The value behind the field name `name`.
 fn named<T: zenoh_ext::Deserialize>(d: &mut ZDeserializer<'_>, name: &str) -> Option<T> {
     (d.deserialize::<String>().ok()? == name).then_some(())?;

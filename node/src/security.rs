@@ -158,7 +158,7 @@ fn quoted(v: &[String]) -> String {
 
 /// The TLS settings of Zenoh's configuration (`transport/link/tls`), as
 /// `(key, json5 value)` pairs.
-pub(crate) fn tls_entries(cfg: &NodeConfig) -> Vec<(&'static str, String)> {
+pub fn tls_entries(cfg: &NodeConfig) -> Vec<(&'static str, String)> {
     let Some(t) = &cfg.zenoh.tls else {
         return Vec::new();
     };
@@ -191,7 +191,7 @@ pub(crate) fn tls_entries(cfg: &NodeConfig) -> Vec<(&'static str, String)> {
 
 /// The access-control list of Zenoh's configuration (`access_control`), as
 /// one json5 value; `None` with `zenoh.access_control: false`.
-pub(crate) fn acl(cfg: &NodeConfig) -> Option<String> {
+pub fn acl(cfg: &NodeConfig) -> Option<String> {
     if !cfg.zenoh.access_control {
         return None;
     }

@@ -117,17 +117,6 @@ impl Output {
     }
 }
 
-/// Whether the node subscribes to `topic` in `cfg` (no scan without the
-/// scan layer, no map topic with a map file, no TF without TF).
-pub(crate) fn subscribes(cfg: &NodeConfig, topic: Topic) -> bool {
-    match topic {
-        Topic::Scan => cfg.scan.enabled,
-        Topic::Map => cfg.map.file.is_none(),
-        Topic::Tf | Topic::TfStatic => cfg.tf.enabled,
-        Topic::Cmd | Topic::Odom => true,
-    }
-}
-
 fn lock(node: &Mutex<SafetyNode>) -> MutexGuard<'_, SafetyNode> {
     // a panic elsewhere must not stop the stop-publishing loop
     node.lock().unwrap_or_else(PoisonError::into_inner)
@@ -177,7 +166,7 @@ pub fn run(
     let node = Arc::new(Mutex::new(node));
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
-        if !subscribes(&cfg, topic) {
+        if !cfg.subscribes(topic) {
             continue;
         }
         let node = Arc::clone(&node);

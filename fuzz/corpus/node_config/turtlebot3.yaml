@@ -1,0 +1,68 @@
+# lbcbf-node beside a TurtleBot 3 (burger) on Nav2, every field at its
+# default unless noted; see docs/ros2.md. Flags override these values.
+topics:
+  cmd_in: cmd_vel_nav      # Nav2's controller output
+  cmd_out: cmd_vel         # the base driver's input
+  odom: odom               # in `odom`, placed in the map by map -> odom (tf)
+  map: map
+  scan: scan
+  status: lbcbf/status
+  tf: tf
+  tf_static: tf_static
+  stamped: false           # true for Nav2's TwistStamped (Kilted's default)
+key_prefix: ""             # a namespace, as zenoh-bridge-ros2dds --namespace
+key_format: bridge         # or rmw_zenoh (ROS 2's Zenoh middleware, no bridge)
+rmw_zenoh:
+  domain_id: 0             # ROS_DOMAIN_ID
+  node_name: lbcbf_safety_filter
+rate_hz: 50
+delay_ms: 20               # measured command delay of the base (here: 20 ms)
+lag_ms: 0
+odom_timeout: 0.2
+scan_timeout: 0.5
+cmd_timeout: 0.5
+check_stamps: true         # false under use_sim_time
+check_frames: true
+resync_speed: 0.05
+robot:
+  radius: 0.12             # the burger's footprint radius plus a margin
+  a_max: 0.18
+  omega_max: 1.4
+  v_max: 0.22
+barrier:
+  level: 0.1
+  gamma: 1.0
+  mu_v: 1.0
+  mu_theta: 0.001
+  epsilon: 0.000001
+  spacing_cells: 1
+  delta_t: 0.01
+  slew: 0                  # command slew limit (0: none)
+  model_error: [0, 0, 0, 0]  # |xdot - f - g u| bound per x, y, v, theta (docs/mujoco.md)
+map:
+  unknown_is_obstacle: true
+  occupied_thresh: 65
+  free_thresh: 25
+scan:
+  enabled: true
+  hit_radius: 0.05
+  offset: [-0.032, 0.0, 0.0]  # the burger's LDS-01, until /tf_static gives it
+tf:
+  enabled: true
+  odom_frame: odom
+  base_frame: base_footprint
+  timeout: 0.5             # map -> odom older than this stops
+  jump: 0.05               # a larger step of map -> odom is a relocalisation
+zenoh:
+  listen: []
+  connect: ["tcp/127.0.0.1:7447"]   # zenoh-bridge-ros2dds on the robot
+  multicast_scouting: false
+  plain_tcp: loopback      # plain tcp/ only to 127.0.0.1 (any, off); else tls/
+  access_control: true     # peers put only on the inputs, subscribe only to the outputs
+  allowed_peers: []        # with mutual TLS: the certificate common names allowed
+  # tls:                   # for tls/ endpoints (docs/ros2.md, "Who may command it")
+  #   root_ca: pki/robot-ca.pem
+  #   certificate: pki/lbcbf-node.crt
+  #   private_key: pki/lbcbf-node.key
+  #   mtls: true
+  #   verify_name: true
