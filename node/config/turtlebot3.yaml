@@ -43,9 +43,11 @@ map:
   unknown_is_obstacle: true
   occupied_thresh: 65
   free_thresh: 25
+  max_cells: 4000000       # a larger map message is refused (a stop that says so)
 scan:
   enabled: true
   hit_radius: 0.05
+  max_beams: 8192          # a scan with more beams is refused
   offset: [-0.032, 0.0, 0.0]  # the burger's LDS-01, until /tf_static gives it
 tf:
   enabled: true

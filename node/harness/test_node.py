@@ -360,21 +360,21 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def node_process(*args: str) -> subprocess.Popen:
+def node_process(*args: str, seconds: float = 120.0) -> subprocess.Popen:
     """The node at the harness's rate, timeout and radius, for two minutes at most."""
     binary = os.environ.get("LBCBF_NODE_BIN", str(ROOT / "node/target/release/lbcbf-node"))
     return subprocess.Popen(
         [binary, "--rate-hz", str(RATE_HZ), "--odom-timeout", str(ODOM_TIMEOUT), "--radius", str(RADIUS),
-         "--seconds", "120", *args],
+         "--seconds", str(seconds), *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )
 
 
-def launch(*extra: str, stock: bool = False, link=ZenohLink):
+def launch(*extra: str, stock: bool = False, link=ZenohLink, seconds: float = 120.0):
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     prefix = f"harness{port}"
-    proc = node_process("--listen", endpoint, "--key-prefix", prefix, *extra)
+    proc = node_process("--listen", endpoint, "--key-prefix", prefix, *extra, seconds=seconds)
     time.sleep(0.3)
     return proc, Robot(link(endpoint, prefix), stock=stock)
 

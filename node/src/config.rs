@@ -184,6 +184,11 @@ pub struct MapConfig {
     /// A cell `<=` this (percent, `>= 0`) is free; between the two, unknown.
     /// Default `25`.
     pub free_thresh: i8,
+    /// A map message with more cells is refused (a stop that says so): its
+    /// `W(q)` would take memory and time the robot does not have. Default
+    /// `4_000_000` (2,000 x 2,000 cells: 100 m x 100 m at 5 cm; Nav2's
+    /// largest example map has 1.7 M).
+    pub max_cells: usize,
 }
 
 impl Default for MapConfig {
@@ -194,6 +199,7 @@ impl Default for MapConfig {
             unknown_is_obstacle: true,
             occupied_thresh: 65,
             free_thresh: 25,
+            max_cells: 4_000_000,
         }
     }
 }
@@ -211,6 +217,9 @@ pub struct ScanConfig {
     /// while TF gives no transform from the base frame to the scan's
     /// frame. Default `(0, 0, 0)`.
     pub offset: [f64; 3],
+    /// A scan with more beams is refused (a stop that says so). Default
+    /// `8192` (2-D scanners give 360 to about 2,000).
+    pub max_beams: usize,
 }
 
 impl Default for ScanConfig {
@@ -219,6 +228,7 @@ impl Default for ScanConfig {
             enabled: true,
             hit_radius: 0.05,
             offset: [0.0; 3],
+            max_beams: 8192,
         }
     }
 }
@@ -654,6 +664,12 @@ impl NodeConfig {
                     expected: "a ROS topic name (no wildcards)",
                 });
             }
+        }
+        for (field, v) in [
+            ("map.max_cells", self.map.max_cells),
+            ("scan.max_beams", self.scan.max_beams),
+        ] {
+            check(v >= 1, field, v as f64, ">= 1")?;
         }
         crate::security::validate(self)?;
         let name = &self.rmw_zenoh.node_name;

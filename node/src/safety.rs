@@ -90,9 +90,34 @@ pub fn decode(topic: Topic, payload: &[u8]) -> Result<Message, NodeError> {
 }
 
 /// Decodes a payload received on `topic` as `cfg` says: the command is a
-/// `TwistStamped` when `topics.stamped` is set (never panics).
+/// `TwistStamped` when `topics.stamped` is set; a map of more than
+/// `map.max_cells` cells or a scan of more than `scan.max_beams` beams is
+/// an error (never panics).
 pub fn decode_for(cfg: &NodeConfig, topic: Topic, payload: &[u8]) -> Result<Message, NodeError> {
-    decode_as(topic, payload, cfg.topics.stamped)
+    let msg = decode_as(topic, payload, cfg.topics.stamped)?;
+    // sizes the node refuses: a map or a scan larger than configured
+    let too_large = |what, field, n: usize, max: usize| {
+        Err(NodeError::InvalidMessage {
+            what,
+            field,
+            message: format!("{n} exceed the configured maximum {max}"),
+        })
+    };
+    match &msg {
+        Message::Map(m) if m.data.len() > cfg.map.max_cells => too_large(
+            OccupancyGridMsg::TYPE,
+            "data",
+            m.data.len(),
+            cfg.map.max_cells,
+        ),
+        Message::Scan(s) if s.ranges.len() > cfg.scan.max_beams => too_large(
+            LaserScan::TYPE,
+            "ranges",
+            s.ranges.len(),
+            cfg.scan.max_beams,
+        ),
+        _ => Ok(msg),
+    }
 }
 
 fn decode_as(topic: Topic, payload: &[u8], stamped: bool) -> Result<Message, NodeError> {

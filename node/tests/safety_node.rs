@@ -403,3 +403,54 @@ fn jittered_ticks_with_a_delay_never_stop_the_node() {
     }
     assert!(min_clearance > 0.0, "clearance {min_clearance}");
 }
+
+#[test]
+fn maps_and_scans_larger_than_configured_are_refused_and_said() {
+    let mut c = cfg(true);
+    c.map.max_cells = 80 * 60;
+    c.scan.max_beams = 360;
+    let map = room(80, 60, None);
+    assert!(lbcbf_node::decode_for(&c, Topic::Map, &map.to_cdr()).is_ok());
+    let big = room(81, 60, None);
+    let e = lbcbf_node::decode_for(&c, Topic::Map, &big.to_cdr()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("4860 exceed the configured maximum 4800"),
+        "{e}"
+    );
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let s = a_scan(&base);
+    assert_eq!(s.ranges.len(), 360);
+    assert!(lbcbf_node::decode_for(&c, Topic::Scan, &s.to_cdr()).is_ok());
+    c.scan.max_beams = 359;
+    let e = lbcbf_node::decode_for(&c, Topic::Scan, &s.to_cdr()).unwrap_err();
+    assert!(e.to_string().contains("field `ranges`"), "{e}");
+    // a refused map is a stop that names it, as any malformed payload
+    let mut node = SafetyNode::new(c.clone()).unwrap();
+    node.receive(
+        Topic::Map,
+        lbcbf_node::decode_for(&c, Topic::Map, &big.to_cdr()),
+        0.0,
+    );
+    let tick = node.tick(T);
+    assert!(
+        matches!(
+            tick.stop,
+            Some(StopReason::Malformed {
+                topic: Topic::Map,
+                ..
+            })
+        ),
+        "{:?}",
+        tick.stop
+    );
+    // and zero values are refused by the configuration
+    let mut bad = NodeConfig::default();
+    bad.map.max_cells = 0;
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("map.max_cells")
+    );
+}
