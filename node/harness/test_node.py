@@ -255,18 +255,15 @@ class RmwZenohLink(ZenohLink):
     def subscribe(self, topic: str, on_bytes) -> None:
         def on_sample(s):
             if s.attachment is not None:
-                fields = zenoh.ext.z_deserialize(
-                    tuple[str, zenoh.ext.Int64, str, zenoh.ext.Int64, str, bytes], s.attachment)
-                names = (fields[0], fields[2], fields[4])
-                assert names == ("sequence_number", "source_timestamp", "source_gid"), names
-                self.attachments.append((topic, int(fields[1]), int(fields[3]), bytes(fields[5])))
+                seq, stamp, gid = zenoh.ext.z_deserialize(
+                    tuple[zenoh.ext.Int64, zenoh.ext.Int64, bytes], s.attachment)
+                self.attachments.append((topic, int(seq), int(stamp), bytes(gid)))
             on_bytes(bytes(s.payload.to_bytes()))
         self.subs.append(self.session.declare_subscriber(self.key(topic), on_sample))
 
     def put(self, topic: str, payload: bytes) -> None:
         self.seq += 1
-        att = zenoh.ext.z_serialize(("sequence_number", zenoh.ext.Int64(self.seq), "source_timestamp",
-                                     zenoh.ext.Int64(time.time_ns()), "source_gid", bytes(16)))
+        att = zenoh.ext.z_serialize((zenoh.ext.Int64(self.seq), zenoh.ext.Int64(time.time_ns()), bytes(16)))
         self.session.put(self.key(topic), payload, attachment=att)
 
     def graph(self) -> list[str]:

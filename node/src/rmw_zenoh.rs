@@ -13,10 +13,11 @@
 //!   `%`, an empty namespace or enclave `%`;
 //! - a QoS is `reliability:durability:history,depth:deadline s,ns:lifespan
 //!   s,ns:liveliness,lease s,ns`, each field empty at rmw_zenoh's default
-//!   (reliable, volatile, keep last 10, infinite durations, automatic);
-//! - every sample carries an attachment, serialized with zenoh-ext:
-//!   `"sequence_number"`, an `i64`; `"source_timestamp"`, an `i64` in ns;
-//!   `"source_gid"`, 16 bytes (the 128-bit XXH3 of the publisher's token).
+//!   (reliable, volatile, keep last with depth 42, infinite durations,
+//!   automatic);
+//! - every sample carries an attachment, serialized with zenoh-ext: the
+//!   sequence number (`i64`), the source time in ns (`i64`), the
+//!   publisher's GID (16 bytes, the 128-bit XXH3 of its token): 33 bytes.
 
 #[cfg(feature = "transport")]
 use zenoh_ext::{ZDeserializer, ZSerializer};
@@ -91,11 +92,11 @@ pub struct Qos {
 
 impl Qos {
     /// The token's QoS field: empty components where rmw_zenoh's default
-    /// holds (reliable `1`, volatile `2`, keep last `1` with depth 10).
+    /// holds (reliable `1`, volatile `2`, keep last `1` with depth 42).
     pub fn token(&self) -> String {
         let reliability = if self.best_effort { "2" } else { "" };
         let durability = if self.transient_local { "1" } else { "" };
-        let depth = if self.depth == 10 {
+        let depth = if self.depth == 42 {
             String::new()
         } else {
             self.depth.to_string()
@@ -269,14 +270,11 @@ pub fn gid(token: &str) -> [u8; 16] {
 
 #[cfg(feature = "transport")]
 /// A sample's attachment: its sequence number, its source time \[ns\] and
-/// its publisher's GID, serialized with zenoh-ext.
+/// its publisher's GID, serialized with zenoh-ext (33 bytes).
 pub fn attachment(sequence_number: i64, source_timestamp: i64, gid: &[u8; 16]) -> Vec<u8> {
     let mut s = ZSerializer::new();
-    s.serialize("sequence_number");
     s.serialize(sequence_number);
-    s.serialize("source_timestamp");
     s.serialize(source_timestamp);
-    s.serialize("source_gid");
     s.serialize(gid);
     s.finish().to_bytes().into_owned()
 }
@@ -286,15 +284,8 @@ pub fn attachment(sequence_number: i64, source_timestamp: i64, gid: &[u8; 16]) -
 pub fn read_attachment(bytes: &[u8]) -> Option<(i64, i64, [u8; 16])> {
     let z = zenoh::bytes::ZBytes::from(bytes.to_vec());
     let mut d = ZDeserializer::new(&z);
-    let seq: i64 = named(&mut d, "sequence_number")?;
-    let ts: i64 = named(&mut d, "source_timestamp")?;
-    let g: [u8; 16] = named(&mut d, "source_gid")?;
+    let seq = d.deserialize::<i64>().ok()?;
+    let ts = d.deserialize::<i64>().ok()?;
+    let g = d.deserialize::<[u8; 16]>().ok()?;
     d.done().then_some((seq, ts, g))
-}
-
-#[cfg(feature = "transport")]
-/// The value behind the field name `name`.
-fn named<T: zenoh_ext::Deserialize>(d: &mut ZDeserializer<'_>, name: &str) -> Option<T> {
-    (d.deserialize::<String>().ok()? == name).then_some(())?;
-    d.deserialize::<T>().ok()
 }

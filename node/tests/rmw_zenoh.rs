@@ -79,8 +79,24 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
         t[1],
         format!(
             "@ros2_lv/7/aac3178e146ba6f1fc6e6a4085e77f21/0/1/MS/{node}/%robot1%cmd_vel_nav/\
-             geometry_msgs::msg::dds_::Twist_/{TWIST}/::,:,:,:,,"
+             geometry_msgs::msg::dds_::Twist_/{TWIST}/::,10:,:,:,,"
         )
+    );
+    // the design's listener example: rmw_zenoh's default depth is 42, so
+    // a depth of 10 is written
+    assert_eq!(
+        liveliness_tokens(
+            &NodeConfig {
+                key_format: KeyFormat::RmwZenoh,
+                rmw_zenoh: lbcbf_node::RmwZenohConfig {
+                    domain_id: 2,
+                    node_name: "listener".into()
+                },
+                ..Default::default()
+            },
+            "aac3178e146ba6f1fc6e6a4085e77f21"
+        )[0],
+        "@ros2_lv/2/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/%/%/listener"
     );
     let qos = |i: usize| t[i].rsplit('/').next().unwrap().to_string();
     assert_eq!(qos(3), "2::,5:,:,:,,"); // scans: best effort, depth 5
@@ -98,18 +114,13 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
 fn attachments_are_zenoh_ext_serialized() {
     let g: [u8; 16] = std::array::from_fn(|i| i as u8);
     let a = attachment(42, 1_700_000_000_123_456_789, &g);
-    // LEB128 lengths, little-endian integers, the GID as a sequence of 16
-    let mut want = vec![15u8];
-    want.extend_from_slice(b"sequence_number");
-    want.extend_from_slice(&42i64.to_le_bytes());
-    want.push(16);
-    want.extend_from_slice(b"source_timestamp");
+    // little-endian integers, the GID as a sequence of 16 (LEB128 length)
+    let mut want = 42i64.to_le_bytes().to_vec();
     want.extend_from_slice(&1_700_000_000_123_456_789i64.to_le_bytes());
-    want.push(10);
-    want.extend_from_slice(b"source_gid");
     want.push(16);
     want.extend_from_slice(&g);
     assert_eq!(a, want);
+    assert_eq!(a.len(), 33);
     assert_eq!(
         read_attachment(&a),
         Some((42, 1_700_000_000_123_456_789, g))
