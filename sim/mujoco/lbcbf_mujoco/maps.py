@@ -7,6 +7,7 @@ both sides see one map: occupied and unknown cells are obstacles."""
 from __future__ import annotations
 
 import dataclasses
+import os
 import pathlib
 
 import numpy as np
@@ -82,17 +83,26 @@ def load(yaml_path: str | pathlib.Path) -> OccupancyMap:
     return OccupancyMap(~free, float(meta["resolution"]), (float(origin[0]), float(origin[1])))
 
 
+def _write_atomically(path: pathlib.Path, data: bytes) -> None:
+    """Writes ``data`` to ``path`` through a temporary file renamed over it,
+    so that a reader (another campaign worker writing the same seed's room)
+    never sees a file half written."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
 def save(m: OccupancyMap, yaml_path: pathlib.Path) -> pathlib.Path:
     """Writes ``m`` as YAML + PGM (obstacles black, free white)."""
     h, w = m.blocked.shape
     img = np.where(m.blocked, 0, 254).astype(np.uint8)
     pgm = yaml_path.with_suffix(".pgm")
-    pgm.write_bytes(f"P5\n{w} {h}\n255\n".encode() + img.tobytes())
-    yaml_path.write_text(
+    _write_atomically(pgm, f"P5\n{w} {h}\n255\n".encode() + img.tobytes())
+    _write_atomically(yaml_path, (
         f"image: {pgm.name}\nresolution: {m.resolution}\n"
         f"origin: [{m.origin[0]}, {m.origin[1]}, 0.0]\nnegate: 0\n"
         "occupied_thresh: 0.65\nfree_thresh: 0.196\n"
-    )
+    ).encode())
     return yaml_path
 
 
