@@ -78,20 +78,27 @@ struct Output {
 
 impl Output {
     /// The `k`-th of the node's publishers (`0`: the command, `1`: the
-    /// status), as [`endpoints`] lists them after the subscriptions.
-    fn declare(session: &zenoh::Session, cfg: &NodeConfig, k: usize) -> Result<Self, NodeError> {
-        let eps = endpoints(cfg);
-        let index = eps.iter().position(|e| e.publisher).unwrap_or(0) + k;
-        let e = &eps[index.min(eps.len() - 1)];
+    /// status) in [`endpoints`]' order; `tokens` are the node's liveliness
+    /// tokens with rmw_zenoh's key format (the node's first, then one per
+    /// endpoint), empty otherwise.
+    fn declare(
+        session: &zenoh::Session,
+        cfg: &NodeConfig,
+        tokens: &[String],
+        k: usize,
+    ) -> Result<Self, NodeError> {
+        let (index, e) = endpoints(cfg)
+            .into_iter()
+            .enumerate()
+            .filter(|(_, e)| e.publisher)
+            .nth(k)
+            .ok_or_else(|| NodeError::Zenoh(format!("no publisher {k}")))?;
         let publisher = session
             .declare_publisher(cfg.topic_key(&e.topic, e.ros_type))
             .wait()
             .map_err(zerr)?;
-        let gid = (cfg.key_format == KeyFormat::RmwZenoh).then(|| {
-            // the token of entity `index + 1` (the node's is first)
-            let tokens = liveliness_tokens(cfg, &session.zid().to_string());
-            gid(&tokens[index + 1])
-        });
+        // the token of entity `index + 1` (the node's is first)
+        let gid = tokens.get(index + 1).map(|t| gid(t));
         Ok(Self {
             publisher,
             gid,
@@ -184,15 +191,17 @@ pub fn run(
             .map_err(zerr)?;
         subscribers.push(sub);
     }
-    let mut cmd_out = Output::declare(&session, &cfg, 0)?;
-    let mut status_out = Output::declare(&session, &cfg, 1)?;
     // rmw_zenoh: the node and its endpoints in the ROS graph while it runs
+    let keys = match cfg.key_format {
+        KeyFormat::RmwZenoh => liveliness_tokens(&cfg, &session.zid().to_string()),
+        KeyFormat::Bridge => Vec::new(),
+    };
+    let mut cmd_out = Output::declare(&session, &cfg, &keys, 0)?;
+    let mut status_out = Output::declare(&session, &cfg, &keys, 1)?;
     let mut tokens = Vec::new();
-    if cfg.key_format == KeyFormat::RmwZenoh {
-        for key in liveliness_tokens(&cfg, &session.zid().to_string()) {
-            let token = session.liveliness().declare_token(key);
-            tokens.push(token.wait().map_err(zerr)?);
-        }
+    for key in &keys {
+        let token = session.liveliness().declare_token(key.as_str());
+        tokens.push(token.wait().map_err(zerr)?);
     }
     let period = Duration::from_secs_f64(cfg.period());
     let mut deadline = Instant::now();
