@@ -35,6 +35,10 @@ TARGETS = {
     "map_yaml": "map_server YAML",
     "map_image": "map images (PGM, PNG) decoded and classified in each mode",
     "world_json": "world JSON, with a JSON round trip",
+    "constructors": "every public constructor of the library crates on hostile values (models, CLFs "
+                    "and the CARE, worlds, margin maps, the filter with its timing and model error, "
+                    "the predictor, occupancy grids, distance fields, the LiDAR, the rolling window), "
+                    "and what each builds used at once",
 }
 STATS = re.compile(r"#(\d+)\s+DONE\s+cov: (\d+) ft: (\d+) corp: (\d+)/(\S+)")
 
@@ -74,6 +78,28 @@ def run(target: str, seconds: int, out: Path) -> dict:
     return result
 
 
+def write_md(md: Path, results: list[dict]) -> None:
+    """The table of `md`, merged with the runs kept beside it
+    (`md` with `.json`): a target run now replaces its earlier row."""
+    kept = md.with_suffix(".json")
+    rows_by = {r["target"]: r for r in (json.loads(kept.read_text()) if kept.exists() else [])}
+    rows_by |= {r["target"]: {k: v for k, v in r.items() if k != "stderr_tail"} for r in results}
+    merged = [rows_by[t] for t in TARGETS if t in rows_by]
+    rows = ["| target | what it runs on | seconds | executions | exec/s | coverage (edges / features) | corpus (from seeds) | crashes |",
+            "|---|---|---|---|---|---|---|---|"]
+    for r in merged:
+        rows.append(f"| `{r['target']}` | {r['what']} | {r['seconds']} | {r.get('executions', 0):,} | "
+                    f"{r.get('exec_per_s', 0):,} | {r.get('cov', 0):,} / {r.get('ft', 0):,} | "
+                    f"{r.get('corpus', 0):,} (from {r['seeds']}) | {len(r['crashes'])} |")
+    rows += ["", "Each target ran for the seconds shown under libFuzzer (cargo-fuzz, no sanitizer: the "
+             "crates forbid `unsafe`), on one core, from the committed seeds. Written by "
+             f"`python3 fuzz/report.py --seconds N --md {md} [targets]` (the rows of targets not "
+             f"run are kept from `{kept.name}`).", ""]
+    md.parent.mkdir(parents=True, exist_ok=True)
+    kept.write_text(json.dumps(merged, indent=2) + "\n")
+    md.write_text("\n".join(rows))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=int, default=20)
@@ -92,17 +118,7 @@ def main() -> int:
         results.append(r)
     (a.out / "fuzz.json").write_text(json.dumps(results, indent=2))
     if a.md:
-        rows = ["| target | what it decodes | executions | exec/s | coverage (edges / features) | corpus (from seeds) | crashes |",
-                "|---|---|---|---|---|---|---|"]
-        for r in results:
-            rows.append(f"| `{r['target']}` | {r['what']} | {r.get('executions', 0):,} | {r.get('exec_per_s', 0):,} | "
-                        f"{r.get('cov', 0):,} / {r.get('ft', 0):,} | {r.get('corpus', 0):,} (from {r['seeds']}) | "
-                        f"{len(r['crashes'])} |")
-        rows += ["", f"Each target ran for {a.seconds} s under libFuzzer (cargo-fuzz, no sanitizer: the "
-                 "crates forbid `unsafe`), on one core, from the committed seeds. Written by "
-                 f"`python3 fuzz/report.py --seconds {a.seconds} --md {a.md}`.", ""]
-        a.md.parent.mkdir(parents=True, exist_ok=True)
-        a.md.write_text("\n".join(rows))
+        write_md(a.md, results)
     bad = [r for r in results if r["crashes"] or r["exit_code"] != 0 or "executions" not in r]
     for r in bad:
         print(f"fuzz target {r['target']} failed: exit {r['exit_code']}, crashes {r['crashes']}", file=sys.stderr)

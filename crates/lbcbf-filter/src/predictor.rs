@@ -4,6 +4,7 @@
 use std::collections::VecDeque;
 
 use lbcbf_dynamics::ControlAffine;
+use lbcbf_validate::Validate;
 use nalgebra::SVector;
 
 use crate::error::FilterError;
@@ -59,10 +60,12 @@ pub(crate) fn lagged<const M: usize>(
 
 impl<const M: usize> Predictor<M> {
     /// A predictor whose actuator starts at rest on the input `u0` (e.g. the
-    /// model's equilibrium input) at time `-inf`.
-    pub fn new(timing: TimingSettings, u0: SVector<f64, M>) -> Self {
+    /// model's equilibrium input) at time `-inf`. The timing is validated
+    /// first (its delay sizes the buffer): a bad one is a typed error.
+    pub fn new(timing: TimingSettings, u0: SVector<f64, M>) -> Result<Self, FilterError> {
+        timing.validate()?;
         let capacity = timing.pending_capacity();
-        Self {
+        Ok(Self {
             timing,
             pending: VecDeque::with_capacity(capacity),
             capacity,
@@ -70,7 +73,7 @@ impl<const M: usize> Predictor<M> {
             u_cmd: u0,
             u_applied: u0,
             last_sent: None,
-        }
+        })
     }
 
     /// Forgets the pending commands; the actuator is at rest on `u0`.

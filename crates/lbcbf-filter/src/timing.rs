@@ -57,7 +57,8 @@ pub struct TimingSettings {
     /// the goals. Default `2`.
     pub bound_reuse: f64,
     /// The longest integration step of the predictor \[s\] (classical
-    /// Runge–Kutta 4 on `[t, t + delay]`). Default `0.005`.
+    /// Runge–Kutta 4 on `[t, t + delay]`), at least `delay / 100000`.
+    /// Default `0.005`.
     pub predictor_step: f64,
 }
 
@@ -66,6 +67,10 @@ impl Default for TimingSettings {
         Self::CONTINUOUS
     }
 }
+
+/// The most RK4 steps one prediction over the delay may take: bounds the
+/// step's cost whatever the settings (`delay / predictor_step`).
+pub(crate) const MAX_PREDICTOR_STEPS: usize = 100_000;
 
 impl TimingSettings {
     /// Continuous time: no hold, no delay, no lag.
@@ -137,6 +142,12 @@ impl Validate for TimingSettings {
             "timing.delay",
             self.delay,
             "delay <= 1000 periods (the pending-command buffer)",
+        )?;
+        require(
+            self.delay <= MAX_PREDICTOR_STEPS as f64 * self.predictor_step,
+            "timing.predictor_step",
+            self.predictor_step,
+            "at least delay / 100000 (a prediction takes at most 1e5 RK4 steps)",
         )?;
         Ok(())
     }

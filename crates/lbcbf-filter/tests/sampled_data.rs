@@ -108,7 +108,7 @@ fn predictor_matches_a_fine_simulation() {
         let timing = TimingSettings::sampled(rate, delay, lag);
         let period = 1.0 / rate;
         let u0 = model.equilibrium_input();
-        let mut pred = Predictor::<2>::new(timing, u0);
+        let mut pred = Predictor::<2>::new(timing, u0).unwrap();
         let mut p = plant(Vector4::new(1.0, 1.0, 0.1, 0.3), delay, lag, u0);
         let mut worst = 0.0f64;
         for k in 0..100 {
@@ -276,6 +276,12 @@ fn bad_timing_settings_are_typed_errors() {
         },
         // more than 1000 pending commands
         TimingSettings::sampled(1000.0, 2.0, 0.0),
+        // more than 1e5 predictor steps over the delay (found by the
+        // `constructors` fuzz target: a step that never returned)
+        TimingSettings {
+            predictor_step: 1e-300,
+            ..TimingSettings::sampled(100.0, 0.02, 0.0)
+        },
     ];
     for timing in bad {
         let settings = FilterSettings {
@@ -287,7 +293,17 @@ fn bad_timing_settings_are_typed_errors() {
             matches!(err, FilterError::InvalidSetting(lbcbf_validate::InvalidSetting { name, .. }) if name.starts_with("timing.")),
             "{timing:?}: {err:?}"
         );
+        // the predictor alone validates as well: the `constructors` fuzz
+        // target found it sizing its buffer from an unchecked delay
+        let err = Predictor::<2>::new(timing, Vector2::zeros()).unwrap_err();
+        assert!(
+            matches!(err, FilterError::InvalidSetting(lbcbf_validate::InvalidSetting { name, .. }) if name.starts_with("timing.")),
+            "{timing:?}: {err:?}"
+        );
     }
+    // a delay of 1e300 periods would ask for a buffer no machine has
+    let huge = TimingSettings::sampled(1e300, 1e300, 0.0);
+    assert!(Predictor::<2>::new(huge, Vector2::zeros()).is_err());
     // calls more often than the period fill the pending buffer: a typed error
     let mut f = filter_with(TimingSettings::sampled(100.0, 0.05, 0.0));
     let x = Vector4::new(0.5, 0.5, 0.0, 0.0);

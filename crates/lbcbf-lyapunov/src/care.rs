@@ -11,6 +11,7 @@
 
 use nalgebra::{Complex, DMatrix, SMatrix};
 
+use crate::decompose::{eigenvalues, svd_solve, symmetric_extremes};
 use crate::error::LyapunovError;
 use lbcbf_validate::{Validate, finite_entries, non_negative, require};
 
@@ -93,8 +94,8 @@ fn check_symmetric_pd(what: &'static str, m: &DMatrix<f64>, tol: f64) -> Result<
             asymmetry: asym,
         });
     }
-    let min_eig = m.clone().symmetric_eigenvalues().min();
-    if min_eig <= 0.0 || m.clone().cholesky().is_none() {
+    let min_eig = symmetric_extremes(m).map_or(f64::NAN, |(lo, _)| lo);
+    if !(min_eig > 0.0) || m.clone().cholesky().is_none() {
         return Err(LyapunovError::NotPositiveDefinite {
             what,
             min_eigenvalue: min_eig,
@@ -214,13 +215,10 @@ pub fn solve_care<const N: usize, const M: usize>(
     let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&(-(&w11 + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-&w21));
-    let svd = lhs.svd(true, true);
-    let mut x = svd
-        .solve(&rhs, 1e-14)
-        .map_err(|_| LyapunovError::CareDidNotConverge {
-            iterations: sign_iterations,
-            residual: f64::NAN,
-        })?;
+    let mut x = svd_solve(&lhs, &rhs, 1e-14).ok_or(LyapunovError::CareDidNotConverge {
+        iterations: sign_iterations,
+        residual: f64::NAN,
+    })?;
     x = 0.5 * (&x + x.transpose());
     let mut res = residual(&ad, &g, &qd, &x);
 
@@ -242,14 +240,18 @@ pub fn solve_care<const N: usize, const M: usize>(
 
     let k = &rinv * bd.transpose() * &x;
     let ac = &ad - &bd * &k;
-    let eigs: Vec<Complex<f64>> = ac.complex_eigenvalues().iter().copied().collect();
-    let max_re = eigs.iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max);
+    let eigs = eigenvalues(&ac).unwrap_or_default();
+    let max_re = eigs
+        .iter()
+        .map(|e| e.re)
+        .reduce(f64::max)
+        .unwrap_or(f64::NAN);
     if !(max_re < -settings.stability_margin) {
         return Err(LyapunovError::NotStabilizable {
             max_real_part: max_re,
         });
     }
-    let min_eig_s = x.clone().symmetric_eigenvalues().min();
+    let min_eig_s = symmetric_extremes(&x).map_or(f64::NAN, |(lo, _)| lo);
     if !(min_eig_s > 0.0) {
         return Err(LyapunovError::NotPositiveDefinite {
             what: "S",

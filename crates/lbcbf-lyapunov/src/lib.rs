@@ -54,6 +54,7 @@
 
 mod care;
 mod clf;
+pub mod decompose;
 mod dual;
 mod error;
 mod interval;

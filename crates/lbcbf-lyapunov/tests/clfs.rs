@@ -1,7 +1,7 @@
 //! CLF tests: the CARE against known solutions, gradients against finite
 //! differences, positivity, the position bounds, the translation structure.
 
-use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, close};
+use lbcbf_dynamics::{CartPole, ControlAffine, MultirotorParams, PlanarMultirotor, close};
 use lbcbf_lyapunov::{
     CareSettings, Clf, InvalidSetting, LyapunovError, NonFinite, QuadraticClf, RoverClf,
     RoverClfParams, solve_care,
@@ -171,6 +171,42 @@ fn care_rejects_bad_input() {
         ),
         "{e:?}"
     );
+}
+
+/// Found by the `constructors` fuzz target: a finite but extreme weight
+/// (`Q[0][0] = f64::MAX`) with an extreme model (`torque_gain = 1e12`) made
+/// the closed loop's eigenvalue iteration run for ever. It returns now, with
+/// a solution that passes every check or a typed error.
+#[test]
+fn care_returns_on_extreme_but_finite_weights() {
+    let model = PlanarMultirotor::new(MultirotorParams {
+        gravity: 6.225,
+        torque_gain: 1e12,
+        thrust_max: 26.975,
+    })
+    .unwrap();
+    let mut q = SMatrix::<f64, 6, 6>::from_diagonal(&SVector::from([
+        7.0, 7.03, 7.723, 7.7032, 7.0399, 7.0597,
+    ]));
+    let r = Matrix2::new(7.1488, 0.0, 0.0, 7.7032);
+    for big in [f64::MAX, 1e300, 1e200] {
+        q[(0, 0)] = big;
+        match QuadraticClf::from_lqr(&model, &q, &r, &CareSettings::default()) {
+            Ok((clf, care)) => {
+                assert!(care.residual.is_finite() && clf.s().iter().all(|v| v.is_finite()));
+                assert!(care.closed_loop_eigenvalues.iter().all(|e| e.re < 0.0));
+            }
+            Err(e) => assert!(
+                matches!(
+                    e,
+                    LyapunovError::CareDidNotConverge { .. }
+                        | LyapunovError::NotStabilizable { .. }
+                        | LyapunovError::NotPositiveDefinite { .. }
+                ),
+                "{e:?}"
+            ),
+        }
+    }
 }
 
 #[test]

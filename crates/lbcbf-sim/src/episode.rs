@@ -196,7 +196,8 @@ where
     // with a delay the first command takes effect at t = delay: the start
     // must still be in C after coasting on u_eq until then
     let coast = hardware
-        .map(|_| lbcbf_filter::Predictor::<M>::new(filter_timing, model.equilibrium_input()));
+        .map(|_| lbcbf_filter::Predictor::<M>::new(filter_timing, model.equilibrium_input()))
+        .transpose()?;
     let safe_after_coast = |x: &SVector<f64, N>| -> Result<bool, SimError> {
         Ok(match &coast {
             Some(p) => {

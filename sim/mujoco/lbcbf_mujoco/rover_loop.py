@@ -43,7 +43,9 @@ class MapFilter:
         self.clf = lbcbf.RoverClf(a_m=self.model.a_m)
         self.world = lbcbf.World.from_map(str(yaml_path), robot_radius=rover.ROBOT_RADIUS)
         res = self.world.map_shape[2]
-        self.mm = lbcbf.MarginMap(self.world, self.clf, b=b, spacing=spacing or res)
+        # branch and bound: a scan changes W every 0.1 s, which the hull index
+        # would rebuild whole (see lbcbf.MarginMap)
+        self.mm = lbcbf.MarginMap(self.world, self.clf, b=b, spacing=spacing or res, argmax_index="branch_and_bound")
         self.told = told
         self.yaml_path = str(yaml_path)
         self._astar = None

@@ -39,7 +39,7 @@ where
             }
             None => SVector::from_element(Interval::entire()),
         };
-        let predictor = Predictor::new(settings.timing, model.equilibrium_input());
+        let predictor = Predictor::new(settings.timing, model.equilibrium_input())?;
         let timing = settings.timing;
         let lag = (timing.is_sampled() && timing.lag > 0.0)
             .then(|| LagProfile::new(timing.period, timing.lag));

@@ -7,6 +7,7 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 
 use super::bounds::{apply, ball_distance2, intersect};
 use crate::care::CareSolution;
+use crate::decompose::symmetric_extremes;
 use crate::dual::Dual;
 use crate::interval::Interval;
 use crate::quadratic::QuadraticClf;
@@ -121,8 +122,9 @@ where
             let v = h(a, c);
             (v.hi() - v.mid()).max(v.mid() - v.lo())
         });
-        let lmax = mid.clone().symmetric_eigenvalues().max();
-        let rmax = rad.symmetric_eigenvalues().max();
+        // a box whose bound cannot be computed is split, never accepted
+        let lmax = symmetric_extremes(&mid).map_or(f64::NAN, |(_, hi)| hi);
+        let rmax = symmetric_extremes(&rad).map_or(f64::NAN, |(_, hi)| hi);
         let slack = 1e-10 * (1.0 + mid.norm());
         if lmax + rmax * (1.0 + 1e-9) + slack < 0.0 {
             continue;
