@@ -618,6 +618,18 @@ fn failed_calls_leave_no_partial_state() {
         )
         .is_err()
     );
+    // a finite state far beyond the CLF's range (found by the
+    // `constructors` fuzz target, which got u = NaN reported as
+    // guaranteed): a typed error, nothing committed
+    for far in [-7.59e298, f64::MAX, 1e200] {
+        let e = f
+            .step(1.05, &Vector4::new(far, 0.45, 0.0, 0.0), &Vector2::zeros())
+            .unwrap_err();
+        assert!(
+            matches!(e, lbcbf::filter::FilterError::NonFiniteInput { .. }),
+            "{e}"
+        );
+    }
     assert_eq!(f.active(), active);
     assert!(
         f.step(1.0, &x, &Vector2::zeros()).is_ok(),
@@ -661,7 +673,7 @@ proptest! {
     fn step_never_panics_and_stays_in_u(
         calls in proptest::collection::vec((
             prop_oneof![Just(f64::NAN), Just(-1.0), 0.0f64..100.0],
-            proptest::collection::vec(prop_oneof![Just(f64::NAN), Just(f64::INFINITY), -1e3f64..1e3, -3.0f64..3.0], 4),
+            proptest::collection::vec(prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::MAX), Just(-1e300), -1e3f64..1e3, -3.0f64..3.0], 4),
             proptest::collection::vec(prop_oneof![Just(f64::NAN), -1e6f64..1e6], 2),
         ), 1..20),
     ) {

@@ -44,6 +44,17 @@ pub enum FilterError {
         /// `h(x0)`.
         h: f64,
     },
+    /// The active CBF or the input at the state is not finite (a finite
+    /// state so far out, e.g. `|x| ~ 1e300`, that `V` or its gradient
+    /// overflows): no input is returned and nothing is committed. A
+    /// measurement fault for the caller to act on (the node stops).
+    #[error("no finite input at this state: h = {h}, u = {u:?} (a state beyond the CLF's range)")]
+    NonFiniteInput {
+        /// The active CBF's value at the state.
+        h: f64,
+        /// The input the QP returned.
+        u: Vec<f64>,
+    },
     /// A settings field is out of its documented range.
     #[error(transparent)]
     InvalidSetting(#[from] lbcbf_validate::InvalidSetting),

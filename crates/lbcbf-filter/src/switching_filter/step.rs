@@ -139,6 +139,12 @@ where
                 h: out.h_max.unwrap_or(f64::NAN),
             });
         }
+        if !(out.h_active.is_finite() && out.u.iter().all(|v| v.is_finite())) {
+            return Err(FilterError::NonFiniteInput {
+                h: out.h_active,
+                u: out.u.iter().copied().collect(),
+            });
+        }
         let switched = self.active.is_some_and(|a| a != j);
         // commit
         self.map_time = Some(t_map);
