@@ -145,7 +145,10 @@ impl UpperHull {
             Some(dir) => upper_chain(&pts, dir),
             None => quickhull_upper_edges(&pts).unwrap_or_else(|| hull_cycle_xy(&pts)),
         };
-        Some(Self::from_edges(pts, key, c.len(), edges))
+        let hull = Self::from_edges(pts, key, c.len(), edges);
+        // no edge among several points (a degenerate lift the builders could
+        // not close): no walk; the caller's branch and bound answers
+        (!hull.pts.is_empty()).then_some(hull)
     }
 
     fn from_edges(pts: Vec<[f64; 3]>, key: Vec<u32>, cells: usize, edges: Vec<(u32, u32)>) -> Self {
@@ -530,6 +533,19 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    /// Found by the `constructors` fuzz target: with `b = inf` and no
+    /// obstacle in reach every lift is `+inf`, the builders return no
+    /// edge, and the walk indexed an empty vertex list. No hull now (the
+    /// margin map's branch and bound answers).
+    #[test]
+    fn an_edgeless_lift_has_no_hull() {
+        assert!(UpperHull::build(&[f64::INFINITY; 8], 2).is_none());
+        assert!(UpperHull::build(&[f64::NEG_INFINITY; 8], 2).is_none());
+        // a single point is its own hull
+        let one = UpperHull::build(&[f64::NEG_INFINITY, 1.0, f64::NEG_INFINITY], 3).unwrap();
+        assert_eq!(one.walk(0.3, -0.2, None), 1);
+    }
 
     fn brute(c: &[f64], nx: usize, zx: f64, zy: f64) -> usize {
         let mut best = (f64::NEG_INFINITY, usize::MAX);
