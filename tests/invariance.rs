@@ -61,7 +61,12 @@ proptest! {
             ..Default::default()
         };
         let r = random_episode(FAMILIES[family], seed, &settings).unwrap();
-        let m = &r.metrics;
+        // a start the filter refuses (no input keeps it in C once the delay
+        // and the lag have acted) is not run
+        let Some(m) = &r.metrics else {
+            prop_assert!(r.refused.is_some());
+            return Ok(());
+        };
         prop_assert!(r.h0 >= 0.0, "start outside C: {}", r.h0);
         // rover-hw draws a hardware timing: with an actuator lag the
         // guarantee makes no claim on h (docs/method.md), only on collisions

@@ -60,7 +60,7 @@ pub enum Action {
 }
 
 /// The per-episode numbers a summary needs (from a run or a shard's JSON).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 struct Row {
     seed: u64,
     min_h: f64,
@@ -74,6 +74,8 @@ struct Row {
     /// *Sampled data, delay and lag*); with a lag `h < 0` is reported, not
     /// a failure.
     claims_h: bool,
+    /// The filter refused the start (not run; the other fields are unset).
+    refused: Option<String>,
 }
 
 /// Whether an episode's timing `[rate, delay, lag]` is one the guarantee covers.
@@ -83,7 +85,9 @@ fn claims_h(timing: Option<[f64; 3]>) -> bool {
 
 impl Row {
     fn of(e: &EpisodeResult) -> Self {
-        let m = &e.metrics;
+        let Some(m) = &e.metrics else {
+            return Self::refused(e.seed, e.refused.clone().unwrap_or_default());
+        };
         Self {
             seed: e.seed,
             min_h: m.min_h,
@@ -94,12 +98,33 @@ impl Row {
             fallbacks: m.fallbacks,
             forced_steps: m.forced_steps,
             claims_h: claims_h(e.timing),
+            refused: None,
+        }
+    }
+
+    /// A start the filter refused: counted apart, never unsafe.
+    fn refused(seed: u64, why: String) -> Self {
+        Self {
+            seed,
+            min_h: f64::NAN,
+            collided: false,
+            input_violations: 0,
+            median_us: f64::NAN,
+            p99_us: f64::NAN,
+            fallbacks: 0,
+            forced_steps: 0,
+            claims_h: false,
+            refused: Some(why),
         }
     }
 
     /// From one line of an `episodes.jsonl` (the serialised [`EpisodeResult`]).
     fn parse(line: &str) -> Result<Self, String> {
         let v: serde_json::Value = serde_json::from_str(line).map_err(|e| e.to_string())?;
+        let seed = v["seed"].as_u64().ok_or("field `seed` missing")?;
+        if let Some(why) = v["refused"].as_str() {
+            return Ok(Self::refused(seed, why.to_string()));
+        }
         let m = &v["metrics"];
         let f = |x: &serde_json::Value, what: &str| {
             x.as_f64()
@@ -111,7 +136,7 @@ impl Row {
                 .ok_or_else(|| format!("field `{what}` missing or not a count"))
         };
         Ok(Self {
-            seed: v["seed"].as_u64().ok_or("field `seed` missing")?,
+            seed,
             // serde_json writes a non-finite min_h as null
             min_h: m["min_h"].as_f64().unwrap_or(f64::NAN),
             collided: m["collided"]
@@ -131,6 +156,7 @@ impl Row {
                     .filter(|a| a.len() == 3)
                     .map(|a| core::array::from_fn(|i| a[i].as_f64().unwrap_or(f64::NAN))),
             ),
+            refused: None,
         })
     }
 
@@ -142,12 +168,22 @@ impl Row {
 /// The summary of a set of episodes, with the run's own fields (`extra`).
 fn summary(
     scenario: &str,
-    rows: &[Row],
+    all_rows: &[Row],
     errors: &[String],
     extra: serde_json::Value,
 ) -> serde_json::Value {
+    // refused starts are counted apart; the statistics are of the runs
+    let (refused, rows): (Vec<&Row>, Vec<&Row>) =
+        all_rows.iter().partition(|r| r.refused.is_some());
+    let mut reasons: Vec<&str> = refused
+        .iter()
+        .filter_map(|r| r.refused.as_deref())
+        .map(|why| why.split(':').next().unwrap_or(why))
+        .collect();
+    reasons.sort_unstable();
+    reasons.dedup();
     let sorted = |f: fn(&Row) -> f64| {
-        let mut v: Vec<f64> = rows.iter().map(f).collect();
+        let mut v: Vec<f64> = rows.iter().map(|r| f(r)).collect();
         v.sort_by(f64::total_cmp);
         v
     };
@@ -159,6 +195,8 @@ fn summary(
     let mut s = serde_json::json!({
         "scenario": scenario,
         "episodes": rows.len(),
+        "refused_starts": refused.len(),
+        "refused_because": reasons,
         "errors": errors,
         "collisions": rows.iter().filter(|r| r.collided).count(),
         "input_violations": rows.iter().map(|r| r.input_violations).sum::<usize>(),

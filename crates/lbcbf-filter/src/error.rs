@@ -44,6 +44,19 @@ pub enum FilterError {
         /// `h(x0)`.
         h: f64,
     },
+    /// At the first call the state is inside `C`, but no input keeps it
+    /// there: with a delay and a lag, the input already committed (applied
+    /// until the first command acts, then lagging towards it) empties the
+    /// margin before the new command can act, or no input in `U` meets
+    /// even the loosest hold condition. Refused rather than run with no
+    /// guarantee; nothing is committed.
+    #[error(
+        "start not viable: h = {h} >= 0, but no input keeps h >= 0 over the hold once the delay and lag have acted"
+    )]
+    StartNotViable {
+        /// `max_q h_q` at the effect instant.
+        h: f64,
+    },
     /// The active CBF or the input at the state is not finite (a finite
     /// state so far out, e.g. `|x| ~ 1e300`, that `V` or its gradient
     /// overflows): no input is returned and nothing is committed. A

@@ -327,3 +327,41 @@ fn bad_timing_settings_are_typed_errors() {
         "{err:?}"
     );
 }
+
+/// A start inside `C` that the committed input empties before the first
+/// command acts (a lag of 100 ms after a delay of 40 ms, driving at the
+/// obstacle): refused with a typed error, nothing committed; the same
+/// places at rest are accepted.
+#[test]
+fn starts_the_lag_cannot_save_are_refused() {
+    use lbcbf_filter::FilterError;
+    let timing = TimingSettings::sampled(50.0, 0.04, 0.1);
+    let (mut refused, mut accepted_at_rest) = (0, 0);
+    // towards the disk at (1.5, 1.5): the protected disk's edge is 0.5 away
+    for k in 0..40 {
+        let x0 = 1.0 - 0.002 * k as f64;
+        for v in [0.1, 0.2, 0.3] {
+            let mut f = filter_with(timing);
+            let moving = Vector4::new(x0, 1.5, v, 0.0);
+            match f.step(0.0, &moving, &Vector2::zeros()) {
+                Err(FilterError::StartNotViable { h }) => {
+                    assert!(h >= 0.0, "refused as not viable but outside C: h = {h}");
+                    assert_eq!(f.active(), None, "a refused start committed an index");
+                    refused += 1;
+                    // nothing committed: the same filter starts at rest there
+                    let rest = Vector4::new(x0, 1.5, 0.0, 0.0);
+                    if f.step(0.0, &rest, &Vector2::zeros()).is_ok() {
+                        accepted_at_rest += 1;
+                    }
+                }
+                Err(FilterError::StartOutsideSafeSet { .. }) | Ok(_) => {}
+                Err(e) => panic!("{e}"),
+            }
+        }
+    }
+    assert!(refused > 0, "no start was refused");
+    assert_eq!(
+        accepted_at_rest, refused,
+        "a place the robot can stand at was refused at rest"
+    );
+}

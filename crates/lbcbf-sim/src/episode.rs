@@ -4,7 +4,7 @@
 
 use lbcbf_dynamics::ControlAffine;
 use lbcbf_filter::{
-    Controller, FilterBuilder, FilterSettings, LinearAlpha, Selection, TimingSettings,
+    Controller, FilterBuilder, FilterError, FilterSettings, LinearAlpha, Selection, TimingSettings,
 };
 use lbcbf_geometry::{RandomDiskWorld, RandomGridWorld, World};
 use lbcbf_grid::{ArgmaxIndex, MarginMap, MarginSettings};
@@ -85,8 +85,13 @@ pub struct EpisodeResult {
     pub seed: u64,
     /// `h(x0)`.
     pub h0: f64,
-    /// The metrics of the filtered run.
-    pub metrics: Metrics,
+    /// The metrics of the filtered run; `None` when the filter refused the
+    /// start ([`EpisodeResult::refused`]).
+    pub metrics: Option<Metrics>,
+    /// Why the filter refused the start, if it did: a start inside `C`
+    /// that no input can keep there once the delay and lag have acted
+    /// (`FilterError::StartNotViable`). Not run, counted apart.
+    pub refused: Option<String>,
     /// rover-hw: the drawn timing `[rate Hz, delay s, lag s]` (the filter
     /// is told it); `None` for the continuous-time families.
     pub timing: Option<[f64; 3]>,
@@ -273,7 +278,7 @@ where
         stop_on_collision: true,
         ..Default::default()
     };
-    let traj = simulate(
+    let (metrics, refused) = match simulate(
         &model,
         Some(&mut filter),
         &mut reference,
@@ -281,12 +286,19 @@ where
         &x0,
         &ls,
         None,
-    )?;
+    ) {
+        Ok(traj) => (Some(Metrics::of(&traj, 0.0)), None),
+        Err(SimError::Filter(e @ FilterError::StartNotViable { .. })) => {
+            (None, Some(e.to_string()))
+        }
+        Err(e) => return Err(e),
+    };
     Ok(EpisodeResult {
         family,
         seed,
         h0,
-        metrics: Metrics::of(&traj, 0.0),
+        metrics,
+        refused,
         timing,
     })
 }

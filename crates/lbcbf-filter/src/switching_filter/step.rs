@@ -139,6 +139,11 @@ where
                 h: out.h_max.unwrap_or(f64::NAN),
             });
         }
+        // a start inside C that no input can keep there (the delay and the
+        // lag have committed too much): refused, never run unguaranteed
+        if self.active.is_none() && !out.guaranteed {
+            return Err(FilterError::StartNotViable { h: out.h_active });
+        }
         if !(out.h_active.is_finite() && out.u.iter().all(|v| v.is_finite())) {
             return Err(FilterError::NonFiniteInput {
                 h: out.h_active,
