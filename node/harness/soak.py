@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import threading
 import time
@@ -203,11 +204,18 @@ def flood(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
     }
 
 
-def run(minutes: float, flood_seconds: float) -> dict:
-    proc, robot = tn.launch(seconds=minutes * 60.0 + flood_seconds + 120.0)
+def run(minutes: float, flood_seconds: float, tick_priority: int | None = None) -> dict:
+    extra = ("--tick-priority", str(tick_priority)) if tick_priority else ()
+    proc, robot = tn.launch(*extra, seconds=minutes * 60.0 + flood_seconds + 120.0)
     try:
         occ = tn.room()
-        result = {"rate_hz": tn.RATE_HZ, "soak": soak(proc, robot, occ, minutes * 60.0)}
+        result = {
+            "rate_hz": tn.RATE_HZ,
+            "node_binary": os.path.relpath(tn.node_binary(), tn.ROOT),
+            "tick_priority": tick_priority,
+            "load_average_at_start": os.getloadavg()[0],
+            "soak": soak(proc, robot, occ, minutes * 60.0),
+        }
         if flood_seconds > 0:
             result["flood"] = flood(proc, robot, occ, flood_seconds)
         result["alive"] = proc.poll() is None
@@ -222,6 +230,9 @@ def markdown(r: dict, cmd: str) -> str:
     s, c, n = r["soak"], r["soak"]["cmd_vel"], r["soak"]["node_ticks"]
     rows = [
         ("duration", f"{s['seconds'] / 60:.1f} min at {r['rate_hz']:.0f} Hz (odometry 50 Hz, scans 20 Hz, a moving planner)"),
+        ("the node", f"`{r.get('node_binary', '?')}`, tick thread "
+         + (f"SCHED_FIFO priority {r['tick_priority']}" if r.get("tick_priority") else "normal scheduling")
+         + (f"; machine load average {r['load_average_at_start']:.1f} at start" if "load_average_at_start" in r else "")),
         ("the node's tick interval p50 / p99 / max (its status stamps)",
          f"{n['p50_ms']:.2f} / {n['p99_ms']:.2f} / {n['max_ms']:.1f} ms"),
         ("missed ticks (a tick interval > 1.5 periods)", f"{n['late']} of {n['n']:,}"),
@@ -244,7 +255,7 @@ def markdown(r: dict, cmd: str) -> str:
             ("flood: largest resident memory", f"{f['rss_kib_max'] / 1024:.1f} MiB"),
         ]
     md = ["| quantity | value |", "|---|---|", *[f"| {a} | {b} |" for a, b in rows], "",
-          f"Written by `{cmd}` (the node's debug build unless `LBCBF_NODE_BIN` names another).", ""]
+          f"Written by `{cmd}` (the node binary: `LBCBF_NODE_BIN`, else the release build).", ""]
     return "\n".join(md)
 
 
@@ -253,11 +264,14 @@ def main() -> int:
     ap.add_argument("--minutes", type=float, default=30.0)
     ap.add_argument("--flood-seconds", type=float, default=60.0)
     ap.add_argument("--out", type=Path, default=tn.ROOT / "target" / "node-soak.json")
+    ap.add_argument("--tick-priority", type=int, default=None, help="the node's tick_priority (SCHED_FIFO, 1-99)")
     a = ap.parse_args()
-    r = run(a.minutes, a.flood_seconds)
+    r = run(a.minutes, a.flood_seconds, a.tick_priority)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(r, indent=2))
     cmd = f"python node/harness/soak.py --minutes {a.minutes:g} --flood-seconds {a.flood_seconds:g} --out {a.out.name}"
+    if a.tick_priority:
+        cmd += f" --tick-priority {a.tick_priority}"
     a.out.with_suffix(".md").write_text(markdown(r, cmd))
     print(json.dumps(r, indent=2))
     return 0

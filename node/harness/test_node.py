@@ -357,11 +357,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def node_binary() -> str:
+    """The node under test: `LBCBF_NODE_BIN`, else the release build."""
+    return os.environ.get("LBCBF_NODE_BIN", str(ROOT / "node/target/release/lbcbf-node"))
+
+
 def node_process(*args: str, seconds: float = 120.0) -> subprocess.Popen:
     """The node at the harness's rate, timeout and radius, for two minutes at most."""
-    binary = os.environ.get("LBCBF_NODE_BIN", str(ROOT / "node/target/release/lbcbf-node"))
     return subprocess.Popen(
-        [binary, "--rate-hz", str(RATE_HZ), "--odom-timeout", str(ODOM_TIMEOUT), "--radius", str(RADIUS),
+        [node_binary(), "--rate-hz", str(RATE_HZ), "--odom-timeout", str(ODOM_TIMEOUT), "--radius", str(RADIUS),
          "--seconds", str(seconds), *args],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )

@@ -373,6 +373,12 @@ pub struct NodeConfig {
     /// Re-anchor the commanded speed on the measured one when they differ
     /// by more than this \[m/s\]. Default `0.05`.
     pub resync_speed: f64,
+    /// The real-time priority (`SCHED_FIFO`, 1 to 99) of the thread that
+    /// runs the ticks, as ROS 2's real-time executors run theirs (Linux;
+    /// needs `CAP_SYS_NICE` or an `rtprio` limit). Absent, the default:
+    /// normal scheduling. Refused by the operating system, the node does
+    /// not start.
+    pub tick_priority: Option<u8>,
     /// The robot.
     pub robot: Robot,
     /// The CLF and the filter.
@@ -403,6 +409,7 @@ impl Default for NodeConfig {
             check_stamps: true,
             check_frames: true,
             resync_speed: 0.05,
+            tick_priority: None,
             robot: Robot::default(),
             barrier: Barrier::default(),
             map: MapConfig::default(),
@@ -604,6 +611,14 @@ impl NodeConfig {
             self.lag_ms,
             ">= 0 and finite",
         )?;
+        if let Some(p) = self.tick_priority {
+            check(
+                (1..=99).contains(&p),
+                "tick_priority",
+                f64::from(p),
+                "1 <= tick_priority <= 99 (SCHED_FIFO)",
+            )?;
+        }
         for (field, v) in [
             ("odom_timeout", self.odom_timeout),
             ("scan_timeout", self.scan_timeout),

@@ -51,6 +51,17 @@ pub enum NodeError {
         /// The accepted range.
         expected: &'static str,
     },
+    /// The operating system refused the tick thread's real-time
+    /// priority (`tick_priority`).
+    #[error(
+        "tick_priority {priority}: refused by the operating system ({message}; needs CAP_SYS_NICE or an rtprio limit)"
+    )]
+    Scheduling {
+        /// The priority asked for.
+        priority: u8,
+        /// The system's answer.
+        message: String,
+    },
     /// Zenoh failed (opening the session, declaring a publisher or a
     /// subscriber, publishing).
     #[error("zenoh: {0}")]

@@ -70,6 +70,8 @@ mod map_input;
 pub mod msgs;
 pub mod rmw_zenoh;
 mod safety;
+#[cfg(feature = "transport")]
+mod scheduling;
 pub mod security;
 pub mod tf;
 #[cfg(feature = "transport")]
@@ -84,6 +86,8 @@ pub use error::NodeError;
 pub use map_input::{build_map, grid_of};
 pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
+#[cfg(feature = "transport")]
+pub use scheduling::{runs_fifo, set_tick_priority};
 pub use security::{PlainTcp, TlsConfig};
 #[cfg(feature = "transport")]
 pub use transport::{RunSummary, run, zenoh_config};

@@ -31,6 +31,9 @@ struct Args {
     /// The control rate [Hz].
     #[arg(long)]
     rate_hz: Option<f64>,
+    /// The tick thread's real-time priority (SCHED_FIFO, 1 to 99).
+    #[arg(long)]
+    tick_priority: Option<u8>,
     /// The command delay the filter compensates [ms].
     #[arg(long)]
     delay_ms: Option<f64>,
@@ -101,6 +104,9 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
         }
     };
     set(&mut c.rate_hz, args.rate_hz);
+    if args.tick_priority.is_some() {
+        c.tick_priority = args.tick_priority;
+    }
     set(&mut c.delay_ms, args.delay_ms);
     set(&mut c.lag_ms, args.lag_ms);
     set(&mut c.barrier.slew, args.slew);

@@ -13,6 +13,7 @@ use crate::map_input::build_map;
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
 use crate::safety::{SafetyNode, Topic, decode_for};
+use crate::scheduling::{set_normal_priority, set_tick_priority};
 use crate::security::{acl, tls_entries};
 
 fn zerr(e: impl std::fmt::Display) -> NodeError {
@@ -203,6 +204,9 @@ pub fn run(
         let token = session.liveliness().declare_token(key.as_str());
         tokens.push(token.wait().map_err(zerr)?);
     }
+    if let Some(priority) = cfg.tick_priority {
+        set_tick_priority(priority)?;
+    }
     let period = Duration::from_secs_f64(cfg.period());
     let mut deadline = Instant::now();
     let mut summary = RunSummary::default();
@@ -234,6 +238,11 @@ pub fn run(
             let node = Arc::clone(&node);
             let cfg = cfg.clone();
             std::thread::spawn(move || {
+                // a thread inherits the tick thread's real-time policy: the
+                // build, which takes many periods, must not preempt the ticks
+                if cfg.tick_priority.is_some() {
+                    let _ = set_normal_priority();
+                }
                 let clf = lock(&node).clf().clone();
                 let map = build_map(&grid, &clf, &cfg);
                 lock(&node).install_map(generation, frame, map);

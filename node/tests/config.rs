@@ -54,6 +54,8 @@ fn bad_values_are_typed_errors() {
     for (text, field) in [
         ("rate_hz: 0", "rate_hz"),
         ("rate_hz: .nan", "rate_hz"),
+        ("tick_priority: 0", "tick_priority"),
+        ("tick_priority: 100", "tick_priority"),
         ("delay_ms: -1", "delay_ms"),
         ("odom_timeout: 0", "odom_timeout"),
         ("robot: {radius: -0.1}", "robot.radius"),
