@@ -24,6 +24,7 @@ cmd_timeout: 0.5
 check_stamps: true         # false under use_sim_time
 check_frames: true
 resync_speed: 0.05
+# tick_priority: 80        # SCHED_FIFO for the ticks (needs CAP_SYS_NICE or an rtprio limit)
 robot:
   radius: 0.12             # the burger's footprint radius plus a margin
   a_max: 0.18
