@@ -345,14 +345,33 @@ impl SafetyNode {
     /// the topic until a valid message comes on it; a map message becomes a
     /// build request ([`SafetyNode::take_map_request`]).
     pub fn receive(&mut self, topic: Topic, msg: Result<Message, NodeError>, now: f64) {
-        let msg = msg.and_then(|m| match m {
-            Message::Map(g) => grid_of(&g, &self.cfg).map(|grid| {
-                self.map_generation += 1;
-                self.map_request = Some((self.map_generation, grid, g.header.frame_id.clone()));
-                None
-            }),
-            m => Ok(Some(m)),
+        match msg {
+            Ok(Message::Map(g)) => {
+                let grid = grid_of(&g, &self.cfg).map(|grid| (grid, g.header.frame_id.clone()));
+                self.receive_grid(topic, grid, now);
+            }
+            msg => self.receive_decoded(topic, msg.map(Some), now),
+        }
+    }
+
+    /// [`SafetyNode::receive`] for a map already turned into a grid (with
+    /// its frame) by [`grid_of`], e.g. on the thread that received it: the
+    /// conversion of a large map stays off the tick.
+    pub fn receive_grid(
+        &mut self,
+        topic: Topic,
+        grid: Result<(OccupancyGrid, String), NodeError>,
+        now: f64,
+    ) {
+        let msg = grid.map(|(grid, frame)| {
+            self.map_generation += 1;
+            self.map_request = Some((self.map_generation, grid, frame));
+            None
         });
+        self.receive_decoded(topic, msg, now);
+    }
+
+    fn receive_decoded(&mut self, topic: Topic, msg: Result<Option<Message>, NodeError>, now: f64) {
         let slot = &mut self.slots[topic.slot()];
         match msg {
             Err(e) => slot.fault = Some(e.to_string()),

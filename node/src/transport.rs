@@ -1,20 +1,24 @@
-//! The node on Zenoh: subscribers feed [`SafetyNode`], a fixed-rate loop
+//! The node on Zenoh: subscribers decode and post to the tick thread, which
+//! alone owns the [`SafetyNode`]; a fixed-rate loop
 //! publishes its command and status; maps are built on their own thread.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 use zenoh::Wait;
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::map_input::build_map;
+use crate::map_input::{build_map, grid_of};
+use crate::msgs::OccupancyGridMsg;
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
-use crate::safety::{SafetyNode, Topic, decode_for};
+use crate::safety::{Message, SafetyNode, Topic, decode_for};
 use crate::scheduling::{set_normal_priority, set_tick_priority};
 use crate::security::{acl, tls_entries};
+use lbcbf_grid::MarginMap;
+use lbcbf_map::OccupancyGrid;
 
 fn zerr(e: impl std::fmt::Display) -> NodeError {
     NodeError::Zenoh(e.to_string())
@@ -125,9 +129,24 @@ impl Output {
     }
 }
 
-fn lock(node: &Mutex<SafetyNode>) -> MutexGuard<'_, SafetyNode> {
-    // a panic elsewhere must not stop the stop-publishing loop
-    node.lock().unwrap_or_else(PoisonError::into_inner)
+/// A map message as a grid with its frame ([`grid_of`]).
+fn grid_with_frame(
+    msg: &OccupancyGridMsg,
+    cfg: &NodeConfig,
+) -> Result<(OccupancyGrid, String), NodeError> {
+    grid_of(msg, cfg).map(|grid| (grid, msg.header.frame_id.clone()))
+}
+
+/// What reaches the tick thread, which alone owns the [`SafetyNode`]: no
+/// lock is shared with the subscribers' or the map builder's threads, so a
+/// real-time tick thread (`tick_priority`) never waits on one of them.
+enum Inbox {
+    /// A decoded input (a map already turned into a grid, with its frame).
+    Input(Topic, Result<Message, NodeError>, f64),
+    /// A map input as a grid, with its frame.
+    Grid(Topic, Result<(OccupancyGrid, String), NodeError>, f64),
+    /// A built `W(q)`: generation, frame, map.
+    Built(u64, String, Result<MarginMap, NodeError>),
 }
 
 /// What a run did.
@@ -171,22 +190,29 @@ pub fn run(
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(f64::NAN, |d| d.as_secs_f64());
     node.set_ros_epoch(epoch);
-    let node = Arc::new(Mutex::new(node));
+    let mut node = node;
+    let (inbox, mail) = mpsc::channel::<Inbox>();
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
         if !cfg.subscribes(topic) {
             continue;
         }
-        let node = Arc::clone(&node);
+        let inbox = inbox.clone();
         let decoder = cfg.clone();
         let key = cfg.topic_key(topic.name(&cfg), input_type(&cfg, topic).0);
         let sub = session
             .declare_subscriber(key)
             .callback(move |sample| {
+                // decoded (and a map turned into a grid) here, off the tick
                 let bytes = sample.payload().to_bytes();
                 let msg = decode_for(&decoder, topic, &bytes);
                 let now = start.elapsed().as_secs_f64();
-                lock(&node).receive(topic, msg, now);
+                let item = match msg {
+                    Ok(Message::Map(g)) => Inbox::Grid(topic, grid_with_frame(&g, &decoder), now),
+                    msg => Inbox::Input(topic, msg, now),
+                };
+                // the tick thread gone (the run ends): nothing to tell
+                let _ = inbox.send(item);
             })
             .wait()
             .map_err(zerr)?;
@@ -220,13 +246,18 @@ pub fn run(
             summary.late += 1;
             deadline = now; // do not burst to catch up
         }
+        // what arrived since the last tick, in order of arrival
+        while let Ok(item) = mail.try_recv() {
+            match item {
+                Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
+                Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
+                Inbox::Built(generation, frame, map) => node.install_map(generation, frame, map),
+            }
+        }
         let t = start.elapsed().as_secs_f64();
-        let (tick, status, request) = {
-            let mut n = lock(&node);
-            let tick = n.tick(t);
-            let status = n.status(&tick, t);
-            (tick, status, n.take_map_request())
-        };
+        let tick = node.tick(t);
+        let status = node.status(&tick, t);
+        let request = node.take_map_request();
         cmd_out.put(command(&cfg, tick.twist, epoch + t), epoch + t)?;
         status_out.put(status.to_cdr(), epoch + t)?;
         summary.ticks += 1;
@@ -235,17 +266,17 @@ pub fn run(
             // W(q) of a large map takes longer than a period: built aside,
             // installed when done (the filter keeps the map it has, or
             // stops while it has none)
-            let node = Arc::clone(&node);
             let cfg = cfg.clone();
+            let clf = node.clf().clone();
+            let inbox = inbox.clone();
             std::thread::spawn(move || {
                 // a thread inherits the tick thread's real-time policy: the
                 // build, which takes many periods, must not preempt the ticks
                 if cfg.tick_priority.is_some() {
                     let _ = set_normal_priority();
                 }
-                let clf = lock(&node).clf().clone();
                 let map = build_map(&grid, &clf, &cfg);
-                lock(&node).install_map(generation, frame, map);
+                let _ = inbox.send(Inbox::Built(generation, frame, map));
             });
         }
     }
