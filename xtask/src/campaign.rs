@@ -34,9 +34,11 @@ pub struct Args {
     /// Base seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Episode horizon \[s\].
-    #[arg(long, default_value_t = 3.0)]
-    pub horizon: f64,
+    /// Episode horizon \[s\] (default: 60 for rover-hw, as long as its
+    /// runs, where a moving robot meets what a 60 s run meets; 3 for the
+    /// continuous-time families, whose episodes settle within it).
+    #[arg(long)]
+    pub horizon: Option<f64>,
     /// Switching interval `delta_t` \[s\].
     #[arg(long, default_value_t = 0.0)]
     pub delta_t: f64,
@@ -328,8 +330,12 @@ pub fn run(args: &Args) -> Result<(), String> {
         crate::workspace_root().join(&args.out)
     };
     fs::create_dir_all(&out).map_err(|e| e.to_string())?;
+    let horizon = args.horizon.unwrap_or(match family {
+        Family::RoverHw => 60.0,
+        _ => 3.0,
+    });
     let settings = EpisodeSettings {
-        horizon: args.horizon,
+        horizon,
         delta_t: args.delta_t,
         selection: Selection::MaxH,
         ..Default::default()
@@ -379,7 +385,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         &rows,
         &errors,
         serde_json::json!({
-            "shard": args.shard, "seed": args.seed, "horizon": args.horizon,
+            "shard": args.shard, "seed": args.seed, "horizon": horizon,
             "delta_t": args.delta_t, "wall_seconds": wall,
         }),
     );

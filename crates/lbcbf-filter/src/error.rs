@@ -37,6 +37,16 @@ pub enum FilterError {
         /// The previous call's time.
         previous: f64,
     },
+    /// A time so large that the clock's rounding does not resolve the
+    /// sampling period (`|t| eps > T / 1000`; for `T = 5 ms`, `|t|` beyond
+    /// about 2e10 s): the delay and the hold cannot be timed.
+    #[error("time {t} s: its rounding does not resolve the period (|t| must be at most {max} s)")]
+    TimeOutOfRange {
+        /// The time given.
+        t: f64,
+        /// The largest time that resolves the period.
+        max: f64,
+    },
     /// At the first call the state is outside the safe set `C`
     /// (`h(x) = max_q h_q(x) < 0`): Theorem 1's assumption 3 fails.
     #[error("start outside the safe set: h(x0) = {h}")]

@@ -8,7 +8,7 @@ use lbcbf_validate::Validate;
 use nalgebra::SVector;
 
 use crate::error::FilterError;
-use crate::timing::TimingSettings;
+use crate::timing::{MAX_PREDICTOR_STEPS, TimingSettings};
 
 /// The filter's model of its actuator (Molnar et al.'s predictor for input
 /// delay): a command sent at `t` takes effect at `t + delay`; the applied
@@ -184,7 +184,12 @@ impl<const M: usize> Predictor<M> {
             };
             let span = seg_end - seg_t;
             if span > 0.0 {
-                let n = (span / self.timing.predictor_step).ceil().max(1.0);
+                // at most MAX_PREDICTOR_STEPS, whatever the clock: at a time
+                // so large that its rounding exceeds the delay (which
+                // SwitchingFilter::step refuses) the span is that rounding
+                let n = (span / self.timing.predictor_step)
+                    .ceil()
+                    .clamp(1.0, MAX_PREDICTOR_STEPS as f64);
                 let h = span / n;
                 // the lagged input target + (ua - target) e^{-s/lag} at the
                 // stages s, s + h/2, s + h: one exponential per segment, the

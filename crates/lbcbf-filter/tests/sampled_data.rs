@@ -301,6 +301,27 @@ fn bad_timing_settings_are_typed_errors() {
             "{timing:?}: {err:?}"
         );
     }
+    // a clock whose rounding swallows the period (found by the
+    // `constructors` fuzz target: at t ~ 1e300 one prediction never ended)
+    let mut f = filter_with(TimingSettings::sampled(100.0, 0.02, 0.0));
+    let x = Vector4::new(0.5, 0.5, 0.0, 0.0);
+    for t in [1e300, -1e17, 5e10] {
+        assert!(
+            matches!(
+                f.step(t, &x, &Vector2::zeros()),
+                Err(FilterError::TimeOutOfRange { .. })
+            ),
+            "t = {t}"
+        );
+    }
+    assert!(
+        f.step(1.7e9, &x, &Vector2::zeros()).is_ok(),
+        "ROS time in seconds is resolved"
+    );
+    let p =
+        Predictor::<2>::new(TimingSettings::sampled(100.0, 0.02, 0.0), Vector2::zeros()).unwrap();
+    let (model, _) = rover_hw_model();
+    let _ = p.predict(&model, 1e300, &x); // returns (bounded steps)
     // a delay of 1e300 periods would ask for a buffer no machine has
     let huge = TimingSettings::sampled(1e300, 1e300, 0.0);
     assert!(Predictor::<2>::new(huge, Vector2::zeros()).is_err());

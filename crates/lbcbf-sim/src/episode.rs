@@ -98,8 +98,20 @@ pub struct EpisodeResult {
 }
 
 /// The rover-hw episodes' timing: the rate from {50, 100, 200} Hz, the
-/// command delay uniform in [0, 40] ms and the actuator lag in [0, 100] ms.
+/// command delay uniform in [0, 40] ms and the actuator lag in [0, 100] ms;
+/// one draw in four is a corner of that box instead (the rate 50 or 200
+/// Hz, each of delay and lag at its least or largest), so that the worst
+/// corner, the fastest rate with the longest delay and lag, is met on
+/// purpose, in one episode of 32.
 fn draw_timing(rng: &mut ChaCha8Rng) -> [f64; 3] {
+    if rng.random_range(0..4) == 0 {
+        let corner = rng.random_range(0..8);
+        return [
+            if corner & 1 == 0 { 50.0 } else { 200.0 },
+            if corner & 2 == 0 { 0.0 } else { 0.04 },
+            if corner & 4 == 0 { 0.0 } else { 0.1 },
+        ];
+    }
     let rate = [50.0, 100.0, 200.0][rng.random_range(0..3)];
     [
         rate,

@@ -77,6 +77,12 @@ where
             return Err(FilterError::TimeWentBackwards { t, previous: prev });
         }
         let sampled = self.settings.timing.is_sampled();
+        if sampled {
+            let max = 1e-3 * self.settings.timing.period / f64::EPSILON;
+            if t.abs() > max {
+                return Err(FilterError::TimeOutOfRange { t, max });
+            }
+        }
         let t_map = self.map_time.unwrap_or(t);
         let t_eff = if sampled {
             t + self.settings.timing.delay
