@@ -160,6 +160,8 @@ def _splice(path: pathlib.Path, lines: list[str], args) -> None:
     if args.ablation_episodes is not None:
         cmd += f" --ablation-episodes {args.ablation_episodes}"
     cmd += " --maps $MAPS" if args.maps else ""  # the folder of maps, as the README names it
+    if args.seconds != 25.0:
+        cmd += f" --seconds {args.seconds:g}"
     cmd += f" --out {args.out}"
     block = f"{BEGIN}\n<!-- written by `{cmd} --readme {path.name}`; do not edit -->\n" + "\n".join(lines) + "\n"
     path.write_text(text[:a] + block + text[b:])
