@@ -226,6 +226,12 @@ def run(minutes: float, flood_seconds: float, tick_priority: int | None = None) 
         proc.wait(timeout=10)
 
 
+def _kinds(reasons: list[str]) -> list[str]:
+    """The reasons without their numbers ("stop: `odom` stale: 0.211 s old"
+    -> "`odom` stale"), each once."""
+    return sorted({x.removeprefix("stop: ").split(":")[0] for x in reasons})
+
+
 def markdown(r: dict, cmd: str) -> str:
     s, c, n = r["soak"], r["soak"]["cmd_vel"], r["soak"]["node_ticks"]
     rows = [
@@ -243,7 +249,7 @@ def markdown(r: dict, cmd: str) -> str:
          f"{s['rss_kib']['after_warmup'] / 1024:.1f} → {s['rss_kib']['last'] / 1024:.1f} MiB "
          f"(growth {s['rss_growth_kib']} KiB; max {s['rss_kib']['max'] / 1024:.1f} MiB)"),
         ("smallest clearance of the robot disk", f"{s['min_clearance_m']:.3f} m"),
-        ("stop ticks (reasons)", f"{s['stops']} ({'; '.join(s['stop_reasons']) or 'none'})"),
+        ("stop ticks (reasons)", f"{s['stops']} ({'; '.join(_kinds(s['stop_reasons'])) or 'none'})"),
     ]
     if "flood" in r:
         f, fc = r["flood"], r["flood"]["node_ticks"]
@@ -265,15 +271,38 @@ def main() -> int:
     ap.add_argument("--flood-seconds", type=float, default=60.0)
     ap.add_argument("--out", type=Path, default=tn.ROOT / "target" / "node-soak.json")
     ap.add_argument("--tick-priority", type=int, default=None, help="the node's tick_priority (SCHED_FIFO, 1-99)")
+    ap.add_argument("--readme", type=Path, default=None, help="also put the table between this file's node-soak markers")
+    ap.add_argument("--from-json", type=Path, default=None, help="write the tables from this run's JSON instead of running")
     a = ap.parse_args()
+    if a.from_json is not None:
+        r = json.loads(a.from_json.read_text())
+        a.minutes, a.flood_seconds = r["soak"]["seconds"] / 60, r.get("flood", {}).get("seconds", 0)
+        a.tick_priority = r.get("tick_priority")
+        return tables(r, a)
+    r = run(a.minutes, a.flood_seconds, a.tick_priority)
     r = run(a.minutes, a.flood_seconds, a.tick_priority)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(r, indent=2))
+    print(json.dumps(r, indent=2))
+    return tables(r, a)
+
+
+def tables(r: dict, a) -> int:
+    """The Markdown beside the JSON and, with `--readme`, in the README
+    between `<!-- node-soak:begin -->` and `<!-- node-soak:end -->`."""
     cmd = f"python node/harness/soak.py --minutes {a.minutes:g} --flood-seconds {a.flood_seconds:g} --out {a.out.name}"
     if a.tick_priority:
         cmd += f" --tick-priority {a.tick_priority}"
-    a.out.with_suffix(".md").write_text(markdown(r, cmd))
-    print(json.dumps(r, indent=2))
+    md = markdown(r, cmd)
+    a.out.with_suffix(".md").write_text(md)
+    if a.readme is not None:
+        text = a.readme.read_text()
+        begin, end = "<!-- node-soak:begin -->", "<!-- node-soak:end -->"
+        i, j = text.find(begin), text.find(end)
+        if i < 0 or j < i:
+            raise SystemExit(f"{a.readme}: no {begin} ... {end} block")
+        block = f"{begin}\n<!-- written by `{cmd} --readme {a.readme.name}`; do not edit -->\n{md}"
+        a.readme.write_text(text[:i] + block + text[j:])
     return 0
 
 
