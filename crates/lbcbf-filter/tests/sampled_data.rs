@@ -386,3 +386,71 @@ fn starts_the_lag_cannot_save_are_refused() {
         "a place the robot can stand at was refused at rest"
     );
 }
+
+/// Found by the `constructors` fuzz target: a turn-rate bound of
+/// `f64::MIN_POSITIVE` makes `U` a box narrower than clarabel's tolerance,
+/// the last command falls outside it by more than a slew step, and the
+/// slew box came out inverted (a panic in `clamp`). The box shrinks to the
+/// point of `U` nearest to the last command now. The fuzzer's own input.
+#[test]
+fn a_slew_box_around_a_command_outside_a_tiny_u_is_well_formed() {
+    use lbcbf_dynamics::RoverParams;
+    use lbcbf_filter::{FilterBuilder, QpBackend};
+    use lbcbf_geometry::{Boundary, Obstacle, World};
+    use lbcbf_grid::MarginSettings;
+    use lbcbf_lyapunov::RoverClfParams;
+    let model = Rover::new(RoverParams {
+        a_m: 0.713,
+        omega_m: f64::MIN_POSITIVE,
+    })
+    .unwrap();
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: 0.713,
+        mu_v: 0.2519,
+        mu_theta: 1.2858,
+    })
+    .unwrap();
+    let world = World::new(
+        [-0.451, -0.4255],
+        [1.669, 3.889],
+        vec![Obstacle::square([1.032, 0.712], 0.554)],
+        0.0558,
+        Some([0.968, 1.64]),
+        None,
+        Boundary::Walls,
+    )
+    .unwrap();
+    let timing = TimingSettings {
+        period: 0.0893,
+        delay: 0.0896,
+        lag: 0.0484,
+        slew: 0.372,
+        bound_reuse: 0.186,
+        predictor_step: 0.00186,
+    };
+    let settings = FilterSettings {
+        alpha: LinearAlpha { gamma: 2.5079 },
+        delta_t: 0.0992,
+        backend: QpBackend::Clarabel,
+        obstacle_speed: 0.093,
+        timing,
+        ..Default::default()
+    };
+    let mut f = FilterBuilder::new(model, clf)
+        .spacing(0.13858)
+        .margin(MarginSettings {
+            b: 0.12858,
+            epsilon: 0.0337,
+            max_cells: 4096,
+            ..Default::default()
+        })
+        .settings(settings)
+        .build::<4, 2>(&world)
+        .unwrap();
+    let x = Vector4::new(-0.07, -0.07, -0.07, -0.07);
+    for t in [0.0093, 0.0186, 0.0279] {
+        if let Ok(out) = f.step(t, &x, &Vector2::new(-1.256, -1.256)) {
+            assert!(out.u.iter().all(|v| v.is_finite()), "{out:?}");
+        }
+    }
+}

@@ -27,8 +27,16 @@ where
             return;
         }
         let step = (hi - lo) * (timing.slew * timing.period);
-        let blo = (last - step).sup(lo);
-        let bhi = (last + step).inf(hi);
+        let mut blo = (last - step).sup(lo);
+        let mut bhi = (last + step).inf(hi);
+        // a last command outside U by more than a step (U's rounding on a
+        // tiny box): the box shrinks to the point of U nearest to it
+        for i in 0..M {
+            if !(blo[i] <= bhi[i]) {
+                let v = last[i].max(lo[i]).min(hi[i]);
+                (blo[i], bhi[i]) = (v, v);
+            }
+        }
         if let Some(u) = self.qp.solve_cbf_in_box(u_ref, &row.c, row.d, &blo, &bhi) {
             if u != out.u {
                 out.status = FilterStatus::Modified;
