@@ -36,11 +36,12 @@ pub struct Args {
     /// The map_server YAML.
     #[arg(long)]
     map: PathBuf,
-    /// Start `X,Y[,THETA]` (m, rad).
-    #[arg(long, value_parser = parse_pose)]
+    /// Start `X,Y[,THETA]` (m, rad); negative values as typed
+    /// (`--start -2.3,8.52`).
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
     start: Pose,
     /// Goal `X,Y` (m).
-    #[arg(long, value_parser = parse_pose)]
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
     goal: Pose,
     /// The robot model: the TurtleBot-like rover, or the planar multirotor
     /// (the map's y axis as height, gravity along -y; the paper's V-A CLF).
@@ -461,4 +462,34 @@ where
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_poses_parse_as_typed_and_with_an_equals_sign() {
+        let typed = vec![
+            "x",
+            "--map",
+            "m.yaml",
+            "--start",
+            "-2.3,8.52",
+            "--goal",
+            "-1,-0.5",
+        ];
+        let joined = vec![
+            "x",
+            "--map",
+            "m.yaml",
+            "--start=-2.3,8.52",
+            "--goal=-1,-0.5",
+        ];
+        for argv in [typed, joined] {
+            let a = Args::try_parse_from(argv).unwrap();
+            assert_eq!(a.start.0, vec![-2.3, 8.52]);
+            assert_eq!(a.goal.0, vec![-1.0, -0.5]);
+        }
+    }
 }
