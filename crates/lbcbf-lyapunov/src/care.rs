@@ -11,7 +11,7 @@
 
 use nalgebra::{Complex, DMatrix, SMatrix};
 
-use crate::decompose::{eigenvalues, svd_solve, symmetric_extremes};
+use crate::decompose::{eigenvalues, min_eigenvalue, svd_solve};
 use crate::error::LyapunovError;
 use lbcbf_validate::{Validate, finite_entries, non_negative, require};
 
@@ -94,7 +94,7 @@ fn check_symmetric_pd(what: &'static str, m: &DMatrix<f64>, tol: f64) -> Result<
             asymmetry: asym,
         });
     }
-    let min_eig = symmetric_extremes(m).map_or(f64::NAN, |(lo, _)| lo);
+    let min_eig = min_eigenvalue(m);
     if !(min_eig > 0.0) || m.clone().cholesky().is_none() {
         return Err(LyapunovError::NotPositiveDefinite {
             what,
@@ -251,7 +251,7 @@ pub fn solve_care<const N: usize, const M: usize>(
             max_real_part: max_re,
         });
     }
-    let min_eig_s = symmetric_extremes(&x).map_or(f64::NAN, |(lo, _)| lo);
+    let min_eig_s = min_eigenvalue(&x);
     if !(min_eig_s > 0.0) {
         return Err(LyapunovError::NotPositiveDefinite {
             what: "S",

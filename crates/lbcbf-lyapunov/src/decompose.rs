@@ -22,6 +22,18 @@ pub fn symmetric_extremes(m: &DMatrix<f64>) -> Option<(f64, f64)> {
     Some((ev.min(), ev.max()))
 }
 
+/// The smallest eigenvalue of the symmetric part of `m`, `NaN` when
+/// [`symmetric_extremes`] cannot compute it (every `> 0` test then fails).
+pub fn min_eigenvalue(m: &DMatrix<f64>) -> f64 {
+    symmetric_extremes(m).map_or(f64::NAN, |(lo, _)| lo)
+}
+
+/// The largest eigenvalue of the symmetric part of `m`, `NaN` when
+/// [`symmetric_extremes`] cannot compute it (every `< 0` test then fails).
+pub fn max_eigenvalue(m: &DMatrix<f64>) -> f64 {
+    symmetric_extremes(m).map_or(f64::NAN, |(_, hi)| hi)
+}
+
 /// The eigenvalues of a square `m`, or `None` for a non-finite entry or no
 /// convergence.
 pub fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
@@ -63,6 +75,7 @@ mod tests {
         let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
         let (lo, hi) = symmetric_extremes(&m).unwrap();
         assert!((lo - 1.0).abs() < 1e-14 && (hi - 3.0).abs() < 1e-14);
+        assert_eq!((min_eigenvalue(&m), max_eigenvalue(&m)), (lo, hi));
         // a rotation generator with damping: -0.5 +- 2i
         let a = DMatrix::from_row_slice(2, 2, &[-0.5, 2.0, -2.0, -0.5]);
         assert!((max_real_part(&a).unwrap() + 0.5).abs() < 1e-14);
@@ -75,6 +88,7 @@ mod tests {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let m = DMatrix::from_row_slice(2, 2, &[1.0, bad, 0.0, 1.0]);
             assert_eq!(symmetric_extremes(&m), None);
+            assert!(min_eigenvalue(&m).is_nan() && max_eigenvalue(&m).is_nan());
             assert_eq!(max_real_part(&m), None);
             assert_eq!(svd_solve(&m, &m, 1e-14), None);
         }

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, Matrix2, SMatrix, SVector, Vector2};
 
 use crate::care::{CareSettings, CareSolution, solve_care};
 use crate::clf::Clf;
-use crate::decompose::symmetric_extremes;
+use crate::decompose::min_eigenvalue;
 use crate::error::LyapunovError;
 use crate::position_bound::{Phi, PositionBound};
 use lbcbf_validate::finite_entries;
@@ -54,7 +54,7 @@ impl<const N: usize> QuadraticClf<N> {
         }
         let s = 0.5 * (s + s.transpose());
         let sd = DMatrix::from_column_slice(N, N, s.as_slice());
-        let min_eig = symmetric_extremes(&sd).map_or(f64::NAN, |(lo, _)| lo);
+        let min_eig = min_eigenvalue(&sd);
         if !(min_eig > 0.0) {
             return Err(LyapunovError::NotPositiveDefinite {
                 what: "S",
@@ -93,12 +93,7 @@ impl<const N: usize> QuadraticClf<N> {
             let st = 0.5 * (st + st.transpose());
             let l = st.cholesky().ok_or(LyapunovError::NotPositiveDefinite {
                 what: "Schur complement S~",
-                min_eigenvalue: symmetric_extremes(&DMatrix::from_column_slice(
-                    2,
-                    2,
-                    st.as_slice(),
-                ))
-                .map_or(f64::NAN, |(lo, _)| lo),
+                min_eigenvalue: min_eigenvalue(&DMatrix::from_column_slice(2, 2, st.as_slice())),
             })?;
             (st, l.l().transpose())
         } else {

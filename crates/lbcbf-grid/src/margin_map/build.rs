@@ -1,7 +1,7 @@
 //! Building a margin map: the grid, the metric, the static field, the first computation.
 
 use super::*;
-use lbcbf_lyapunov::decompose::symmetric_extremes;
+use lbcbf_lyapunov::decompose::min_eigenvalue;
 
 impl MarginMap {
     /// Builds the margin map of `world` on a grid of spacing `d` for the CLF
@@ -84,12 +84,11 @@ impl MarginMap {
             "positive definite",
         ))?;
         let p_diagonal = p_form[(0, 1)].abs() <= 1e-14 * p_form.amax();
-        let p_lambda_min = symmetric_extremes(&nalgebra::DMatrix::from_column_slice(
+        let p_lambda_min = min_eigenvalue(&nalgebra::DMatrix::from_column_slice(
             2,
             2,
             p_form.as_slice(),
-        ))
-        .map_or(f64::NAN, |(lo, _)| lo);
+        ));
         require(
             p_lambda_min > 0.0,
             "translation form P",

@@ -7,7 +7,7 @@ use nalgebra::{DMatrix, SMatrix, SVector};
 
 use super::bounds::{apply, ball_distance2, intersect};
 use crate::care::CareSolution;
-use crate::decompose::symmetric_extremes;
+use crate::decompose::max_eigenvalue;
 use crate::dual::Dual;
 use crate::interval::Interval;
 use crate::quadratic::QuadraticClf;
@@ -123,8 +123,8 @@ where
             (v.hi() - v.mid()).max(v.mid() - v.lo())
         });
         // a box whose bound cannot be computed is split, never accepted
-        let lmax = symmetric_extremes(&mid).map_or(f64::NAN, |(_, hi)| hi);
-        let rmax = symmetric_extremes(&rad).map_or(f64::NAN, |(_, hi)| hi);
+        let lmax = max_eigenvalue(&mid);
+        let rmax = max_eigenvalue(&rad);
         let slack = 1e-10 * (1.0 + mid.norm());
         if lmax + rmax * (1.0 + 1e-9) + slack < 0.0 {
             continue;

@@ -18,7 +18,7 @@ use super::search::{Node, Outcome, best_first};
 use super::settings::{Certificate, RoaSettings};
 use crate::care::CareSolution;
 use crate::clf::Clf;
-use crate::decompose::symmetric_extremes;
+use crate::decompose::min_eigenvalue;
 use crate::dual::Dual;
 use crate::error::LyapunovError;
 use crate::interval::Interval;
@@ -214,10 +214,7 @@ where
     };
     let not_pd = LyapunovError::NotPositiveDefinite {
         what: "S",
-        min_eigenvalue: symmetric_extremes(&nalgebra::DMatrix::from_fn(N, N, |i, j| {
-            clf.s()[(i, j)]
-        }))
-        .map_or(f64::NAN, |(lo, _)| lo),
+        min_eigenvalue: min_eigenvalue(&nalgebra::DMatrix::from_fn(N, N, |i, j| clf.s()[(i, j)])),
     };
     let l = clf.s().cholesky().ok_or(not_pd.clone())?.l();
     let tinv = l.transpose().try_inverse().ok_or(not_pd)?;
