@@ -83,7 +83,7 @@ pub use config::{
     ZenohConfig,
 };
 pub use error::NodeError;
-pub use map_input::{build_map, grid_of};
+pub use map_input::{build_map, grid_of, grid_with_frame};
 pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
 #[cfg(feature = "transport")]

@@ -8,6 +8,14 @@ use crate::config::NodeConfig;
 use crate::error::NodeError;
 use crate::msgs::{OccupancyGridMsg, RosMessage, yaw_of};
 
+/// A map message as a grid ([`grid_of`]) with its frame.
+pub fn grid_with_frame(
+    msg: &OccupancyGridMsg,
+    cfg: &NodeConfig,
+) -> Result<(OccupancyGrid, String), NodeError> {
+    grid_of(msg, cfg).map(|grid| (grid, msg.header.frame_id.clone()))
+}
+
 /// The occupancy grid of a map message: `-1` unknown, `>= occupied_thresh`
 /// occupied, `<= free_thresh` free, between them unknown. Errors: a rotated
 /// map (origin yaw `!= 0`).

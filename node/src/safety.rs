@@ -13,7 +13,7 @@ use nalgebra::{Vector2, Vector4};
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::map_input::grid_of;
+use crate::map_input::grid_with_frame;
 use crate::msgs::{
     DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Twist,
     TwistStamped,
@@ -347,7 +347,7 @@ impl SafetyNode {
     pub fn receive(&mut self, topic: Topic, msg: Result<Message, NodeError>, now: f64) {
         match msg {
             Ok(Message::Map(g)) => {
-                let grid = grid_of(&g, &self.cfg).map(|grid| (grid, g.header.frame_id.clone()));
+                let grid = grid_with_frame(&g, &self.cfg);
                 self.receive_grid(topic, grid, now);
             }
             msg => self.receive_decoded(topic, msg.map(Some), now),
@@ -355,7 +355,7 @@ impl SafetyNode {
     }
 
     /// [`SafetyNode::receive`] for a map already turned into a grid (with
-    /// its frame) by [`grid_of`], e.g. on the thread that received it: the
+    /// its frame) by [`grid_with_frame`], e.g. on the thread that received it: the
     /// conversion of a large map stays off the tick.
     pub fn receive_grid(
         &mut self,

@@ -10,8 +10,7 @@ use zenoh::Wait;
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::map_input::{build_map, grid_of};
-use crate::msgs::OccupancyGridMsg;
+use crate::map_input::{build_map, grid_with_frame};
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
 use crate::safety::{Message, SafetyNode, Topic, decode_for};
@@ -129,24 +128,17 @@ impl Output {
     }
 }
 
-/// A map message as a grid with its frame ([`grid_of`]).
-fn grid_with_frame(
-    msg: &OccupancyGridMsg,
-    cfg: &NodeConfig,
-) -> Result<(OccupancyGrid, String), NodeError> {
-    grid_of(msg, cfg).map(|grid| (grid, msg.header.frame_id.clone()))
-}
-
 /// What reaches the tick thread, which alone owns the [`SafetyNode`]: no
 /// lock is shared with the subscribers' or the map builder's threads, so a
 /// real-time tick thread (`tick_priority`) never waits on one of them.
 enum Inbox {
-    /// A decoded input (a map already turned into a grid, with its frame).
+    /// A decoded input other than a map.
     Input(Topic, Result<Message, NodeError>, f64),
     /// A map input as a grid, with its frame.
     Grid(Topic, Result<(OccupancyGrid, String), NodeError>, f64),
-    /// A built `W(q)`: generation, frame, map.
-    Built(u64, String, Result<MarginMap, NodeError>),
+    /// A built `W(q)`: generation, frame, map (boxed: the other variants
+    /// are small, and the channel's slots are as large as its largest).
+    Built(u64, String, Result<Box<MarginMap>, NodeError>),
 }
 
 /// What a run did.
@@ -190,7 +182,6 @@ pub fn run(
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(f64::NAN, |d| d.as_secs_f64());
     node.set_ros_epoch(epoch);
-    let mut node = node;
     let (inbox, mail) = mpsc::channel::<Inbox>();
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
@@ -251,7 +242,9 @@ pub fn run(
             match item {
                 Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
                 Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
-                Inbox::Built(generation, frame, map) => node.install_map(generation, frame, map),
+                Inbox::Built(generation, frame, map) => {
+                    node.install_map(generation, frame, map.map(|m| *m))
+                }
             }
         }
         let t = start.elapsed().as_secs_f64();
@@ -276,7 +269,7 @@ pub fn run(
                     let _ = set_normal_priority();
                 }
                 let map = build_map(&grid, &clf, &cfg);
-                let _ = inbox.send(Inbox::Built(generation, frame, map));
+                let _ = inbox.send(Inbox::Built(generation, frame, map.map(Box::new)));
             });
         }
     }
