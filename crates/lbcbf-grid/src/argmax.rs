@@ -14,7 +14,7 @@
 //! - [`MarginMap::argmax`]: `max_q c_q + q . z` is a linear maximisation
 //!   over the lifted points `(q, c_q)`, attained on their upper convex hull;
 //!   a steepest-ascent walk on the hull from the last answer (`hint`) ends at
-//!   the global maximum (the hull is concave; see `hull.rs`). A few
+//!   the global maximum (the hull is concave; see `hull/`). A few
 //!   neighbour evaluations per tick.
 //! - [`MarginMap::argmax_branch_and_bound`]: a depth-first branch and bound
 //!   over the max-pyramid of `W`, started from `hint`, visits the blocks whose
@@ -125,7 +125,7 @@ impl MarginMap {
 
     /// The exact argmax `S(argmax_q h_q(x))`, warm-started at `hint` (the
     /// previous answer): a steepest-ascent walk on the upper convex hull of
-    /// the lifted points `(q, c_q)` (see `hull.rs`), or the branch and bound
+    /// the lifted points `(q, c_q)` (see `hull/`), or the branch and bound
     /// ([`MarginMap::argmax_branch_and_bound`]) when there is no hull. Equal to
     /// [`MarginMap::argmax_brute`] up to rounding in near-ties.
     /// Allocation-free.

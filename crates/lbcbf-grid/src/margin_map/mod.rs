@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use crate::clf_identity::ClfIdentity;
 use crate::error::GridError;
 use crate::grid::Grid;
-use crate::hull_index::HullIndex;
+use crate::hull::HullIndex;
 use crate::index_box::IndexBox;
 use crate::pyramid::MaxPyramid;
 use crate::settings::{ArgmaxIndex, MarginSettings};
@@ -62,7 +62,7 @@ pub(crate) struct Slot {
 /// `c_q = W(q) - 1/2 q^T P q` ([`Clf`]'s translation structure); the exact
 /// argmax ([`MarginMap::argmax`]) walks on the upper convex hull of the
 /// lifted points `(q, c_q)` or runs a branch and bound over a max-pyramid of
-/// `W` ([`crate::ArgmaxIndex`]), see `argmax.rs` and `hull.rs`.
+/// `W` ([`crate::ArgmaxIndex`]), see `argmax.rs` and `hull/`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarginMap {
     pub(crate) grid: Grid,

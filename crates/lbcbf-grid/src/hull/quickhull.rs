@@ -1,27 +1,18 @@
-//! The upper convex hull of the lifted points `(i, j, c_k)`: the exact
-//! argmax by a walk on the hull.
+//! Quickhull's upper hull of the kept points' lifts `(i, j, c_k)`, as a
+//! vertex graph the walk runs on (1-D grids, and the fallback when the flip
+//! mesh cannot finish).
 //!
-//! With `g_k(z) = c_k + q_k . z` (the part of `h_q(x)` that depends on `q`,
-//! see `argmax.rs`), `max_k g_k(z)` is the maximum of the linear function
-//! `(i, j, c) -> c + i zx + j zy` over the lifted points; it is attained at a
-//! vertex of their **upper** convex hull (the faces whose outward normal points
-//! up). The upper hull projects onto a triangulation of the grid points'
-//! convex hull on which `U(q) + q . z` (`U` the hull's height) is concave and
-//! piecewise linear, so a vertex that no neighbour beats is the global
-//! maximum: steepest ascent along hull edges, started from the previous
-//! answer, is exact. Points below the hull can never be the strict maximum.
-//!
-//! The hull is built by Quickhull with Shewchuk's adaptive exact predicates
-//! (`robust`), so it is the exact hull of the stored floating-point points:
-//! no tolerance, no missed vertex. Coordinates are the integer grid indices
+//! The hull is built with Shewchuk's adaptive exact predicates (`robust`),
+//! so it is the exact hull of the stored floating-point points: no
+//! tolerance, no missed vertex. Coordinates are the integer grid indices
 //! `(i, j)` (an affine image of `q`, which keeps the upper hull) and `c_k`.
 //! One-dimensional grids use the upper chain (monotone chain, `orient2d`).
-//!
-//! Ties (`S`, paper footnote 2): among equal values the smallest grid index
-//! wins; the walk moves to an equal neighbour with a smaller index, so it
-//! ends at the smallest index of the tied face.
+//! Points below the hull can never be the strict maximum.
 
-use robust::{Coord, Coord3D, orient2d, orient3d};
+use robust::{Coord, orient2d, orient3d};
+
+use super::predicates::c3;
+use super::walk::{VertexGraph, steepest_ascent};
 
 const NONE: u32 = u32::MAX;
 
@@ -101,16 +92,6 @@ impl Face {
         } else {
             height(pts, &self.v, p)
         }
-    }
-}
-
-/// A point as `robust`'s coordinate type.
-#[inline]
-pub(crate) fn c3(p: &[f64; 3]) -> Coord3D<f64> {
-    Coord3D {
-        x: p[0],
-        y: p[1],
-        z: p[2],
     }
 }
 
@@ -225,31 +206,32 @@ impl UpperHull {
     /// vertex). Allocation-free.
     #[inline]
     pub(crate) fn walk(&self, zx: f64, zy: f64, start: Option<u32>) -> usize {
-        let g = |v: u32| {
-            let p = &self.pts[v as usize];
-            p[2] + p[0] * zx + p[1] * zy
-        };
-        let mut v = start.unwrap_or(self.start);
-        let mut gv = g(v);
-        loop {
-            let (a, b) = (
-                self.adj_start[v as usize] as usize,
-                self.adj_start[v as usize + 1] as usize,
-            );
-            let mut best = v;
-            let mut gb = gv;
-            for &u in &self.adj[a..b] {
-                let gu = g(u);
-                if gu > gb || (gu == gb && self.key[u as usize] < self.key[best as usize]) {
-                    best = u;
-                    gb = gu;
-                }
-            }
-            if best == v {
-                return self.key[v as usize] as usize;
-            }
-            v = best;
-            gv = gb;
+        let v = steepest_ascent(self, zx, zy, start.unwrap_or(self.start));
+        self.key[v as usize] as usize
+    }
+}
+
+/// The hull's vertices are numbered densely; their neighbours are the CSR
+/// rows.
+impl VertexGraph for UpperHull {
+    #[inline]
+    fn point(&self, v: u32) -> [f64; 3] {
+        self.pts[v as usize]
+    }
+
+    #[inline]
+    fn key(&self, v: u32) -> u32 {
+        self.key[v as usize]
+    }
+
+    #[inline]
+    fn neighbours(&self, v: u32, mut f: impl FnMut(u32)) {
+        let (a, b) = (
+            self.adj_start[v as usize] as usize,
+            self.adj_start[v as usize + 1] as usize,
+        );
+        for &u in &self.adj[a..b] {
+            f(u);
         }
     }
 }

@@ -1,10 +1,10 @@
 //! The hull the argmax walks on: the flip mesh over the whole 2-D grid
-//! (`flip_hull.rs`), or Quickhull's vertex graph over the kept points
-//! (`hull.rs`: 1-D grids, and the fallback when flips cannot finish).
+//! (`flip/`), or Quickhull's vertex graph over the kept points
+//! (`quickhull.rs`: 1-D grids, and the fallback when flips cannot finish).
 
-use crate::flip_hull::FlipHull;
+use super::flip::FlipHull;
+use super::quickhull::UpperHull;
 use crate::grid::Grid;
-use crate::hull::UpperHull;
 use crate::index_box::IndexBox;
 
 /// Which hull [`crate::MarginMap::argmax`] walks on
