@@ -55,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
     let mut filter = FilterBuilder::new(model, clf)
         .spacing(0.1)
-        .level(2.0)
+        .b(2.0)
         .gamma(2.0)
         .build(&world)?;
 

@@ -509,7 +509,7 @@ fn hostile_filter_inputs_are_typed_errors() {
                 let (model, clf) = lbcbf_testkit::rover_hw_model();
                 err(lbcbf::filter::FilterBuilder::new(model, clf)
                     .spacing(0.05)
-                    .level(0.1)
+                    .b(0.1)
                     .settings(FilterSettings {
                         qp: lbcbf::filter::ExactQpSettings {
                             kkt_tolerance: -1.0,

@@ -212,7 +212,7 @@ fn rover(u: &mut Unstructured) -> Result<()> {
         .margin(margin(u)?)
         .settings(settings);
     if u.arbitrary()? {
-        builder = builder.level(value(u, 0.01, 0.5)?);
+        builder = builder.b(value(u, 0.01, 0.5)?);
     }
     if u.arbitrary()? {
         builder = builder.timing(timing(u)?);

@@ -16,8 +16,8 @@ rmw_zenoh:
   domain_id: 0             # ROS_DOMAIN_ID
   node_name: lbcbf_safety_filter
 rate_hz: 50
-delay_ms: 20               # measured command delay of the base (here: 20 ms)
-lag_ms: 0
+delay: 0.02               # measured command delay of the base [s] (here: 20 ms)
+lag: 0
 odom_timeout: 0.2
 scan_timeout: 0.5
 cmd_timeout: 0.5
@@ -27,11 +27,11 @@ resync_speed: 0.05
 # tick_priority: 80        # SCHED_FIFO for the ticks (needs CAP_SYS_NICE or an rtprio limit)
 robot:
   radius: 0.12             # the burger's footprint radius plus a margin
-  a_max: 0.18
-  omega_max: 1.4
+  a_m: 0.18
+  omega_m: 1.4
   v_max: 0.22
 barrier:
-  level: 0.1
+  b: 0.1
   gamma: 1.0
   mu_v: 1.0
   mu_theta: 0.001

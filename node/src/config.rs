@@ -34,20 +34,21 @@ fn in_file(e: InvalidSetting) -> NodeError {
 }
 
 /// The crates' names of the settings this file gives them, and the fields
-/// they come from (a crate's error speaks of `b`; the file of
-/// `barrier.level`).
+/// they come from (the same names, in the file's sections).
 const CRATE_FIELDS: &[(&str, &str)] = &[
-    ("a_m", "robot.a_max"),
-    ("omega_m", "robot.omega_max"),
+    ("a_m", "robot.a_m"),
+    ("omega_m", "robot.omega_m"),
     ("mu_v", "barrier.mu_v"),
     ("mu_theta", "barrier.mu_theta"),
     ("gamma", "barrier.gamma"),
     ("delta_t", "barrier.delta_t"),
     ("model_error", "barrier.model_error"),
-    ("b", "barrier.level"),
+    ("b", "barrier.b"),
     ("epsilon", "barrier.epsilon"),
     ("spacing_cells", "barrier.spacing_cells"),
     ("timing.slew", "barrier.slew"),
+    ("timing.delay", "delay"),
+    ("timing.lag", "lag"),
 ];
 
 /// The topics (ROS names; the Zenoh key is the name without its leading
@@ -101,11 +102,14 @@ pub struct Robot {
     /// The robot's radius \[m\] (the map's obstacles are grown by it).
     /// Default `0.2`.
     pub radius: f64,
-    /// The largest acceleration the filter commands, `a_m` \[m/s²\].
-    /// Default `0.18` (TurtleBot-like).
-    pub a_max: f64,
-    /// The largest turn rate, `omega_m` \[rad/s\]. Default `1.4`.
-    pub omega_max: f64,
+    /// The largest acceleration the filter commands, `a_m` \[m/s²\] (also
+    /// read as `a_max`). Default `0.18` (TurtleBot-like).
+    #[serde(alias = "a_max")]
+    pub a_m: f64,
+    /// The largest turn rate, `omega_m` \[rad/s\] (also read as
+    /// `omega_max`). Default `1.4`.
+    #[serde(alias = "omega_max")]
+    pub omega_m: f64,
     /// The base's top speed \[m/s\]: the reference is clamped to it.
     /// Default `0.22`.
     pub v_max: f64,
@@ -115,8 +119,8 @@ impl Default for Robot {
     fn default() -> Self {
         Self {
             radius: 0.2,
-            a_max: 0.18,
-            omega_max: 1.4,
+            a_m: 0.18,
+            omega_m: 1.4,
             v_max: 0.22,
         }
     }
@@ -126,8 +130,10 @@ impl Default for Robot {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Barrier {
-    /// The level `b` of `W(q) = min(b, ...)`. Default `0.1`.
-    pub level: f64,
+    /// The CLF level `b` of `W(q) = min(b, ...)` (also read as `level`).
+    /// Default `0.1`.
+    #[serde(alias = "level")]
+    pub b: f64,
     /// `alpha(h) = gamma h`. Default `1`.
     pub gamma: f64,
     /// The CLF's speed weight `mu_v`. Default `1`.
@@ -155,7 +161,7 @@ pub struct Barrier {
 impl Default for Barrier {
     fn default() -> Self {
         Self {
-            level: 0.1,
+            b: 0.1,
             gamma: 1.0,
             mu_v: 1.0,
             mu_theta: 1e-3,
@@ -352,10 +358,11 @@ pub struct NodeConfig {
     pub rmw_zenoh: RmwZenohConfig,
     /// The control rate \[Hz\], in `[1, 1000]`. Default `50`.
     pub rate_hz: f64,
-    /// The command delay the filter compensates \[ms\], `>= 0`. Default `0`.
-    pub delay_ms: f64,
-    /// The base's first-order lag time constant \[ms\], `>= 0`. Default `0`.
-    pub lag_ms: f64,
+    /// The command delay the filter compensates \[s\], `>= 0` (every time in
+    /// this file is in seconds). Default `0`.
+    pub delay: f64,
+    /// The base's first-order lag time constant \[s\], `>= 0`. Default `0`.
+    pub lag: f64,
     /// Odometry older than this stops the robot \[s\]. Default `0.2`.
     pub odom_timeout: f64,
     /// Scans older than this stop the robot \[s\]. Default `0.5`.
@@ -401,8 +408,8 @@ impl Default for NodeConfig {
             key_format: KeyFormat::Bridge,
             rmw_zenoh: RmwZenohConfig::default(),
             rate_hz: 50.0,
-            delay_ms: 0.0,
-            lag_ms: 0.0,
+            delay: 0.0,
+            lag: 0.0,
             odom_timeout: 0.2,
             scan_timeout: 0.5,
             cmd_timeout: 0.5,
@@ -453,11 +460,7 @@ impl NodeConfig {
     pub fn timing(&self) -> lbcbf_filter::TimingSettings {
         lbcbf_filter::TimingSettings {
             slew: self.barrier.slew,
-            ..lbcbf_filter::TimingSettings::sampled(
-                self.rate_hz,
-                self.delay_ms * 1e-3,
-                self.lag_ms * 1e-3,
-            )
+            ..lbcbf_filter::TimingSettings::sampled(self.rate_hz, self.delay, self.lag)
         }
     }
 
@@ -503,19 +506,19 @@ impl NodeConfig {
         }
     }
 
-    /// The rover model's parameters (`robot.a_max`, `robot.omega_max`).
+    /// The rover model's parameters (`robot.a_m`, `robot.omega_m`).
     pub fn rover_params(&self) -> RoverParams {
         RoverParams {
-            a_m: self.robot.a_max,
-            omega_m: self.robot.omega_max,
+            a_m: self.robot.a_m,
+            omega_m: self.robot.omega_m,
         }
     }
 
-    /// The CLF's parameters (`robot.a_max`, `barrier.mu_v`,
+    /// The CLF's parameters (`robot.a_m`, `barrier.mu_v`,
     /// `barrier.mu_theta`).
     pub fn clf_params(&self) -> RoverClfParams {
         RoverClfParams {
-            a_m: self.robot.a_max,
+            a_m: self.robot.a_m,
             mu_v: self.barrier.mu_v,
             mu_theta: self.barrier.mu_theta,
         }
@@ -543,12 +546,12 @@ impl NodeConfig {
         }
     }
 
-    /// The margin map's settings: the level `b` (`barrier.level`) and
+    /// The margin map's settings: the level `b` (`barrier.b`) and
     /// `barrier.epsilon`, the branch-and-bound argmax index (which the scan
     /// layer updates).
     pub fn margin_settings(&self) -> MarginSettings {
         MarginSettings {
-            b: self.barrier.level,
+            b: self.barrier.b,
             epsilon: self.barrier.epsilon,
             argmax_index: ArgmaxIndex::BranchAndBound,
             ..Default::default()
@@ -591,25 +594,13 @@ impl NodeConfig {
             |ok, field, value, expected| require(ok, field, value, expected).map_err(in_file);
         let pos = |v: f64| v > 0.0 && v.is_finite();
         let nonneg = |v: f64| v >= 0.0 && v.is_finite();
-        // the node's own fields: its rate and told timing in its units, its
+        // the node's own fields: its rate, its
         // timeouts, the Twist mapping's speed bound, TF
         check(
             (1.0..=1000.0).contains(&self.rate_hz),
             "rate_hz",
             self.rate_hz,
             "1 <= rate_hz <= 1000",
-        )?;
-        check(
-            nonneg(self.delay_ms),
-            "delay_ms",
-            self.delay_ms,
-            ">= 0 and finite",
-        )?;
-        check(
-            nonneg(self.lag_ms),
-            "lag_ms",
-            self.lag_ms,
-            ">= 0 and finite",
         )?;
         if let Some(p) = self.tick_priority {
             check(

@@ -34,12 +34,12 @@ struct Args {
     /// The tick thread's real-time priority (SCHED_FIFO, 1 to 99).
     #[arg(long)]
     tick_priority: Option<u8>,
-    /// The command delay the filter compensates [ms].
+    /// The command delay the filter compensates [s].
     #[arg(long)]
-    delay_ms: Option<f64>,
-    /// The base's first-order lag [ms].
+    delay: Option<f64>,
+    /// The base's first-order lag [s].
     #[arg(long)]
-    lag_ms: Option<f64>,
+    lag: Option<f64>,
     /// The command's slew limit (the command crosses the input box in at
     /// least 1 / slew seconds; 0: none).
     #[arg(long)]
@@ -51,9 +51,9 @@ struct Args {
     /// The robot radius [m].
     #[arg(long)]
     radius: Option<f64>,
-    /// The CLF level b.
-    #[arg(long)]
-    level: Option<f64>,
+    /// The CLF level b (also --level).
+    #[arg(long, alias = "level")]
+    b: Option<f64>,
     /// The class-K gain gamma.
     #[arg(long)]
     gamma: Option<f64>,
@@ -107,8 +107,8 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
     if args.tick_priority.is_some() {
         c.tick_priority = args.tick_priority;
     }
-    set(&mut c.delay_ms, args.delay_ms);
-    set(&mut c.lag_ms, args.lag_ms);
+    set(&mut c.delay, args.delay);
+    set(&mut c.lag, args.lag);
     set(&mut c.barrier.slew, args.slew);
     if let Some(e) = &args.model_error {
         c.barrier.model_error =
@@ -121,7 +121,7 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
                 })?;
     }
     set(&mut c.robot.radius, args.radius);
-    set(&mut c.barrier.level, args.level);
+    set(&mut c.barrier.b, args.b);
     set(&mut c.barrier.gamma, args.gamma);
     set(&mut c.odom_timeout, args.odom_timeout);
     set(&mut c.scan_timeout, args.scan_timeout);

@@ -284,8 +284,8 @@ impl SafetyNode {
         let clf = RoverClf::new(cfg.clf_params())?;
         let mapping = TwistMapping {
             period: cfg.period(),
-            a_max: cfg.robot.a_max,
-            omega_max: cfg.robot.omega_max,
+            a_m: cfg.robot.a_m,
+            omega_m: cfg.robot.omega_m,
             v_max: cfg.robot.v_max,
         };
         Ok(Self {

@@ -22,9 +22,9 @@ pub struct TwistMapping {
     /// The control period `T` \[s\].
     pub period: f64,
     /// `a_m` \[m/s²\].
-    pub a_max: f64,
+    pub a_m: f64,
     /// `omega_m` \[rad/s\].
-    pub omega_max: f64,
+    pub omega_m: f64,
     /// The base's top speed \[m/s\].
     pub v_max: f64,
 }
@@ -35,8 +35,8 @@ impl TwistMapping {
     pub fn reference(&self, nav: &Twist, v_c: f64) -> [f64; 2] {
         let v_ref = nav.linear[0].clamp(-self.v_max, self.v_max);
         [
-            ((v_ref - v_c) / self.period).clamp(-self.a_max, self.a_max),
-            nav.angular[2].clamp(-self.omega_max, self.omega_max),
+            ((v_ref - v_c) / self.period).clamp(-self.a_m, self.a_m),
+            nav.angular[2].clamp(-self.omega_m, self.omega_m),
         ]
     }
 

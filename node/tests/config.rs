@@ -10,7 +10,7 @@ use lbcbf_node::{NodeConfig, NodeError};
 fn the_shipped_example_parses_and_differs_from_the_defaults_where_it_says() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/turtlebot3.yaml");
     let c = NodeConfig::load(&p).unwrap();
-    assert_eq!(c.delay_ms, 20.0);
+    assert_eq!(c.delay, 0.02);
     assert_eq!(c.robot.radius, 0.12);
     assert_eq!(c.scan.offset, [-0.032, 0.0, 0.0]);
     assert_eq!(c.zenoh.connect, vec!["tcp/127.0.0.1:7447".to_string()]);
@@ -56,15 +56,19 @@ fn bad_values_are_typed_errors() {
         ("rate_hz: .nan", "rate_hz"),
         ("tick_priority: 0", "tick_priority"),
         ("tick_priority: 100", "tick_priority"),
-        ("delay_ms: -1", "delay_ms"),
+        ("delay: -1", "delay"),
+        ("lag: .inf", "lag"),
         ("odom_timeout: 0", "odom_timeout"),
         ("robot: {radius: -0.1}", "robot.radius"),
-        ("robot: {a_max: .inf}", "robot.a_max"),
+        ("robot: {a_m: .inf}", "robot.a_m"),
+        // the documented aliases name the field by its one name
+        ("robot: {a_max: .inf}", "robot.a_m"),
         ("barrier: {epsilon: 0}", "barrier.epsilon"),
         // checked by the crates, named by the file's field
-        ("robot: {omega_max: 0}", "robot.omega_max"),
-        ("barrier: {level: -1}", "barrier.level"),
-        ("barrier: {level: 0.1, epsilon: 0.2}", "barrier.epsilon"),
+        ("robot: {omega_m: 0}", "robot.omega_m"),
+        ("barrier: {b: -1}", "barrier.b"),
+        ("barrier: {level: -1}", "barrier.b"),
+        ("barrier: {b: 0.1, epsilon: 0.2}", "barrier.epsilon"),
         ("barrier: {gamma: .nan}", "barrier.gamma"),
         ("barrier: {mu_v: 0}", "barrier.mu_v"),
         ("barrier: {mu_theta: -1}", "barrier.mu_theta"),
@@ -98,6 +102,8 @@ fn bad_values_are_typed_errors() {
         "[1, 2",
         "tf: {frame: x}",
         "topics: {stamped: 1}",
+        // times are in seconds: the millisecond keys are unknown
+        "delay_ms: 20",
     ] {
         match load(text) {
             Err(NodeError::ConfigFile { path, message }) => {

@@ -288,9 +288,9 @@ fn straight_at_the_wall(scan_on: bool, people: &[Disk], delay_periods: usize, se
     let map = room(80, 60, Some((55, 5)));
     let g = grid(&map);
     let mut c = cfg(scan_on);
-    c.delay_ms = delay_periods as f64 * T * 1e3;
+    c.delay = delay_periods as f64 * T;
     let radius = c.robot.radius;
-    let (a_max, w_max, v_max) = (c.robot.a_max, c.robot.omega_max, c.robot.v_max);
+    let (a_max, w_max, v_max) = (c.robot.a_m, c.robot.omega_m, c.robot.v_max);
     let mut node = node_with_map(c, &map);
     let mut base = Base::new([0.8, 1.5], 0.0, delay_periods);
     let mut lid = lidar();
@@ -381,7 +381,7 @@ fn jittered_ticks_with_a_delay_never_stop_the_node() {
     let map = room(80, 60, None);
     let g = grid(&map);
     let mut c = cfg(false);
-    c.delay_ms = 40.0;
+    c.delay = 0.04;
     let radius = c.robot.radius;
     let mut node = node_with_map(c, &map);
     let mut base = Base::new([0.8, 1.5], 0.0, 2);

@@ -20,11 +20,11 @@ use lbcbf_validate::InvalidSetting;
 ///
 /// Required: the grid spacing `d` ([`FilterBuilder::spacing`]). Everything
 /// else has the documented defaults of [`MarginSettings`] and
-/// [`FilterSettings`]; [`FilterBuilder::level`] and [`FilterBuilder::gamma`]
+/// [`FilterSettings`]; [`FilterBuilder::b`] and [`FilterBuilder::gamma`]
 /// set the two values one changes most (the CLF level `b` and the slope of
 /// `alpha(h) = gamma h`).
 ///
-/// The setters compose in any order: an explicit [`FilterBuilder::level`]
+/// The setters compose in any order: an explicit [`FilterBuilder::b`]
 /// holds over the `b` of a [`FilterBuilder::margin`] given before or after
 /// it, and [`FilterBuilder::gamma`] over the `alpha` of a
 /// [`FilterBuilder::settings`] given before it. Replacing the class-K
@@ -47,7 +47,7 @@ use lbcbf_validate::InvalidSetting;
 ///     .unwrap();
 /// let mut filter = FilterBuilder::new(model, clf)
 ///     .spacing(0.05)
-///     .level(0.1)
+///     .b(0.1)
 ///     .gamma(1.0)
 ///     .build(&world)
 ///     .unwrap();
@@ -60,8 +60,8 @@ pub struct FilterBuilder<S, C, A: ExtendedClassK = LinearAlpha> {
     clf: C,
     spacing: Option<f64>,
     margin: MarginSettings,
-    /// an explicit `level(b)`: applied over `margin.b` at build
-    level: Option<f64>,
+    /// an explicit `b(..)`: applied over `margin.b` at build
+    b: Option<f64>,
     settings: FilterSettings<A>,
     /// `gamma(..)` was set, then `settings(..)` replaced the class-K function
     gamma_discarded: Option<f64>,
@@ -79,7 +79,7 @@ impl<S, C> FilterBuilder<S, C, LinearAlpha> {
             clf,
             spacing: None,
             margin: MarginSettings::default(),
-            level: None,
+            b: None,
             settings: FilterSettings::default(),
             gamma_discarded: None,
             gamma: None,
@@ -108,12 +108,22 @@ impl<S, C, A: ExtendedClassK> FilterBuilder<S, C, A> {
     /// The CLF level `b` of `D = {V <= b}` (certify it first:
     /// `lbcbf_lyapunov::certify_quadratic`). Holds over the `b` of any
     /// [`FilterBuilder::margin`].
-    pub fn level(mut self, b: f64) -> Self {
-        self.level = Some(b);
+    pub fn b(mut self, b: f64) -> Self {
+        self.b = Some(b);
         self
     }
 
-    /// All margin-map settings (an explicit [`FilterBuilder::level`], before
+    /// The CLF level under its descriptive name: the same as
+    /// [`FilterBuilder::b`].
+    #[deprecated(
+        since = "0.1.0",
+        note = "the level is `b`, as in the paper: use `FilterBuilder::b`"
+    )]
+    pub fn level(self, b: f64) -> Self {
+        self.b(b)
+    }
+
+    /// All margin-map settings (an explicit [`FilterBuilder::b`], before
     /// or after, keeps its `b`).
     pub fn margin(mut self, margin: MarginSettings) -> Self {
         self.margin = margin;
@@ -143,7 +153,7 @@ impl<S, C, A: ExtendedClassK> FilterBuilder<S, C, A> {
             clf: self.clf,
             spacing: self.spacing,
             margin: self.margin,
-            level: self.level,
+            b: self.b,
             settings,
             gamma_discarded,
             gamma,
@@ -183,7 +193,7 @@ impl<S, C, A: ExtendedClassK> FilterBuilder<S, C, A> {
             "set with FilterBuilder::spacing, positive and finite",
         ))?;
         let mut margin = self.margin;
-        if let Some(b) = self.level {
+        if let Some(b) = self.b {
             margin.b = b;
         }
         let model_error = self.checked()?;
@@ -194,7 +204,7 @@ impl<S, C, A: ExtendedClassK> FilterBuilder<S, C, A> {
     /// The filter on a margin map built elsewhere (from an occupancy map,
     /// off the control loop, by `lbcbf_map`): checked against the CLF as
     /// [`SwitchingFilter::new`] does. The map carries its own spacing and
-    /// level: a [`FilterBuilder::spacing`], [`FilterBuilder::level`] or
+    /// level: a [`FilterBuilder::spacing`], [`FilterBuilder::b`] or
     /// [`FilterBuilder::margin`] given as well is refused.
     pub fn build_on_map<const N: usize, const M: usize>(
         mut self,
@@ -207,8 +217,8 @@ impl<S, C, A: ExtendedClassK> FilterBuilder<S, C, A> {
         if let Some(d) = self.spacing {
             return Err(InvalidSetting::new("spacing", d, "not set: the map has its own").into());
         }
-        if let Some(b) = self.level {
-            return Err(InvalidSetting::new("level", b, "not set: the map has its own").into());
+        if let Some(b) = self.b {
+            return Err(InvalidSetting::new("b", b, "not set: the map has its own").into());
         }
         if self.margin != MarginSettings::default() {
             return Err(InvalidSetting::new(

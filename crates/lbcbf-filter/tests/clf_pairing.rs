@@ -118,7 +118,7 @@ fn another_lqr_clf_of_the_same_size_is_rejected() {
     let own = lqr(10.0, 10.0);
     let f = FilterBuilder::new(model, own)
         .spacing(0.5)
-        .level(6.0)
+        .b(6.0)
         .build::<6, 2>(&world)
         .unwrap();
     assert!(f.map().check_clf(f.clf()).is_ok());
@@ -129,7 +129,7 @@ fn the_builder_rejects_a_missing_spacing_and_bad_settings() {
     let model = Rover::new(RoverParams::HARDWARE).unwrap();
     let clf = rover_clf(0.18, 1e-3);
     let missing = FilterBuilder::new(model.clone(), clf.clone())
-        .level(0.1)
+        .b(0.1)
         .build::<4, 2>(&arena());
     assert!(matches!(
         missing,
@@ -142,13 +142,13 @@ fn the_builder_rejects_a_missing_spacing_and_bad_settings() {
     ));
     let bad_gamma = FilterBuilder::new(model.clone(), clf.clone())
         .spacing(0.05)
-        .level(0.1)
+        .b(0.1)
         .gamma(f64::NAN)
         .build::<4, 2>(&arena());
     assert!(bad_gamma.is_err());
     let bad_spacing = FilterBuilder::new(model, clf)
         .spacing(-1.0)
-        .level(0.1)
+        .b(0.1)
         .build::<4, 2>(&arena());
     assert!(matches!(
         bad_spacing,
@@ -166,24 +166,22 @@ fn the_builder_setters_compose_in_any_order() {
     let model = Rover::new(RoverParams::HARDWARE).unwrap();
     let clf = rover_clf(0.18, 1e-3);
     let base = || FilterBuilder::new(model.clone(), clf.clone()).spacing(0.05);
-    // level before and after margin(): the explicit level holds either way
+    // b before and after margin(): the explicit b holds either way; the
+    // documented alias `level` is the same setter
+    #[allow(deprecated)]
+    let alias = base().level(0.07);
     for f in [
-        base().level(0.07).margin(MarginSettings::default()),
-        base().margin(MarginSettings::default()).level(0.07),
+        base().b(0.07).margin(MarginSettings::default()),
+        base().margin(MarginSettings::default()).b(0.07),
+        alias,
     ] {
         let f = f.build::<4, 2>(&arena()).unwrap();
         assert_eq!(f.map().settings().b, 0.07);
     }
     // gamma before and after settings() with a linear alpha: gamma holds
     for f in [
-        base()
-            .level(0.1)
-            .gamma(3.0)
-            .settings(FilterSettings::default()),
-        base()
-            .level(0.1)
-            .settings(FilterSettings::default())
-            .gamma(3.0),
+        base().b(0.1).gamma(3.0).settings(FilterSettings::default()),
+        base().b(0.1).settings(FilterSettings::default()).gamma(3.0),
     ] {
         let f = f.build::<4, 2>(&arena()).unwrap();
         assert_eq!(f.settings().alpha.gamma, 3.0);
@@ -200,7 +198,7 @@ fn the_builder_setters_compose_in_any_order() {
         obstacle_speed: d.obstacle_speed,
     };
     let lost = base()
-        .level(0.1)
+        .b(0.1)
         .gamma(3.0)
         .settings(cubic)
         .build::<4, 2>(&arena());
@@ -246,10 +244,7 @@ fn the_builder_on_a_map_is_the_constructor_and_checks_the_pair() {
             FilterBuilder::new(model.clone(), clf.clone()).spacing(0.05),
             "spacing",
         ),
-        (
-            FilterBuilder::new(model.clone(), clf.clone()).level(0.1),
-            "level",
-        ),
+        (FilterBuilder::new(model.clone(), clf.clone()).b(0.1), "b"),
         (
             FilterBuilder::new(model.clone(), clf.clone()).margin(margin()),
             "margin",

@@ -86,7 +86,7 @@ pub fn rover_hw_filter_with(
     let (model, clf) = rover_hw_model();
     FilterBuilder::new(model, clf)
         .spacing(ROVER_HW_SPACING)
-        .level(ROVER_HW_B)
+        .b(ROVER_HW_B)
         .settings(settings)
         .build(world)
 }

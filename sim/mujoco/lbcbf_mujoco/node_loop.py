@@ -111,8 +111,8 @@ def node_args(ident: dict) -> list[str]:
     bound = ",".join(f"{v:.6g}" for v in r["residual"]["bound"])
     return [
         "--rate-hz", "50",
-        "--delay-ms", f"{1e3 * r['told']['delay']:.6g}",
-        "--lag-ms", f"{1e3 * r['told']['lag']:.6g}",
+        "--delay", f"{r['told']['delay']:.6g}",
+        "--lag", f"{r['told']['lag']:.6g}",
         "--slew", f"{r['slew']:.6g}",
         f"--model-error={bound}",
         "--radius", f"{rover.ROBOT_RADIUS}",
