@@ -55,7 +55,8 @@ pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("plotting: {e:?}")
 }
 
-type TimeChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+/// A chart of two continuous axes (time or the plane).
+pub(crate) type XyChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// One time-series panel: caption, `t` on the x axis up to `t_max`, the
 /// y range and its label, the mesh drawn.
@@ -66,7 +67,7 @@ fn time_panel<'a, DB: DrawingBackend>(
     y_desc: &str,
     t_max: f64,
     y: std::ops::Range<f64>,
-) -> Result<TimeChart<'a, DB>, String> {
+) -> Result<XyChart<'a, DB>, String> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", caption_size))
         .margin(8)
@@ -85,7 +86,7 @@ fn time_panel<'a, DB: DrawingBackend>(
 
 /// Dashed horizontal lines at `levels` over `[0, t_max]` (bounds, walls).
 fn dashed_levels<DB: DrawingBackend>(
-    chart: &mut TimeChart<'_, DB>,
+    chart: &mut XyChart<'_, DB>,
     levels: [f64; 2],
     t_max: f64,
 ) -> Res {
@@ -224,7 +225,7 @@ pub(crate) fn plane_chart<'a, DB: DrawingBackend>(
     caption: String,
     (x0, x1): (f64, f64),
     (y0, y1): (f64, f64),
-) -> Result<TimeChart<'a, DB>, String> {
+) -> Result<XyChart<'a, DB>, String> {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 20))
         .margin(10)
