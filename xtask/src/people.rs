@@ -6,6 +6,8 @@
 
 use lbcbf::map::{Disk, DistanceField, OccupancyGrid};
 use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// The walkers and their log (positions at every update, for the
 /// collision check after the run).
@@ -18,7 +20,7 @@ pub struct People {
     goal: Vec<Vector2<f64>>,
     /// How long each has waited for the robot \[s\].
     waited: Vec<f64>,
-    rng: u64,
+    rng: ChaCha8Rng,
     last_t: f64,
     pub log: Vec<(f64, Vec<Vector2<f64>>)>,
 }
@@ -40,7 +42,7 @@ impl People {
             pos: Vec::new(),
             goal: Vec::new(),
             waited: Vec::new(),
-            rng: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+            rng: ChaCha8Rng::seed_from_u64(seed),
             last_t: 0.0,
             log: Vec::new(),
         };
@@ -55,11 +57,9 @@ impl People {
         p
     }
 
+    /// A uniform in `[0, 1)` (seeded ChaCha8).
     fn uniform(&mut self) -> f64 {
-        self.rng ^= self.rng << 13;
-        self.rng ^= self.rng >> 7;
-        self.rng ^= self.rng << 17;
-        (self.rng >> 11) as f64 / (1u64 << 53) as f64
+        self.rng.random()
     }
 
     fn free_point(

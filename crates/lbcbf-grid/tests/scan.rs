@@ -7,6 +7,8 @@ use lbcbf_grid::{ArgmaxIndex, MarginMap, MarginSettings};
 use lbcbf_lyapunov::{RoverClf, RoverClfParams};
 use nalgebra::{Vector2, Vector4};
 use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn world(extra: Vec<Obstacle>) -> World {
     let mut obstacles = vec![Obstacle::square([1.0, 2.2], 0.4)];
@@ -23,16 +25,16 @@ fn world(extra: Vec<Obstacle>) -> World {
     .unwrap()
 }
 
+/// `n` hits uniform in `[0.3, 2.7)^2` (seeded ChaCha8).
 fn hits_from(seed: u64, n: usize) -> Vec<Vector2<f64>> {
-    let mut s = seed | 1;
-    let mut u = move || {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        (s >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..n)
-        .map(|_| Vector2::new(0.3 + 2.4 * u(), 0.3 + 2.4 * u()))
+        .map(|_| {
+            Vector2::new(
+                0.3 + 2.4 * rng.random::<f64>(),
+                0.3 + 2.4 * rng.random::<f64>(),
+            )
+        })
         .collect()
 }
 

@@ -5,15 +5,15 @@
 use lbcbf_map::{Cell, Disk, Lidar, LidarSettings, OccupancyGrid};
 use nalgebra::Vector2;
 use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn map(seed: u64) -> OccupancyGrid {
     let (w, h) = (40, 30);
-    let mut s = seed | 1;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut cells = vec![Cell::Free; w * h];
     for c in cells.iter_mut() {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
+        let s: u64 = rng.random();
         if s.is_multiple_of(17) {
             *c = Cell::Occupied;
         } else if s.is_multiple_of(53) {

@@ -6,6 +6,8 @@ use std::cell::RefCell;
 
 use lbcbf::map::{DistanceField, Lidar, LidarSettings, OccupancyGrid};
 use nalgebra::Vector2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::people::People;
 
@@ -39,7 +41,7 @@ impl<'a> Scanner<'a> {
             people,
             lidar,
             rho: 3.0 * settings.range_std + 0.5 * grid.resolution(),
-            noise: Noise(seed.wrapping_add(0x5EED) | 1),
+            noise: Noise(ChaCha8Rng::seed_from_u64(seed.wrapping_add(0x5EED))),
             scans: 0,
         })
     }
@@ -74,16 +76,13 @@ impl<'a> Scanner<'a> {
     }
 }
 
-/// The range noise's generator (xorshift64).
-struct Noise(u64);
+/// The range noise's generator (seeded ChaCha8).
+struct Noise(ChaCha8Rng);
 
 impl Noise {
+    /// A uniform in `(0, 1]` (the logarithm below needs it positive).
     fn uniform(&mut self) -> f64 {
-        let s = &mut self.0;
-        *s ^= *s << 13;
-        *s ^= *s >> 7;
-        *s ^= *s << 17;
-        ((*s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        1.0 - self.0.random::<f64>()
     }
 
     /// A standard normal, clipped at 3 sigma (the hit disks' radius bounds
