@@ -317,8 +317,33 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
     if n < 4 {
         return None;
     }
-    // initial simplex: extreme in i, farthest from it, farthest from that
-    // line, farthest from that plane (heuristics; exactness checked below)
+    let simplex = initial_simplex(pts)?;
+    let mut faces = simplex_faces(pts, simplex);
+    let mut candidates: Vec<u32> = (0..n as u32).filter(|&p| !simplex.contains(&p)).collect();
+    let first: Vec<u32> = (0..4).collect();
+    assign(pts, &mut faces, &first, &mut candidates);
+    let mut work: Vec<u32> = (0..4).filter(|&f| faces[f as usize].far != NONE).collect();
+    let mut step = Expansion::new(n, faces.capacity());
+    while let Some(f0) = work.pop() {
+        let f0 = f0 as usize;
+        if !faces[f0].alive || faces[f0].far == NONE {
+            continue;
+        }
+        step.expand(pts, &mut faces, f0);
+        work.extend(
+            step.new_faces
+                .iter()
+                .filter(|&&f| faces[f as usize].far != NONE),
+        );
+    }
+    Some(upper_edges(pts, &faces))
+}
+
+/// The initial simplex: extreme in `i`, farthest from it, farthest from
+/// that line, farthest from that plane (heuristics; `None` when the four
+/// are coplanar, which the exact volume decides).
+fn initial_simplex(pts: &[[f64; 3]]) -> Option<[u32; 4]> {
+    let n = pts.len();
     let d2 = |a: usize, b: usize| {
         let (p, q) = (&pts[a], &pts[b]);
         (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)
@@ -354,9 +379,13 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
     if vol(p3) == 0.0 {
         return None;
     }
-    let simplex = [p0 as u32, p1 as u32, p2 as u32, p3 as u32];
-    let mut faces: Vec<Face> = Vec::with_capacity(2 * n + 8);
-    // faces opposite each simplex vertex, oriented with it inside
+    Some([p0 as u32, p1 as u32, p2 as u32, p3 as u32])
+}
+
+/// The simplex's four faces, each opposite one vertex and oriented with it
+/// inside, linked to their neighbours (the face sharing the reversed edge).
+fn simplex_faces(pts: &[[f64; 3]], simplex: [u32; 4]) -> Vec<Face> {
+    let mut faces: Vec<Face> = Vec::with_capacity(2 * pts.len() + 8);
     for opp in 0..4 {
         let mut v = [0u32; 3];
         let mut t = 0;
@@ -371,7 +400,6 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
         }
         faces.push(Face::new(pts, v));
     }
-    // neighbours of the simplex faces: the face sharing the reversed edge
     for f in 0..4 {
         for e in 0..3 {
             let (a, b) = (faces[f].v[e], faces[f].v[(e + 1) % 3]);
@@ -382,66 +410,112 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
             }
         }
     }
-    let mut candidates: Vec<u32> = (0..n as u32).filter(|&p| !simplex.contains(&p)).collect();
-    let first: Vec<u32> = (0..4).collect();
-    assign(pts, &mut faces, &first, &mut candidates);
-    let mut work: Vec<u32> = (0..4).filter(|&f| faces[f as usize].far != NONE).collect();
-    let mut stamp = vec![0u32; faces.capacity()];
-    let mut round = 0u32;
-    let mut visible: Vec<u32> = Vec::new();
-    let mut horizon: Vec<(u32, u32, u32)> = Vec::new();
-    let mut start_of = vec![NONE; n];
-    let mut end_of = vec![NONE; n];
-    let mut new_faces: Vec<u32> = Vec::new();
-    let mut pool: Vec<u32> = Vec::new();
-    while let Some(f0) = work.pop() {
-        let f0 = f0 as usize;
-        if !faces[f0].alive || faces[f0].far == NONE {
-            continue;
+    faces
+}
+
+/// One Quickhull step's buffers, allocated once per hull: the faces a
+/// point sees, their horizon, the cone of new faces, the points to
+/// reassign.
+struct Expansion {
+    /// Per-face stamp of the step that found it visible, and the current
+    /// step.
+    stamp: Vec<u32>,
+    round: u32,
+    visible: Vec<u32>,
+    /// `(a, b, g)`: a horizon edge and the hidden face across it.
+    horizon: Vec<(u32, u32, u32)>,
+    /// The new face starting / ending at each point (during one step).
+    start_of: Vec<u32>,
+    end_of: Vec<u32>,
+    new_faces: Vec<u32>,
+    pool: Vec<u32>,
+}
+
+impl Expansion {
+    fn new(points: usize, faces: usize) -> Self {
+        Self {
+            stamp: vec![0; faces],
+            round: 0,
+            visible: Vec::new(),
+            horizon: Vec::new(),
+            start_of: vec![NONE; points],
+            end_of: vec![NONE; points],
+            new_faces: Vec::new(),
+            pool: Vec::new(),
         }
+    }
+
+    /// Adds the farthest outside point of face `f0`: removes the faces it
+    /// sees, closes the hole with a cone of new faces ([`Self::new_faces`])
+    /// and hands the removed faces' outside points to them.
+    fn expand(&mut self, pts: &[[f64; 3]], faces: &mut Vec<Face>, f0: usize) {
         let p = faces[f0].far;
-        round += 1;
-        if stamp.len() < faces.len() {
-            stamp.resize(faces.len() * 2, 0);
+        self.round += 1;
+        if self.stamp.len() < faces.len() {
+            self.stamp.resize(faces.len() * 2, 0);
         }
-        // visible faces: a connected region around f0
-        visible.clear();
-        visible.push(f0 as u32);
-        stamp[f0] = round;
+        self.mark_visible(pts, faces, f0, p);
+        self.find_horizon(faces);
+        self.add_cone(pts, faces, p);
+        self.pool.clear();
+        for &f in &self.visible {
+            let face = &mut faces[f as usize];
+            face.alive = false;
+            self.pool.extend(face.outside.drain(..).filter(|&q| q != p));
+        }
+        assign(pts, faces, &self.new_faces, &mut self.pool);
+    }
+
+    /// The faces `p` sees: a connected region around `f0`.
+    fn mark_visible(&mut self, pts: &[[f64; 3]], faces: &[Face], f0: usize, p: u32) {
+        let round = self.round;
+        self.visible.clear();
+        self.visible.push(f0 as u32);
+        self.stamp[f0] = round;
         let mut head = 0;
-        while head < visible.len() {
-            let f = visible[head] as usize;
+        while head < self.visible.len() {
+            let f = self.visible[head] as usize;
             head += 1;
             for e in 0..3 {
                 let g = faces[f].nb[e] as usize;
-                if stamp[g] != round && faces[g].height(pts, p) > 0.0 {
-                    stamp[g] = round;
-                    visible.push(g as u32);
+                if self.stamp[g] != round && faces[g].height(pts, p) > 0.0 {
+                    self.stamp[g] = round;
+                    self.visible.push(g as u32);
                 }
             }
         }
-        // horizon edges (a, b) of visible faces whose neighbour is not visible
-        horizon.clear();
-        for &f in &visible {
+    }
+
+    /// The horizon: edges `(a, b)` of visible faces whose neighbour is not
+    /// visible.
+    fn find_horizon(&mut self, faces: &[Face]) {
+        self.horizon.clear();
+        for &f in &self.visible {
             let f = f as usize;
             for e in 0..3 {
                 let g = faces[f].nb[e];
-                if stamp[g as usize] != round {
-                    horizon.push((faces[f].v[e], faces[f].v[(e + 1) % 3], g));
+                if self.stamp[g as usize] != self.round {
+                    self.horizon
+                        .push((faces[f].v[e], faces[f].v[(e + 1) % 3], g));
                 }
             }
         }
-        new_faces.clear();
-        for &(a, b, _) in &horizon {
+    }
+
+    /// One new face `(a, b, p)` per horizon edge, linked to the hidden face
+    /// across the edge and to its two cone neighbours.
+    fn add_cone(&mut self, pts: &[[f64; 3]], faces: &mut Vec<Face>, p: u32) {
+        self.new_faces.clear();
+        for &(a, b, _) in &self.horizon {
             let id = faces.len() as u32;
             faces.push(Face::new(pts, [a, b, p]));
-            start_of[a as usize] = id;
-            end_of[b as usize] = id;
-            new_faces.push(id);
+            self.start_of[a as usize] = id;
+            self.end_of[b as usize] = id;
+            self.new_faces.push(id);
         }
-        for (t, &(a, b, g)) in horizon.iter().enumerate() {
-            let id = new_faces[t] as usize;
-            faces[id].nb = [g, start_of[b as usize], end_of[a as usize]];
+        for (t, &(a, b, g)) in self.horizon.iter().enumerate() {
+            let id = self.new_faces[t] as usize;
+            faces[id].nb = [g, self.start_of[b as usize], self.end_of[a as usize]];
             let gf = &mut faces[g as usize];
             for e in 0..3 {
                 if gf.v[e] == b && gf.v[(e + 1) % 3] == a {
@@ -449,19 +523,17 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
                 }
             }
         }
-        for &(a, b, _) in &horizon {
-            start_of[a as usize] = NONE;
-            end_of[b as usize] = NONE;
+        for &(a, b, _) in &self.horizon {
+            self.start_of[a as usize] = NONE;
+            self.end_of[b as usize] = NONE;
         }
-        pool.clear();
-        for &f in &visible {
-            let face = &mut faces[f as usize];
-            face.alive = false;
-            pool.extend(face.outside.drain(..).filter(|&q| q != p));
-        }
-        assign(pts, &mut faces, &new_faces, &mut pool);
-        work.extend(new_faces.iter().filter(|&&f| faces[f as usize].far != NONE));
     }
+}
+
+/// The upper hull's edges: those of the live faces whose normal points up
+/// (counter-clockwise in the grid plane), each once (from the face with
+/// the smaller id when both sides are upper).
+fn upper_edges(pts: &[[f64; 3]], faces: &[Face]) -> Vec<(u32, u32)> {
     let upper: Vec<bool> = faces
         .iter()
         .map(|f| {
@@ -472,8 +544,6 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
             f.alive && orient2d(a, b, c) > 0.0
         })
         .collect();
-    // each edge of an upper face once: from the face with the smaller id
-    // when both sides are upper
     let mut edges = Vec::new();
     for (id, f) in faces.iter().enumerate() {
         if !upper[id] {
@@ -486,7 +556,7 @@ fn quickhull_upper_edges(pts: &[[f64; 3]]) -> Option<Vec<(u32, u32)>> {
             }
         }
     }
-    Some(edges)
+    edges
 }
 
 /// Gives each point of `pool` to the first face of `targets` it sees
