@@ -171,54 +171,8 @@ pub fn solve_care<const N: usize, const M: usize>(
     z.view_mut((n, 0), (n, n)).copy_from(&(-&qd));
     z.view_mut((n, n), (n, n)).copy_from(&(-ad.transpose()));
 
-    let mut sign_iterations = 0;
-    let mut converged = false;
-    while sign_iterations < settings.max_sign_iterations {
-        sign_iterations += 1;
-        let lu = z.clone().lu();
-        let Some(zinv) = lu.try_inverse() else {
-            // H (or an iterate) is singular: an eigenvalue on the imaginary axis.
-            return Err(LyapunovError::NotStabilizable { max_real_part: 0.0 });
-        };
-        // determinant scaling c = |det Z|^{-1/(2n)}, computed in logs
-        let lu = z.clone().lu();
-        let log_det: f64 = (0..2 * n).map(|i| lu.u()[(i, i)].abs().ln()).sum();
-        let c = (-log_det / (2 * n) as f64).exp();
-        let c = if c.is_finite() && c > 0.0 { c } else { 1.0 };
-        let znew = 0.5 * (c * &z + zinv / c);
-        let change = (&znew - &z).lp_norm(1);
-        let scale = znew.lp_norm(1);
-        z = znew;
-        if !z.iter().all(|v| v.is_finite()) {
-            break;
-        }
-        if change <= settings.sign_tolerance * scale {
-            converged = true;
-            break;
-        }
-    }
-    if !converged {
-        return Err(LyapunovError::CareDidNotConverge {
-            iterations: sign_iterations,
-            residual: f64::NAN,
-        });
-    }
-    // W [I; X] = -[I; X]  =>  [W12; W22 + I] X = -[W11 + I; W21]
-    let w11 = z.view((0, 0), (n, n)).into_owned();
-    let w12 = z.view((0, n), (n, n)).into_owned();
-    let w21 = z.view((n, 0), (n, n)).into_owned();
-    let w22 = z.view((n, n), (n, n)).into_owned();
-    let eye = DMatrix::<f64>::identity(n, n);
-    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&w12);
-    lhs.view_mut((n, 0), (n, n)).copy_from(&(&w22 + &eye));
-    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(&w11 + &eye)));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-&w21));
-    let mut x = svd_solve(&lhs, &rhs, 1e-14).ok_or(LyapunovError::CareDidNotConverge {
-        iterations: sign_iterations,
-        residual: f64::NAN,
-    })?;
+    let (w, sign_iterations) = matrix_sign(z, settings)?;
+    let mut x = stable_subspace(&w, sign_iterations)?;
     x = 0.5 * (&x + x.transpose());
     let mut res = residual(&ad, &g, &qd, &x);
 
@@ -265,5 +219,66 @@ pub fn solve_care<const N: usize, const M: usize>(
         residual: res,
         sign_iterations,
         newton_steps,
+    })
+}
+/// The matrix sign function of the Hamiltonian `z` by the Newton iteration
+/// with determinant scaling, and the iterations it took.
+fn matrix_sign(
+    mut z: DMatrix<f64>,
+    settings: &CareSettings,
+) -> Result<(DMatrix<f64>, usize), LyapunovError> {
+    let dim = z.nrows();
+    let mut sign_iterations = 0;
+    while sign_iterations < settings.max_sign_iterations {
+        sign_iterations += 1;
+        let lu = z.clone().lu();
+        let Some(zinv) = lu.try_inverse() else {
+            // H (or an iterate) is singular: an eigenvalue on the imaginary axis.
+            return Err(LyapunovError::NotStabilizable { max_real_part: 0.0 });
+        };
+        // determinant scaling c = |det Z|^{-1/(2n)}, computed in logs
+        let lu = z.clone().lu();
+        let log_det: f64 = (0..dim).map(|i| lu.u()[(i, i)].abs().ln()).sum();
+        let c = (-log_det / dim as f64).exp();
+        let c = if c.is_finite() && c > 0.0 { c } else { 1.0 };
+        let znew = 0.5 * (c * &z + zinv / c);
+        let change = (&znew - &z).lp_norm(1);
+        let scale = znew.lp_norm(1);
+        z = znew;
+        if !z.iter().all(|v| v.is_finite()) {
+            break;
+        }
+        if change <= settings.sign_tolerance * scale {
+            return Ok((z, sign_iterations));
+        }
+    }
+    Err(LyapunovError::CareDidNotConverge {
+        iterations: sign_iterations,
+        residual: f64::NAN,
+    })
+}
+
+/// The stabilising solution from the sign `w` of the Hamiltonian: `W [I; X]
+/// = -[I; X]`, i.e. `[W12; W22 + I] X = -[W11 + I; W21]`, by least squares
+/// (SVD). Not symmetrised.
+fn stable_subspace(
+    w: &DMatrix<f64>,
+    sign_iterations: usize,
+) -> Result<DMatrix<f64>, LyapunovError> {
+    let n = w.nrows() / 2;
+    let w11 = w.view((0, 0), (n, n)).into_owned();
+    let w12 = w.view((0, n), (n, n)).into_owned();
+    let w21 = w.view((n, 0), (n, n)).into_owned();
+    let w22 = w.view((n, n), (n, n)).into_owned();
+    let eye = DMatrix::<f64>::identity(n, n);
+    let mut lhs = DMatrix::<f64>::zeros(2 * n, n);
+    lhs.view_mut((0, 0), (n, n)).copy_from(&w12);
+    lhs.view_mut((n, 0), (n, n)).copy_from(&(&w22 + &eye));
+    let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
+    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(&w11 + &eye)));
+    rhs.view_mut((n, 0), (n, n)).copy_from(&(-&w21));
+    svd_solve(&lhs, &rhs, 1e-14).ok_or(LyapunovError::CareDidNotConverge {
+        iterations: sign_iterations,
+        residual: f64::NAN,
     })
 }

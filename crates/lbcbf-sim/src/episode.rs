@@ -215,42 +215,7 @@ where
     let coast = hardware
         .map(|_| lbcbf_filter::Predictor::<M>::new(filter_timing, model.equilibrium_input()))
         .transpose()?;
-    let safe_after_coast = |x: &SVector<f64, N>| -> Result<bool, SimError> {
-        Ok(match &coast {
-            Some(p) => {
-                let (xp, _) = p.predict(&model, 0.0, x);
-                map.argmax(&clf, &xp, None)?.h >= 0.0
-            }
-            None => true,
-        })
-    };
-    // a random start in C: a random kept point, perturbed, with h(x0) >= 0
-    let kept = map.kept_indices();
-    let emb = *model.embedding();
-    let mut x0 = SVector::<f64, N>::zeros();
-    let mut h0 = f64::NEG_INFINITY;
-    for _ in 0..100 {
-        let k = kept[rng.random_range(0..kept.len())];
-        let q = map.q(k);
-        let mut x = emb.embed::<N>(&q);
-        for i in 0..N {
-            if !emb.indices().contains(&i) {
-                x[i] += rng.random_range(-0.3..0.3);
-            } else {
-                x[i] += rng.random_range(-0.5 * d..0.5 * d);
-            }
-        }
-        let h = map.argmax(&clf, &x, None)?.h;
-        if h >= 0.0 && safe_after_coast(&x)? {
-            x0 = x;
-            h0 = h;
-            break;
-        }
-    }
-    if h0 < 0.0 {
-        x0 = emb.embed::<N>(&map.q(kept[0]));
-        h0 = map.argmax(&clf, &x0, None)?.h;
-    }
+    let (x0, h0) = random_start(&model, &clf, &map, coast.as_ref(), d, &mut rng)?;
     let (lo, hi) = model
         .input_set()
         .bounds()
@@ -268,28 +233,7 @@ where
         .settings(fs)
         .build_on_map(map)?;
     let mut w = world;
-    let ls = LoopSettings {
-        mode: match hardware {
-            Some(h) => LoopMode::SampledData { rate_hz: h.rate_hz },
-            None => LoopMode::Continuous {
-                reference_hold: 0.05,
-            },
-        },
-        mismatch: hardware.map_or(Mismatch::default(), |h| h.truth),
-        horizon: settings.horizon,
-        // sampled data: no forced acceptance (smooth between ticks)
-        integrator: if hardware.is_some() {
-            Dopri5Settings {
-                h_floor: 0.0,
-                ..settings.integrator
-            }
-        } else {
-            settings.integrator
-        },
-        record_dt: 0.0,
-        stop_on_collision: true,
-        ..Default::default()
-    };
+    let ls = loop_settings(hardware, settings);
     let (metrics, refused) = match simulate(
         &model,
         Some(&mut filter),
@@ -313,6 +257,81 @@ where
         refused,
         timing,
     })
+}
+
+/// A random start in `C`: a random kept point, perturbed, with
+/// `h(x0) >= 0` (and, with a delay, still in `C` after coasting on `u_eq`
+/// until the first command acts); after 100 draws, the first kept point.
+/// Returns the start and its `h`.
+fn random_start<S, C, const N: usize, const M: usize>(
+    model: &S,
+    clf: &C,
+    map: &MarginMap,
+    coast: Option<&lbcbf_filter::Predictor<M>>,
+    d: f64,
+    rng: &mut ChaCha8Rng,
+) -> Result<(SVector<f64, N>, f64), SimError>
+where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+{
+    let safe_after_coast = |x: &SVector<f64, N>| -> Result<bool, SimError> {
+        Ok(match coast {
+            Some(p) => {
+                let (xp, _) = p.predict(model, 0.0, x);
+                map.argmax(clf, &xp, None)?.h >= 0.0
+            }
+            None => true,
+        })
+    };
+    let kept = map.kept_indices();
+    let emb = *model.embedding();
+    for _ in 0..100 {
+        let k = kept[rng.random_range(0..kept.len())];
+        let q = map.q(k);
+        let mut x = emb.embed::<N>(&q);
+        for i in 0..N {
+            if !emb.indices().contains(&i) {
+                x[i] += rng.random_range(-0.3..0.3);
+            } else {
+                x[i] += rng.random_range(-0.5 * d..0.5 * d);
+            }
+        }
+        let h = map.argmax(clf, &x, None)?.h;
+        if h >= 0.0 && safe_after_coast(&x)? {
+            return Ok((x, h));
+        }
+    }
+    let x0 = emb.embed::<N>(&map.q(kept[0]));
+    let h0 = map.argmax(clf, &x0, None)?.h;
+    Ok((x0, h0))
+}
+
+/// The episode's loop: sampled data at the drawn rate with the drawn
+/// timing (no forced acceptance: smooth between ticks), else continuous
+/// with a 0.05 s reference hold; stops at a collision.
+fn loop_settings(hardware: Option<HardwareTiming>, settings: &EpisodeSettings) -> LoopSettings {
+    LoopSettings {
+        mode: match hardware {
+            Some(h) => LoopMode::SampledData { rate_hz: h.rate_hz },
+            None => LoopMode::Continuous {
+                reference_hold: 0.05,
+            },
+        },
+        mismatch: hardware.map_or(Mismatch::default(), |h| h.truth),
+        horizon: settings.horizon,
+        integrator: if hardware.is_some() {
+            Dopri5Settings {
+                h_floor: 0.0,
+                ..settings.integrator
+            }
+        } else {
+            settings.integrator
+        },
+        record_dt: 0.0,
+        stop_on_collision: true,
+        ..Default::default()
+    }
 }
 
 /// Runs the random episode `seed` of `family`.

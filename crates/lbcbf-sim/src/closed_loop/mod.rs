@@ -230,48 +230,21 @@ where
             }
             next_hook += period;
         }
-        let t_end = {
-            let mut te = ((t / tick + 1e-9).floor() + 1.0) * tick;
-            if !sampled && delta_t > 0.0 {
-                te = te.min(((t / delta_t + 1e-9).floor() + 1.0) * delta_t);
-            }
-            te.min(settings.horizon)
-        };
+        // the segment ends at the next tick (or switching instant)
+        let mut t_end = ((t / tick + 1e-9).floor() + 1.0) * tick;
+        if !sampled && delta_t > 0.0 {
+            t_end = t_end.min(((t / delta_t + 1e-9).floor() + 1.0) * delta_t);
+        }
+        let t_end = t_end.min(settings.horizon);
         // what the controller measures
         let x_meas = match noise.as_mut() {
-            Some((rng, normal)) => {
-                let mut y = x;
-                for &i in model.embedding().indices() {
-                    y[i] += normal.sample(rng);
-                }
-                y
-            }
+            Some((rng, normal)) => measured(model, &x, rng, normal),
             None => x,
         };
         let u_ref = reference.control(t, &x_meas);
         // the filter at the segment start (its clock decides switching)
         let start_eval = match filter.as_deref_mut() {
-            Some(f) => {
-                let t0 = Instant::now();
-                let out = f.step(t, &x_meas, &u_ref)?;
-                rec.traj
-                    .filter_times_ns
-                    .push(t0.elapsed().as_nanos() as f64);
-                if out.switched {
-                    rec.traj.switches += 1;
-                }
-                if sampled {
-                    rec.traj.filter_steps += 1;
-                    rec.traj.guaranteed_steps += usize::from(out.guaranteed);
-                }
-                Some(Eval {
-                    u: out.u,
-                    h_active: out.h_active,
-                    q: out.q,
-                    index: out.index,
-                    fallback: out.status == FilterStatus::Fallback,
-                })
-            }
+            Some(f) => Some(filter_step(f, t, &x_meas, &u_ref, sampled, &mut rec.traj)?),
             None => None,
         };
         let frozen = filter.as_deref();
@@ -320,4 +293,53 @@ where
     let mut traj = rec.traj;
     traj.forced_steps = ode.stats().forced;
     Ok(traj)
+}
+
+/// The state the controller measures: `x` with Gaussian noise on the
+/// position components.
+fn measured<S: ControlAffine<N, M>, const N: usize, const M: usize>(
+    model: &S,
+    x: &SVector<f64, N>,
+    rng: &mut ChaCha8Rng,
+    normal: &Gaussian,
+) -> SVector<f64, N> {
+    let mut y = *x;
+    for &i in model.embedding().indices() {
+        y[i] += normal.sample(rng);
+    }
+    y
+}
+
+/// One filter step at a segment start, counted in `traj` (its time, a
+/// switch, a sampled-data step and whether it was guaranteed).
+fn filter_step<S, C, A, const N: usize, const M: usize>(
+    f: &mut SwitchingFilter<S, C, N, M, A>,
+    t: f64,
+    x_meas: &SVector<f64, N>,
+    u_ref: &SVector<f64, M>,
+    sampled: bool,
+    traj: &mut Trajectory,
+) -> Result<Eval<M>, SimError>
+where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+    A: ExtendedClassK,
+{
+    let t0 = Instant::now();
+    let out = f.step(t, x_meas, u_ref)?;
+    traj.filter_times_ns.push(t0.elapsed().as_nanos() as f64);
+    if out.switched {
+        traj.switches += 1;
+    }
+    if sampled {
+        traj.filter_steps += 1;
+        traj.guaranteed_steps += usize::from(out.guaranteed);
+    }
+    Ok(Eval {
+        u: out.u,
+        h_active: out.h_active,
+        q: out.q,
+        index: out.index,
+        fallback: out.status == FilterStatus::Fallback,
+    })
 }

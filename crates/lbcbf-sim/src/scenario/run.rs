@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use lbcbf_dynamics::ControlAffine;
+use lbcbf_dynamics::{ControlAffine, Embedding};
 use lbcbf_filter::{
     Controller, FilterBuilder, FilterSettings, LinearAlpha, SwitchingFilter, TimingSettings,
 };
@@ -272,27 +272,8 @@ where
     };
     let kept_cells = map.kept();
     let grid_cells = map.grid().len();
-    // start on the kept grid point nearest to the nominal start (ties: the
-    // larger margin): x0 = E q gives h_q(x0) = W(q) - V(0) > 0, so x0 is in C
     let emb = *model.embedding();
-    let mut x0 = x0;
-    let p0 = emb.position_f64(&x0);
-    if let Some(k) = (0..grid_cells)
-        .filter(|&k| map.is_kept(k) && (map.q(k) - p0).norm() <= 2.0 * d)
-        .min_by(|&a, &b| {
-            let (da, db) = ((map.q(a) - p0).norm(), (map.q(b) - p0).norm());
-            if (da - db).abs() < 1e-12 {
-                map.w(b).total_cmp(&map.w(a))
-            } else {
-                da.total_cmp(&db)
-            }
-        })
-    {
-        let q = map.q(k);
-        for (i, &idx) in emb.indices().iter().enumerate() {
-            x0[idx] = q[i];
-        }
-    }
+    let x0 = start_on_grid(&map, &emb, x0, d);
     let mut filt = FilterBuilder::new(model.clone(), clf.clone())
         .settings(filter)
         .build_on_map(map)?;
@@ -323,16 +304,7 @@ where
     };
     let mut traj = traj;
     if let Some(clear) = clearance {
-        traj.collision_time = None;
-        for smp in &mut traj.samples {
-            smp.clearance = clear(
-                smp.t,
-                &emb.position_f64(&SVector::<f64, N>::from_column_slice(&smp.x)),
-            );
-            if smp.clearance < 0.0 && traj.collision_time.is_none() {
-                traj.collision_time = Some(smp.t);
-            }
-        }
+        recheck_clearance::<N>(&mut traj, &emb, clear);
     }
     let metrics = Metrics::of(&traj, offline_ms);
     let unfiltered_metrics = unfiltered.as_ref().map(|t| Metrics::of(t, 0.0));
@@ -372,6 +344,50 @@ where
         snapshot,
         settings,
     })
+}
+
+/// The kept grid point nearest to the nominal start `x0` (ties: the larger
+/// margin), within `2 d`: `x0 = E q` gives `h_q(x0) = W(q) - V(0) > 0`, so
+/// the start is in `C`. Without one, `x0` unchanged.
+fn start_on_grid<const N: usize>(
+    map: &MarginMap,
+    emb: &Embedding,
+    mut x0: SVector<f64, N>,
+    d: f64,
+) -> SVector<f64, N> {
+    let p0 = emb.position_f64(&x0);
+    if let Some(k) = (0..map.grid().len())
+        .filter(|&k| map.is_kept(k) && (map.q(k) - p0).norm() <= 2.0 * d)
+        .min_by(|&a, &b| {
+            let (da, db) = ((map.q(a) - p0).norm(), (map.q(b) - p0).norm());
+            if (da - db).abs() < 1e-12 {
+                map.w(b).total_cmp(&map.w(a))
+            } else {
+                da.total_cmp(&db)
+            }
+        })
+    {
+        let q = map.q(k);
+        for (i, &idx) in emb.indices().iter().enumerate() {
+            x0[idx] = q[i];
+        }
+    }
+    x0
+}
+
+/// Every sample's clearance from the caller's ground truth (a map's cells,
+/// people), and the first collision by it.
+fn recheck_clearance<const N: usize>(traj: &mut Trajectory, emb: &Embedding, clear: Clearance<'_>) {
+    traj.collision_time = None;
+    for smp in &mut traj.samples {
+        smp.clearance = clear(
+            smp.t,
+            &emb.position_f64(&SVector::<f64, N>::from_column_slice(&smp.x)),
+        );
+        if smp.clearance < 0.0 && traj.collision_time.is_none() {
+            traj.collision_time = Some(smp.t);
+        }
+    }
 }
 
 fn snapshot_of<S, C, const N: usize, const M: usize>(
