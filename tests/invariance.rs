@@ -5,13 +5,14 @@
 //! per property (use `--release`). Seeds are fixed; failures are persisted
 //! under `proptest-regressions/`.
 
-use lbcbf::dynamics::{ControlAffine, PlanarMultirotor, Rover, RoverParams};
+use lbcbf::dynamics::{ControlAffine, Rover, RoverParams};
 use lbcbf::filter::Selection;
 use lbcbf::geometry::{Inflation, RandomDiskWorld, RandomGridWorld};
 use lbcbf::grid::{GridAlignment, MarginMap, MarginSettings};
-use lbcbf::lyapunov::{Clf, QuadraticClf, RoverClf, RoverClfParams, min_vdot};
+use lbcbf::lyapunov::{Clf, RoverClf, RoverClfParams, min_vdot};
 use lbcbf::sim::episode::{EpisodeSettings, Family, random_episode};
-use nalgebra::{SMatrix, SVector, Vector2};
+use lbcbf_testkit::multirotor_clf;
+use nalgebra::{SVector, Vector2};
 use proptest::prelude::*;
 use proptest::test_runner::{FileFailurePersistence, RngSeed};
 
@@ -80,18 +81,6 @@ proptest! {
     }
 }
 
-fn multirotor_clf() -> QuadraticClf<6> {
-    let m = PlanarMultirotor::new(Default::default()).unwrap();
-    QuadraticClf::from_lqr(
-        &m,
-        &(SMatrix::identity() * 10.0),
-        &(SMatrix::identity() * 10.0),
-        &Default::default(),
-    )
-    .unwrap()
-    .0
-}
-
 proptest! {
     #![proptest_config(config(0x0007_0002))]
 
@@ -104,7 +93,7 @@ proptest! {
     ) {
         let inflation = if exact { Inflation::Exact } else { Inflation::InfNormBox };
         let world = RandomGridWorld::multirotor().generate(seed).unwrap();
-        let clf = multirotor_clf();
+        let clf = multirotor_clf(10.0, 10.0);
         let map = MarginMap::build(&world, &clf, 0.5, MarginSettings { b: 6.0, inflation, ..Default::default() }).unwrap();
         let kept = map.kept_indices();
         let k = kept[((frac * kept.len() as f64) as usize).min(kept.len() - 1)];

@@ -2,41 +2,17 @@
 //! against the parry collision ground truth, the fast argmax against brute
 //! force, incremental updates against rebuilds, typed errors.
 
-use lbcbf_dynamics::{CartPole, PlanarMultirotor};
 use lbcbf_geometry::{
     Boundary, Inflation, Metric, Obstacle, RandomDiskWorld, RandomGridWorld, World,
 };
 use lbcbf_grid::{
     ArgmaxIndex, GridError, HullKind, InvalidSetting, MarginMap, MarginSettings, NonFinite,
 };
-use lbcbf_lyapunov::{CareSettings, Clf, QuadraticClf, RoverClf, RoverClfParams};
-use nalgebra::{SMatrix, SVector, Vector2};
+use lbcbf_lyapunov::{Clf, RoverClf, RoverClfParams};
+use lbcbf_testkit::{cartpole_clf, multirotor_clf};
+use nalgebra::{SVector, Vector2};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-
-fn multirotor_clf() -> QuadraticClf<6> {
-    let m = PlanarMultirotor::new(Default::default()).unwrap();
-    QuadraticClf::from_lqr(
-        &m,
-        &(SMatrix::<f64, 6, 6>::identity() * 10.0),
-        &(SMatrix::<f64, 2, 2>::identity() * 10.0),
-        &CareSettings::default(),
-    )
-    .unwrap()
-    .0
-}
-
-fn cartpole_clf() -> QuadraticClf<4> {
-    let m = CartPole::new(Default::default()).unwrap();
-    QuadraticClf::from_lqr(
-        &m,
-        &SMatrix::<f64, 4, 4>::identity(),
-        &SMatrix::<f64, 1, 1>::identity(),
-        &CareSettings::default(),
-    )
-    .unwrap()
-    .0
-}
 
 fn cartpole_world() -> World {
     World::new(
@@ -100,7 +76,7 @@ fn margins_match_direct_evaluation_in_every_scenario_family() {
         let map = MarginMap::build(&world, &rover, 0.25, s).unwrap();
         assert_w_matches_direct(&world, &rover, &map);
     }
-    let mr = multirotor_clf();
+    let mr = multirotor_clf(10.0, 10.0);
     let world = RandomGridWorld::multirotor().generate(2).unwrap();
     for inflation in [Inflation::InfNormBox, Inflation::Exact] {
         let s = MarginSettings {
@@ -210,7 +186,7 @@ proptest! {
     #[test]
     fn fast_argmax_equals_brute_force_multirotor(seed in 0u64..1000, xs in proptest::collection::vec(multirotor_state(), 8)) {
         let world = RandomGridWorld::multirotor().generate(seed).unwrap();
-        let clf = multirotor_clf();
+        let clf = multirotor_clf(10.0, 10.0);
         let s = MarginSettings { b: 6.0, inflation: Inflation::InfNormBox, ..Default::default() };
         let map = MarginMap::build(&world, &clf, 0.5, s).unwrap();
         let mut hint = None;
@@ -280,7 +256,7 @@ fn w_lipschitz_bounds_every_drop_when_an_obstacle_moves_and_is_nearly_attained()
     })
     .unwrap();
     let world = RandomDiskWorld::default().generate(3).unwrap();
-    let multirotor = multirotor_clf();
+    let multirotor = multirotor_clf(10.0, 10.0);
     let mworld = RandomDiskWorld::default().generate(4).unwrap();
     let delta = 0.03;
     let mut cases: Vec<(f64, f64)> = Vec::new();

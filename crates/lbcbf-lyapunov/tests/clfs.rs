@@ -6,33 +6,10 @@ use lbcbf_lyapunov::{
     CareSettings, Clf, InvalidSetting, LyapunovError, NonFinite, QuadraticClf, RoverClf,
     RoverClfParams, solve_care,
 };
+use lbcbf_testkit::{cartpole_clf, multirotor_clf};
 use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector2, Vector4};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-
-fn multirotor_clf(qs: f64, rs: f64) -> QuadraticClf<6> {
-    let m = PlanarMultirotor::new(Default::default()).unwrap();
-    QuadraticClf::from_lqr(
-        &m,
-        &(SMatrix::<f64, 6, 6>::identity() * qs),
-        &(SMatrix::<f64, 2, 2>::identity() * rs),
-        &CareSettings::default(),
-    )
-    .unwrap()
-    .0
-}
-
-fn cartpole_clf() -> QuadraticClf<4> {
-    let m = CartPole::new(Default::default()).unwrap();
-    QuadraticClf::from_lqr(
-        &m,
-        &SMatrix::<f64, 4, 4>::identity(),
-        &SMatrix::<f64, 1, 1>::identity(),
-        &CareSettings::default(),
-    )
-    .unwrap()
-    .0
-}
 
 /// The reference case: the multirotor at hover with `Q = I6`, `R = I2`.
 #[test]

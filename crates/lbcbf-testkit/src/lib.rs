@@ -1,16 +1,18 @@
 //! Shared fixtures of the lbcbf test suites: the rover hardware filter on a
-//! small arena or a random disk world, built one way for every test.
+//! small arena or a random disk world, and the LQR CLFs of the multirotor
+//! and the cart-pole, built one way for every test.
 //!
 //! Not published; the crates' own tests and the workspace tests depend on
 //! it as a dev-dependency.
 #![warn(missing_docs)]
 
-use lbcbf_dynamics::{Rover, RoverParams};
+use lbcbf_dynamics::{CartPole, PlanarMultirotor, Rover, RoverParams};
 use lbcbf_filter::{
     FilterBuilder, FilterError, FilterSettings, LinearAlpha, QpBackend, Selection, SwitchingFilter,
 };
 use lbcbf_geometry::{Obstacle, RandomDiskWorld, World};
-use lbcbf_lyapunov::{RoverClf, RoverClfParams};
+use lbcbf_lyapunov::{CareSettings, QuadraticClf, RoverClf, RoverClfParams};
+use nalgebra::SMatrix;
 use rand::{RngExt, SeedableRng};
 pub use rand_chacha::ChaCha8Rng;
 
@@ -109,4 +111,31 @@ pub fn state<const N: usize>(
     use proptest::strategy::Strategy;
     proptest::collection::vec(-scale..scale, N)
         .prop_map(|v| nalgebra::SVector::from_column_slice(&v))
+}
+
+/// The planar multirotor's LQR CLF with `Q = q_scale I`, `R = r_scale I`
+/// (the paper's Table I: both 10).
+pub fn multirotor_clf(q_scale: f64, r_scale: f64) -> QuadraticClf<6> {
+    let m = PlanarMultirotor::new(Default::default()).expect("default parameters are valid");
+    QuadraticClf::from_lqr(
+        &m,
+        &(SMatrix::<f64, 6, 6>::identity() * q_scale),
+        &(SMatrix::<f64, 2, 2>::identity() * r_scale),
+        &CareSettings::default(),
+    )
+    .expect("the multirotor is stabilisable")
+    .0
+}
+
+/// The cart-pole's LQR CLF with `Q = I`, `R = 1`.
+pub fn cartpole_clf() -> QuadraticClf<4> {
+    let m = CartPole::new(Default::default()).expect("default parameters are valid");
+    QuadraticClf::from_lqr(
+        &m,
+        &SMatrix::<f64, 4, 4>::identity(),
+        &SMatrix::<f64, 1, 1>::identity(),
+        &CareSettings::default(),
+    )
+    .expect("the cart-pole is stabilisable")
+    .0
 }
