@@ -170,7 +170,6 @@ impl FlipHull {
     /// The grid index maximising `l + i zx + j zy` over the mesh vertices
     /// (ties: smallest index) by steepest ascent along mesh edges from
     /// vertex `start` (clamped into the domain). Allocation-free.
-    #[inline]
     pub(crate) fn walk(&self, zx: f64, zy: f64, start: usize) -> usize {
         let v = if self.has_vertex(start) {
             start as u32
