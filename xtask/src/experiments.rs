@@ -407,6 +407,10 @@ fn results_markdown(
         args.seed,
         machine()
     );
+    let _ = writeln!(
+        s,
+        "The columns are defined in docs/experiments.md, *The results table*.\n"
+    );
     s.push_str(&levels_markdown(levels));
     for family in ["multirotor", "cartpole", "rover", "rover-hw"] {
         let rs: Vec<&(RunOutput, f64)> =
