@@ -7,6 +7,7 @@
 //! route (`plan.rs`), the simulated world and its ground truth, the scan
 //! (`scan.rs`) and the rolling window (`window.rs`), the run, the outputs.
 
+mod built_in;
 mod plan;
 mod scan;
 mod window;
@@ -39,16 +40,17 @@ use window::Windows;
 /// Arguments of `cargo xtask navigate`.
 #[derive(Debug, Parser)]
 pub struct Args {
-    /// The map_server YAML.
-    #[arg(long)]
-    map: PathBuf,
+    /// The map_server YAML. Absent: the built-in room (8 m x 6 m, a
+    /// doorway, boxes), from its lower left to its upper right.
+    #[arg(long, requires_all = ["start", "goal"])]
+    map: Option<PathBuf>,
     /// Start `X,Y[,THETA]` (m, rad); negative values as typed
-    /// (`--start -2.3,8.52`).
+    /// (`--start -2.3,8.52`). Required with `--map`.
     #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
-    start: Pose,
-    /// Goal `X,Y` (m).
+    start: Option<Pose>,
+    /// Goal `X,Y` (m). Required with `--map`.
     #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
-    goal: Pose,
+    goal: Option<Pose>,
     /// The robot model: the TurtleBot-like rover, or the planar multirotor
     /// (the map's y axis as height, gravity along -y; the paper's V-A CLF).
     #[arg(long, default_value = "rover", value_parser = ["rover", "multirotor"])]
@@ -106,12 +108,32 @@ fn parse_pose(s: &str) -> Result<Pose, String> {
 }
 
 impl Args {
-    /// The start and goal positions.
+    /// The start and goal positions (the built-in map's by default).
     fn endpoints(&self) -> (Vector2<f64>, Vector2<f64>) {
+        let start = self
+            .start
+            .as_ref()
+            .map_or(&built_in::START[..], |p| &p.0[..]);
+        let goal = self.goal.as_ref().map_or(&built_in::GOAL[..], |p| &p.0[..]);
         (
-            Vector2::new(self.start.0[0], self.start.0[1]),
-            Vector2::new(self.goal.0[0], self.goal.0[1]),
+            Vector2::new(start[0], start[1]),
+            Vector2::new(goal[0], goal[1]),
         )
+    }
+
+    /// The start heading, if given (the built-in map's by default).
+    fn heading(&self) -> Option<f64> {
+        match &self.start {
+            Some(p) => p.0.get(2).copied(),
+            None => Some(built_in::START[2]),
+        }
+    }
+
+    /// The map's name in the outputs.
+    fn map_name(&self) -> String {
+        self.map
+            .as_ref()
+            .map_or("built-in room".to_string(), |p| p.display().to_string())
     }
 }
 
@@ -151,7 +173,10 @@ impl Offline {
         family: FamilySettings,
     ) -> Result<Self, String> {
         let t0 = Instant::now();
-        let grid = OccupancyGrid::load(&args.map).map_err(|e| e.to_string())?;
+        let grid = match &args.map {
+            Some(path) => OccupancyGrid::load(path).map_err(|e| e.to_string())?,
+            None => built_in::room()?,
+        };
         let load_ms = t0.elapsed().as_secs_f64() * 1e3;
         let margin = MarginSettings {
             alignment: GridAlignment::CellCenters,
@@ -202,7 +227,7 @@ fn simulated_world(args: &Args, grid: &OccupancyGrid) -> Result<World, String> {
 /// The run's settings as its JSON records them.
 fn run_settings(args: &Args, lidar: &LidarSettings, rho: f64) -> serde_json::Value {
     serde_json::json!({
-        "map": args.map.display().to_string(), "model": args.model, "robot_radius": args.radius,
+        "map": args.map_name(), "model": args.model, "robot_radius": args.radius,
         "plan_clearance": args.plan_clearance, "rate_hz": args.rate_hz,
         "spacing_cells": args.spacing_cells, "horizon": args.seconds,
         "mode": "sampled_data", "unknown_is_obstacle": true, "window": args.window,
@@ -239,7 +264,7 @@ where
     let field =
         DistanceField::within(grid, true, keep + grid.resolution()).map_err(|e| e.to_string())?;
     let path = plan(grid, &field, keep, start, goal)?;
-    let theta0 = args.start.0.get(2).copied().unwrap_or_else(|| {
+    let theta0 = args.heading().unwrap_or_else(|| {
         let ahead = path.get(10.min(path.len() - 1)).copied().unwrap_or(goal);
         (ahead.y - start.y).atan2(ahead.x - start.x)
     });
@@ -281,7 +306,7 @@ where
     let bar = indicatif::ProgressBar::new_spinner();
     bar.set_message(format!(
         "navigating {} ({} s simulated)",
-        args.map.display(),
+        args.map_name(),
         args.seconds
     ));
     bar.enable_steady_tick(std::time::Duration::from_millis(120));
@@ -303,7 +328,7 @@ where
     let run = run?;
     let summary = serde_json::json!({
         "git_revision": git_revision(),
-        "map": args.map.display().to_string(),
+        "map": args.map_name(),
         "map_cells": map_cells(grid),
         "grid_points": points, "kept_points": kept,
         "load_ms": load_ms, "w_build_ms": w_ms,
@@ -372,7 +397,7 @@ fn report(
     println!(
         "navigate {}: {} x {} cells, load {load_ms:.1} ms, W(q) {w_ms:.1} ms ({kept} of {points} points kept); \
          goal {} after {:.1} s, collided {}, min h {:.2e}, min clearance {:.3} m -> {}",
-        args.map.display(),
+        args.map_name(),
         grid.width(),
         grid.height(),
         if m.goal_reached {
@@ -422,8 +447,37 @@ mod tests {
         ];
         for argv in [typed, joined] {
             let a = Args::try_parse_from(argv).unwrap();
-            assert_eq!(a.start.0, vec![-2.3, 8.52]);
-            assert_eq!(a.goal.0, vec![-1.0, -0.5]);
+            assert_eq!(a.start.unwrap().0, vec![-2.3, 8.52]);
+            assert_eq!(a.goal.unwrap().0, vec![-1.0, -0.5]);
         }
+    }
+
+    #[test]
+    fn a_map_needs_its_start_and_goal_and_no_map_is_the_built_in_room() {
+        assert!(Args::try_parse_from(["x", "--map", "m.yaml"]).is_err());
+        let a = Args::try_parse_from(["x"]).unwrap();
+        assert!(a.map.is_none() && a.start.is_none());
+        assert_eq!(a.map_name(), "built-in room");
+        let (start, goal) = a.endpoints();
+        assert_eq!([start.x, start.y, goal.x, goal.y], [0.8, 0.8, 7.0, 5.0]);
+    }
+
+    /// What a new user runs first: the built-in room, to the goal, without
+    /// a collision (the run's own verdict), its outputs written.
+    #[test]
+    fn the_built_in_room_reaches_its_goal() {
+        let out = std::env::temp_dir().join(format!("lbcbf-navigate-{}", std::process::id()));
+        let out_arg = out.display().to_string();
+        let args =
+            Args::try_parse_from(["x", "--require-goal", "--seconds", "90", "--out", &out_arg])
+                .unwrap();
+        run(&args).unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("navigate.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["goal_reached"], true);
+        assert_eq!(summary["collided"], false);
+        assert!(out.join("navigate.png").exists());
+        std::fs::remove_dir_all(&out).unwrap();
     }
 }
