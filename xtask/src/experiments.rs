@@ -30,6 +30,11 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// Also write the results (`results.md` without its title) into this
+    /// Markdown file, between its `<!-- results:begin -->` and `<!--
+    /// results:end -->` lines (docs/experiments.md).
+    #[arg(long)]
+    pub docs: Option<PathBuf>,
     /// rover-hw: the controller rate in Hz (default 100).
     #[arg(long)]
     pub rate_hz: Option<f64>,
@@ -320,6 +325,9 @@ pub fn run(args: &Args) -> Result<(), String> {
     let total = started.elapsed().as_secs_f64();
     let md = results_markdown(&runs, &levels, args, total, &revision);
     fs::write(out.join("results.md"), &md).map_err(|e| e.to_string())?;
+    if let Some(doc) = &args.docs {
+        splice_results(doc, &md)?;
+    }
     println!("{md}");
     println!(
         "wrote {} runs to {} in {:.1} s",
@@ -385,6 +393,39 @@ fn timing_flags(args: &Args) -> String {
         let _ = write!(s, " --tolerance-scale {}", args.tolerance_scale);
     }
     s
+}
+
+/// Replaces the lines between `<!-- results:begin -->` and `<!--
+/// results:end -->` in the Markdown file `doc` with the results (their
+/// title dropped, headings one level down), keeping the markers.
+fn splice_results(doc: &std::path::Path, md: &str) -> Result<(), String> {
+    const BEGIN: &str = "<!-- results:begin -->";
+    const END: &str = "<!-- results:end -->";
+    let text = fs::read_to_string(doc).map_err(|e| format!("{}: {e}", doc.display()))?;
+    let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
+        return Err(format!("{}: no {BEGIN} ... {END} lines", doc.display()));
+    };
+    if e < b {
+        return Err(format!("{}: {END} before {BEGIN}", doc.display()));
+    }
+    let body: String = md
+        .lines()
+        .skip_while(|l| l.starts_with("# ") || l.is_empty())
+        .map(|l| {
+            if l.starts_with('#') {
+                format!("#{l}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    let spliced = format!(
+        "{}{BEGIN}\n<!-- written by `cargo xtask experiments --docs {}`; do not edit -->\n\n{body}\n{}",
+        &text[..b],
+        doc.display(),
+        &text[e..]
+    );
+    fs::write(doc, spliced).map_err(|e| format!("{}: {e}", doc.display()))
 }
 
 fn results_markdown(
