@@ -46,6 +46,43 @@ def rss_kib(pid: int) -> int:
     return 0
 
 
+def steal_ms() -> float:
+    """The time the hypervisor has taken from this machine's CPUs since boot
+    (the `steal` column of /proc/stat, summed over the CPUs) [ms]; 0 where
+    the kernel does not say."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()
+        return int(fields[8]) * 1e3 / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
+def late_under_steal(stamps: list[float], steal: list[tuple[float, float]]) -> dict:
+    """The missed ticks (intervals over 1.5 periods between the node's tick
+    stamps, on this process's monotonic clock) and how many of them fall in
+    a sampling window of `steal` (monotonic time, cumulative steal [ms]) in
+    which the hypervisor took at least the tick's lateness from the CPUs."""
+    late = [(a, b) for a, b in zip(stamps, stamps[1:]) if (b - a) > 1.5 * tn.PERIOD]
+    covered = 0
+    for a, b in late:
+        before = [v for t, v in steal if t <= a]
+        after = [v for t, v in steal if t >= b]
+        if before and after and after[0] - before[-1] >= (b - a - tn.PERIOD) * 1e3:
+            covered += 1
+    total = steal[-1][1] - steal[0][1] if len(steal) > 1 else 0.0
+    return {"late": len(late), "late_under_steal": covered, "steal_ms": round(total, 1)}
+
+
+def on_our_clock(arrivals: list[tuple[float, float]]) -> list[float]:
+    """The node's tick stamps (seconds since its start) moved onto this
+    process's monotonic clock, from (arrival time, stamp) pairs: the offset
+    is the smallest arrival minus stamp (the fastest delivery)."""
+    if not arrivals:
+        return []
+    offset = min(a - t for a, t in arrivals)
+    return [t + offset for _, t in arrivals]
+
+
 def intervals(times: list[float]) -> dict:
     """Consecutive intervals [ms]: p50, p99, max, and how many exceed 1.5
     periods (`late`: for the node's own tick stamps, a missed tick)."""
@@ -67,11 +104,13 @@ def node_ticks(statuses) -> dict:
 
 
 class Sampler:
-    """The node's resident memory every `every` seconds, on its own thread."""
+    """The node's resident memory and the machine's steal time every
+    `every` seconds, on its own thread."""
 
-    def __init__(self, pid: int, every: float = 5.0):
+    def __init__(self, pid: int, every: float = 1.0):
         self.pid, self.every = pid, every
         self.samples: list[tuple[float, int]] = []
+        self.steal: list[tuple[float, float]] = []  # (time.monotonic(), cumulative steal ms)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.run, daemon=True)
         self.thread.start()
@@ -80,6 +119,7 @@ class Sampler:
         t0 = time.monotonic()
         while not self.stop.is_set():
             self.samples.append((time.monotonic() - t0, rss_kib(self.pid)))
+            self.steal.append((time.monotonic(), steal_ms()))
             self.stop.wait(self.every)
 
     def close(self):
@@ -116,6 +156,7 @@ def soak(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
     with robot.lock:
         times = [t for t, _, _ in robot.cmds[n0:]]
         statuses = [s for t, s in robot.statuses if t >= t0]
+        status_times = [(t, float(tn.values(s)["t"])) for t, s in robot.statuses if t >= t0]
     rss = sampler.samples
     warm = [r for t, r in rss if t >= min(60.0, seconds / 3)]
     stopped = [s.message for s in statuses if s.level == 2]
@@ -131,6 +172,7 @@ def soak(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
         "min_clearance_m": worst,
         "stops": len(stopped),
         "stop_reasons": sorted(set(stopped))[:10],
+        "steal": late_under_steal(on_our_clock(status_times), sampler.steal),
     }
 
 
@@ -241,7 +283,10 @@ def markdown(r: dict, cmd: str) -> str:
          + (f"; machine load average {r['load_average_at_start']:.1f} at start" if "load_average_at_start" in r else "")),
         ("the node's tick interval p50 / p99 / max (its status stamps)",
          f"{n['p50_ms']:.2f} / {n['p99_ms']:.2f} / {n['max_ms']:.1f} ms"),
-        ("missed ticks (a tick interval > 1.5 periods)", f"{n['late']} of {n['n']:,}"),
+        ("missed ticks (a tick interval > 1.5 periods)", f"{n['late']} of {n['n']:,}"
+         + (f"; {s['steal']['late_under_steal']} of them in a second in which the hypervisor took at least "
+            f"the tick's lateness from the CPUs (steal time {s['steal']['steal_ms'] / 1e3:.1f} s over the soak)"
+            if "steal" in s else "")),
         ("`cmd_vel` interval at the base p50 / p99 / max (> 1.5 periods)",
          f"{c['p50_ms']:.2f} / {c['p99_ms']:.2f} / {c['max_ms']:.1f} ms ({c['late']})"),
         ("commands received / ticks in the duration", f"{s['cmd_vel_received']:,} / {s['ticks_expected']:,}"),
@@ -271,7 +316,6 @@ def main() -> int:
     ap.add_argument("--flood-seconds", type=float, default=60.0)
     ap.add_argument("--out", type=Path, default=tn.ROOT / "target" / "node-soak.json")
     ap.add_argument("--tick-priority", type=int, default=None, help="the node's tick_priority (SCHED_FIFO, 1-99)")
-    ap.add_argument("--readme", type=Path, default=None, help="also put the table between this file's node-soak markers")
     ap.add_argument("--from-json", type=Path, default=None, help="write the tables from this run's JSON instead of running")
     a = ap.parse_args()
     if a.from_json is not None:
@@ -280,7 +324,6 @@ def main() -> int:
         a.tick_priority = r.get("tick_priority")
         return tables(r, a)
     r = run(a.minutes, a.flood_seconds, a.tick_priority)
-    r = run(a.minutes, a.flood_seconds, a.tick_priority)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(r, indent=2))
     print(json.dumps(r, indent=2))
@@ -288,21 +331,12 @@ def main() -> int:
 
 
 def tables(r: dict, a) -> int:
-    """The Markdown beside the JSON and, with `--readme`, in the README
-    between `<!-- node-soak:begin -->` and `<!-- node-soak:end -->`."""
+    """The Markdown beside the JSON."""
     cmd = f"python node/harness/soak.py --minutes {a.minutes:g} --flood-seconds {a.flood_seconds:g} --out {a.out.name}"
     if a.tick_priority:
         cmd += f" --tick-priority {a.tick_priority}"
     md = markdown(r, cmd)
     a.out.with_suffix(".md").write_text(md)
-    if a.readme is not None:
-        text = a.readme.read_text()
-        begin, end = "<!-- node-soak:begin -->", "<!-- node-soak:end -->"
-        i, j = text.find(begin), text.find(end)
-        if i < 0 or j < i:
-            raise SystemExit(f"{a.readme}: no {begin} ... {end} block")
-        block = f"{begin}\n<!-- written by `{cmd} --readme {a.readme.name}`; do not edit -->\n{md}"
-        a.readme.write_text(text[:i] + block + text[j:])
     return 0
 
 

@@ -18,6 +18,10 @@ def test_the_node_keeps_its_rate_and_memory_and_survives_a_flood():
     assert s["cmd_vel_received"] >= 0.97 * s["ticks_expected"], s
     assert s["node_ticks"]["max_ms"] < 5 * 20.0, s["node_ticks"]
     assert s["rss_growth_kib"] < 4096, s["rss_kib"]
+    # the missed ticks counted twice, on the node's clock and moved onto
+    # ours for the steal-time attribution, are the same ticks
+    assert s["steal"]["late"] == s["node_ticks"]["late"], s
+    assert 0 <= s["steal"]["late_under_steal"] <= s["steal"]["late"], s
     # the flood: oversized maps and scans refused and said so, malformed
     # payloads said so, the rate kept, memory bounded, filtering again after
     said = " ".join(f["stop_reasons"])

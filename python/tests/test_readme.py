@@ -8,8 +8,7 @@ README = pathlib.Path(__file__).resolve().parents[2] / "README.md"
 
 def test_readme_python_block_runs():
     text = README.read_text()
-    section = text[text.index("## Python") :]
-    block = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    block = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     scope = {}
     exec(compile(block, "README.md", "exec"), scope)
     u, info = scope["u"], scope["info"]

@@ -5,7 +5,7 @@ map_server maps, the multirotor in the paper's four V-A worlds. Writes a JSON su
 filtered configuration that claims safety makes contact.
 
     python sim/mujoco/campaign.py --episodes 200 --ablation-episodes 50 --maps $MAPS \
-        --out docs/generated/mujoco --readme README.md
+        --out docs/generated/mujoco
     python sim/mujoco/campaign.py --episodes 2 --ablation-episodes 1 --seconds 15 \
         --maps $MAPS --out target/ci-mujoco                     # the CI size
 """
@@ -146,25 +146,23 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
-BEGIN, END = "<!-- mujoco-campaign:begin -->", "<!-- mujoco-campaign:end -->"
-
-
-def _splice(path: pathlib.Path, lines: list[str], args) -> None:
-    """Replaces the text between the markers with the table (generated:
-    the README never retypes it)."""
-    text = path.read_text()
-    a, b = text.find(BEGIN), text.find(END)
-    if a < 0 or b < a:
-        raise SystemExit(f"{path}: no {BEGIN} ... {END} block")
+def _command(args) -> str:
+    """The command line that wrote a campaign, as the docs name it."""
     cmd = f"python sim/mujoco/campaign.py --episodes {args.episodes}"
     if args.ablation_episodes is not None:
         cmd += f" --ablation-episodes {args.ablation_episodes}"
-    cmd += " --maps $MAPS" if args.maps else ""  # the folder of maps, as the README names it
+    cmd += " --maps $MAPS" if args.maps else ""  # the folder of maps, as the docs name it
+    if args.map_episodes is not None:
+        cmd += f" --map-episodes {args.map_episodes}"
     if args.seconds != 25.0:
         cmd += f" --seconds {args.seconds:g}"
-    cmd += f" --out {args.out}"
-    block = f"{BEGIN}\n<!-- written by `{cmd} --readme {path.name}`; do not edit -->\n" + "\n".join(lines) + "\n"
-    path.write_text(text[:a] + block + text[b:])
+    if args.multirotor_episodes is not None:
+        cmd += f" --multirotor-episodes {args.multirotor_episodes}"
+    if args.node is not None:
+        cmd += f" --node {args.node} --node-episodes {args.node_episodes}"
+        if args.node_seconds != 20.0:
+            cmd += f" --node-seconds {args.node_seconds:g}"
+    return cmd + f" --out {args.out}"
 
 
 def main():
@@ -180,7 +178,6 @@ def main():
     ap.add_argument("--node", default=None, help="an lbcbf-node binary: also run it in the loop (real time, after the rest)")
     ap.add_argument("--node-episodes", type=int, default=30)
     ap.add_argument("--node-seconds", type=float, default=20.0)
-    ap.add_argument("--readme", type=pathlib.Path, default=None, help="also write the table between the mujoco-campaign markers of this file")
     ap.add_argument("--jobs", type=int, default=multiprocessing.cpu_count())
     args = ap.parse_args()
     ident = json.loads(args.identified.read_text())
@@ -240,9 +237,7 @@ def main():
                 f"| {fam} | {name} | {s['episodes']} | {s['contacts']} ({s['contacts_moving']}) | {s['h_negative']} | {s['min_h']:.2e} | "
                 f"{s['min_clearance_m']:.3f} | {s['goals']} | {s['input_variation_median']:.2f} | {s['unguaranteed_steps']} |"
             )
-    (args.out / "campaign.md").write_text("\n".join(lines) + "\n")
-    if args.readme is not None:
-        _splice(args.readme, lines, args)
+    (args.out / "campaign.md").write_text("\n".join(lines) + f"\n\nWritten by `{_command(args)}`.\n")
     print("\n".join(lines))
     # the claim: with the identified timing and the margin, no contact
     # while the robot moves, and none at all without walkers (a walker may

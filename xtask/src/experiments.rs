@@ -338,23 +338,6 @@ pub fn run(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
-fn machine() -> String {
-    let cpu = fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    format!(
-        "{cpu}, {cores} cores, {} {}",
-        std::env::consts::OS,
-        std::env::consts::ARCH
-    )
-}
-
 /// Paper Table II (ms): offline, online.
 fn paper_table(family: &str) -> (f64, f64) {
     match family {
@@ -446,7 +429,7 @@ fn results_markdown(
             .map_or(String::new(), |o| format!(" --only {o}")),
         timing_flags(args),
         args.seed,
-        machine()
+        output::machine()
     );
     let _ = writeln!(
         s,

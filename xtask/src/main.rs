@@ -4,7 +4,9 @@
 //!   `results.md` beside Table II);
 //! - `certify`: the region-of-attraction certificate of a CLF;
 //! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes;
-//! - `navigate`: the rover on a ROS map_server map.
+//! - `navigate`: the rover on a ROS map_server map;
+//! - `bench-report`: the medians of the last criterion run;
+//! - `measurements`: every measurement the docs cite, in one file.
 
 mod bench_report;
 mod campaign;
@@ -12,6 +14,7 @@ mod certify;
 mod experiments;
 mod figures;
 mod map_figure;
+mod measurements;
 mod navigate;
 mod output;
 mod people;
@@ -42,6 +45,8 @@ enum Command {
     Navigate(navigate::Args),
     /// Print the medians of the last `cargo bench` run (Markdown).
     BenchReport(bench_report::Args),
+    /// Every measurement the docs cite, into docs/measurements.md.
+    Measurements(measurements::Args),
 }
 
 /// The workspace root (the xtask's parent directory).
@@ -60,6 +65,7 @@ fn main() -> ExitCode {
         Command::Campaign(args) => campaign::run(&args),
         Command::BenchReport(args) => bench_report::run(&args),
         Command::Navigate(args) => navigate::run(&args),
+        Command::Measurements(args) => measurements::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

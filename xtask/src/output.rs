@@ -34,6 +34,24 @@ pub fn trajectory_csv(run: &RunOutput, traj: &Trajectory) -> String {
     s
 }
 
+/// The machine: CPU model, cores, OS and architecture.
+pub fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!(
+        "{cpu}, {cores} cores, {} {}",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    )
+}
+
 /// The git revision of the workspace, if git can tell.
 pub fn git_revision() -> String {
     std::process::Command::new("git")
