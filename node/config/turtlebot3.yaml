@@ -25,6 +25,7 @@ check_stamps: true         # false under use_sim_time
 check_frames: true
 resync_speed: 0.05
 # tick_priority: 80        # SCHED_FIFO for the ticks (needs CAP_SYS_NICE or an rtprio limit)
+# lock_memory: true        # mlockall: no page of the node reclaimed (needs CAP_IPC_LOCK or a memlock limit)
 robot:
   radius: 0.12             # the burger's footprint radius plus a margin
   a_m: 0.18

@@ -46,6 +46,17 @@ def rss_kib(pid: int) -> int:
     return 0
 
 
+def page_faults(pid: int) -> tuple[int, int]:
+    """The process's minor and major page faults so far (/proc/PID/stat)."""
+    try:
+        # the fields after the command's closing parenthesis; minflt and
+        # majflt are the 10th and 12th fields of the line
+        rest = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return int(rest[7]), int(rest[9])
+    except (OSError, IndexError, ValueError):
+        return 0, 0
+
+
 def steal_ms() -> float:
     """The time the hypervisor has taken from this machine's CPUs since boot
     (the `steal` column of /proc/stat, summed over the CPUs) [ms]; 0 where
@@ -71,6 +82,15 @@ def late_under_steal(stamps: list[float], steal: list[tuple[float, float]]) -> d
             covered += 1
     total = steal[-1][1] - steal[0][1] if len(steal) > 1 else 0.0
     return {"late": len(late), "late_under_steal": covered, "steal_ms": round(total, 1)}
+
+
+def faults_after(sampler, t_warm: float) -> dict:
+    """The node's minor and major page faults between the first sample at
+    or after `t_warm` seconds and the last."""
+    pairs = [f for (t, _), f in zip(sampler.samples, sampler.faults) if t >= t_warm]
+    if len(pairs) < 2:
+        return {"minor": 0, "major": 0}
+    return {"minor": pairs[-1][0] - pairs[0][0], "major": pairs[-1][1] - pairs[0][1]}
 
 
 def on_our_clock(arrivals: list[tuple[float, float]]) -> list[float]:
@@ -111,6 +131,7 @@ class Sampler:
         self.pid, self.every = pid, every
         self.samples: list[tuple[float, int]] = []
         self.steal: list[tuple[float, float]] = []  # (time.monotonic(), cumulative steal ms)
+        self.faults: list[tuple[int, int]] = []  # the node's (minor, major) page faults so far
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.run, daemon=True)
         self.thread.start()
@@ -120,6 +141,7 @@ class Sampler:
         while not self.stop.is_set():
             self.samples.append((time.monotonic() - t0, rss_kib(self.pid)))
             self.steal.append((time.monotonic(), steal_ms()))
+            self.faults.append(page_faults(self.pid))
             self.stop.wait(self.every)
 
     def close(self):
@@ -173,6 +195,8 @@ def soak(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
         "stops": len(stopped),
         "stop_reasons": sorted(set(stopped))[:10],
         "steal": late_under_steal(on_our_clock(status_times), sampler.steal),
+        # after the warm-up, as the memory: faults of the steady state
+        "page_faults_after_warmup": faults_after(sampler, min(60.0, seconds / 3)),
     }
 
 
@@ -246,8 +270,8 @@ def flood(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
     }
 
 
-def run(minutes: float, flood_seconds: float, tick_priority: int | None = None) -> dict:
-    extra = ("--tick-priority", str(tick_priority)) if tick_priority else ()
+def run(minutes: float, flood_seconds: float, tick_priority: int | None = None, lock_memory: bool = False) -> dict:
+    extra = (("--tick-priority", str(tick_priority)) if tick_priority else ()) + (("--lock-memory",) if lock_memory else ())
     proc, robot = tn.launch(*extra, seconds=minutes * 60.0 + flood_seconds + 120.0)
     try:
         occ = tn.room()
@@ -255,6 +279,7 @@ def run(minutes: float, flood_seconds: float, tick_priority: int | None = None) 
             "rate_hz": tn.RATE_HZ,
             "node_binary": os.path.relpath(tn.node_binary(), tn.ROOT),
             "tick_priority": tick_priority,
+            "lock_memory": lock_memory,
             "load_average_at_start": os.getloadavg()[0],
             "soak": soak(proc, robot, occ, minutes * 60.0),
         }
@@ -280,6 +305,7 @@ def markdown(r: dict, cmd: str) -> str:
         ("duration", f"{s['seconds'] / 60:.1f} min at {r['rate_hz']:.0f} Hz (odometry 50 Hz, scans 20 Hz, a moving planner)"),
         ("the node", f"`{r.get('node_binary', '?')}`, tick thread "
          + (f"SCHED_FIFO priority {r['tick_priority']}" if r.get("tick_priority") else "normal scheduling")
+         + ("; memory locked (`lock_memory`)" if r.get("lock_memory") else "")
          + (f"; machine load average {r['load_average_at_start']:.1f} at start" if "load_average_at_start" in r else "")),
         ("the node's tick interval p50 / p99 / max (its status stamps)",
          f"{n['p50_ms']:.2f} / {n['p99_ms']:.2f} / {n['max_ms']:.1f} ms"),
@@ -293,6 +319,9 @@ def markdown(r: dict, cmd: str) -> str:
         ("resident memory: after warm-up → last (max)",
          f"{s['rss_kib']['after_warmup'] / 1024:.1f} → {s['rss_kib']['last'] / 1024:.1f} MiB "
          f"(growth {s['rss_growth_kib']} KiB; max {s['rss_kib']['max'] / 1024:.1f} MiB)"),
+        *([("the node's page faults after warm-up: minor, major",
+            f"{s['page_faults_after_warmup']['minor']:,}, {s['page_faults_after_warmup']['major']:,}")]
+          if "page_faults_after_warmup" in s else []),
         ("smallest clearance of the robot disk", f"{s['min_clearance_m']:.3f} m"),
         ("stop ticks (reasons)", f"{s['stops']} ({'; '.join(_kinds(s['stop_reasons'])) or 'none'})"),
     ]
@@ -316,14 +345,16 @@ def main() -> int:
     ap.add_argument("--flood-seconds", type=float, default=60.0)
     ap.add_argument("--out", type=Path, default=tn.ROOT / "target" / "node-soak.json")
     ap.add_argument("--tick-priority", type=int, default=None, help="the node's tick_priority (SCHED_FIFO, 1-99)")
+    ap.add_argument("--lock-memory", action="store_true", help="the node's lock_memory (mlockall)")
     ap.add_argument("--from-json", type=Path, default=None, help="write the tables from this run's JSON instead of running")
     a = ap.parse_args()
     if a.from_json is not None:
         r = json.loads(a.from_json.read_text())
         a.minutes, a.flood_seconds = r["soak"]["seconds"] / 60, r.get("flood", {}).get("seconds", 0)
         a.tick_priority = r.get("tick_priority")
+        a.lock_memory = r.get("lock_memory", False)
         return tables(r, a)
-    r = run(a.minutes, a.flood_seconds, a.tick_priority)
+    r = run(a.minutes, a.flood_seconds, a.tick_priority, a.lock_memory)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(r, indent=2))
     print(json.dumps(r, indent=2))
@@ -335,6 +366,8 @@ def tables(r: dict, a) -> int:
     cmd = f"python node/harness/soak.py --minutes {a.minutes:g} --flood-seconds {a.flood_seconds:g} --out {a.out.name}"
     if a.tick_priority:
         cmd += f" --tick-priority {a.tick_priority}"
+    if a.lock_memory:
+        cmd += " --lock-memory"
     md = markdown(r, cmd)
     a.out.with_suffix(".md").write_text(md)
     return 0

@@ -386,6 +386,13 @@ pub struct NodeConfig {
     /// normal scheduling. Refused by the operating system, the node does
     /// not start.
     pub tick_priority: Option<u8>,
+    /// Lock the node's memory in RAM (`mlockall`: the pages it has, and
+    /// every page it touches later, as it is touched), so that no page the
+    /// ticks use is reclaimed by the kernel and faulted back in during a
+    /// tick, as ROS 2's real-time guidance does. Linux; needs
+    /// `CAP_IPC_LOCK` or a memlock limit above the node's memory (tens of
+    /// MiB). Refused, the node does not start. Default `false`.
+    pub lock_memory: bool,
     /// The robot.
     pub robot: Robot,
     /// The CLF and the filter.
@@ -417,6 +424,7 @@ impl Default for NodeConfig {
             check_frames: true,
             resync_speed: 0.05,
             tick_priority: None,
+            lock_memory: false,
             robot: Robot::default(),
             barrier: Barrier::default(),
             map: MapConfig::default(),

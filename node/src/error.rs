@@ -62,6 +62,15 @@ pub enum NodeError {
         /// The system's answer.
         message: String,
     },
+    /// The operating system refused to lock the node's memory
+    /// (`lock_memory`).
+    #[error(
+        "lock_memory: refused by the operating system ({message}; needs CAP_IPC_LOCK or a memlock limit above the node's memory)"
+    )]
+    MemoryLock {
+        /// The system's answer.
+        message: String,
+    },
     /// Zenoh failed (opening the session, declaring a publisher or a
     /// subscriber, publishing).
     #[error("zenoh: {0}")]

@@ -87,7 +87,7 @@ pub use map_input::{build_map, grid_of, grid_with_frame};
 pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};
 #[cfg(feature = "transport")]
-pub use scheduling::{runs_fifo, set_tick_priority};
+pub use scheduling::{lock_memory, runs_fifo, set_tick_priority};
 pub use security::{PlainTcp, TlsConfig};
 #[cfg(feature = "transport")]
 pub use transport::{RunSummary, run, zenoh_config};

@@ -34,6 +34,10 @@ struct Args {
     /// The tick thread's real-time priority (SCHED_FIFO, 1 to 99).
     #[arg(long)]
     tick_priority: Option<u8>,
+    /// Lock the node's memory in RAM (mlockall; needs CAP_IPC_LOCK or a
+    /// memlock limit).
+    #[arg(long)]
+    lock_memory: bool,
     /// The command delay the filter compensates [s].
     #[arg(long)]
     delay: Option<f64>,
@@ -107,6 +111,7 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
     if args.tick_priority.is_some() {
         c.tick_priority = args.tick_priority;
     }
+    c.lock_memory |= args.lock_memory;
     set(&mut c.delay, args.delay);
     set(&mut c.lag, args.lag);
     set(&mut c.barrier.slew, args.slew);

@@ -1,7 +1,8 @@
 //! The tick thread's real-time scheduling (`tick_priority`): `SCHED_FIFO`
 //! at the configured priority, set on the calling thread, so that the ticks
 //! preempt the machine's ordinary work (the Zenoh runtime's threads keep
-//! normal scheduling).
+//! normal scheduling); and the process's memory locked in RAM
+//! (`lock_memory`).
 
 use thread_priority::{
     NormalThreadSchedulePolicy, RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue,
@@ -30,6 +31,20 @@ pub fn set_tick_priority(priority: u8) -> Result<(), NodeError> {
     .map_err(|e| refused(format!("{e:?}")))
 }
 
+/// Locks the process's memory: the pages mapped now and every page mapped
+/// later, each when it is first touched (`MCL_CURRENT | MCL_FUTURE |
+/// MCL_ONFAULT`, so that thread stacks and reserved buffers are not
+/// populated whole). Errors: the system's refusal (no `CAP_IPC_LOCK` and a
+/// memlock limit too small, a system without `mlockall`).
+pub fn lock_memory() -> Result<(), NodeError> {
+    use rustix::mm::{MlockAllFlags, mlockall};
+    mlockall(MlockAllFlags::CURRENT | MlockAllFlags::FUTURE | MlockAllFlags::ONFAULT).map_err(|e| {
+        NodeError::MemoryLock {
+            message: e.to_string(),
+        }
+    })
+}
+
 /// Runs the calling thread under normal scheduling again (the threads a
 /// real-time thread spawns inherit its policy).
 pub fn set_normal_priority() -> Result<(), NodeError> {
@@ -55,6 +70,37 @@ pub fn runs_fifo() -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn locked_kib() -> u64 {
+        std::fs::read_to_string("/proc/self/status")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("VmLck:"))
+                    .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+            })
+            .unwrap_or(0)
+    }
+
+    #[test]
+    fn memory_is_locked_when_the_system_allows_it_else_a_typed_refusal() {
+        match lock_memory() {
+            Ok(()) => {
+                // the pages present now are locked, and a page touched
+                // later is locked when touched
+                let before = locked_kib();
+                assert!(before > 0, "VmLck {before} kB after mlockall");
+                let mut fresh = vec![0u8; 4 << 20];
+                fresh.iter_mut().step_by(4096).for_each(|b| *b = 1);
+                std::hint::black_box(&mut fresh);
+                assert!(locked_kib() >= before + 3 * 1024, "{} kB", locked_kib());
+                drop(fresh);
+                rustix::mm::munlockall().unwrap();
+            }
+            Err(NodeError::MemoryLock { message }) => assert!(!message.is_empty()),
+            Err(e) => panic!("{e}"),
+        }
+    }
 
     #[test]
     fn fifo_when_the_system_allows_it_else_a_typed_refusal() {

@@ -14,7 +14,7 @@ use crate::map_input::{build_map, grid_with_frame};
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
 use crate::safety::{Message, SafetyNode, Topic, decode_for};
-use crate::scheduling::{set_normal_priority, set_tick_priority};
+use crate::scheduling::{lock_memory, set_normal_priority, set_tick_priority};
 use crate::security::{acl, tls_entries};
 use lbcbf_grid::MarginMap;
 use lbcbf_map::OccupancyGrid;
@@ -220,6 +220,9 @@ pub fn run(
     for key in &keys {
         let token = session.liveliness().declare_token(key.as_str());
         tokens.push(token.wait().map_err(zerr)?);
+    }
+    if cfg.lock_memory {
+        lock_memory()?;
     }
     if let Some(priority) = cfg.tick_priority {
         set_tick_priority(priority)?;
