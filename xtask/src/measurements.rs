@@ -242,7 +242,7 @@ pub fn group_table(rows: &[Row], prefix: &str, baseline: Option<&str>) -> String
         };
         let ratio = base
             .filter(|b| b.median_ns > 0.0)
-            .map_or_else(String::new, |b| format!("{:.2}", r.median_ns / b.median_ns));
+            .map_or_else(String::new, |b| ratio(r.median_ns / b.median_ns));
         let _ = writeln!(
             s,
             "| {} | {} | {} | {ratio} |",
@@ -252,6 +252,15 @@ pub fn group_table(rows: &[Row], prefix: &str, baseline: Option<&str>) -> String
         );
     }
     s
+}
+
+/// A ratio with two decimals, or two significant digits below 0.01.
+fn ratio(r: f64) -> String {
+    if r >= 0.01 {
+        format!("{r:.2}")
+    } else {
+        format!("{r:.1e}")
+    }
 }
 
 fn load_average() -> String {
