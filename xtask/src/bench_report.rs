@@ -163,6 +163,14 @@ pub fn human(ns: f64) -> String {
     }
 }
 
+/// The machine's load averages over 1, 5 and 15 minutes, as
+/// `/proc/loadavg` gives them ("unknown" where it does not).
+pub fn load_average() -> String {
+    fs::read_to_string("/proc/loadavg")
+        .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
 /// The Markdown table.
 pub fn table(rows: &[Row], load: &str) -> String {
     let mut s = format!("Criterion medians (load average at report time: {load})\n\n");
@@ -192,10 +200,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             dir.display()
         ));
     }
-    let load = fs::read_to_string("/proc/loadavg")
-        .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into());
-    print!("{}", table(&rows, &load));
+    print!("{}", table(&rows, &load_average()));
     if let Some(file) = &args.check {
         let file = if file.is_absolute() {
             file.clone()

@@ -20,7 +20,7 @@ use lbcbf::grid::{ArgmaxIndex, MarginSettings};
 use lbcbf::lyapunov::{RoverClf, RoverClfParams};
 use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, margin_map};
 
-use crate::bench_report::{self, Row, human};
+use crate::bench_report::{self, Row, human, load_average};
 use crate::output;
 
 /// Options of `cargo xtask measurements`.
@@ -127,8 +127,7 @@ pub fn time_map(path: &Path, repeats: usize) -> Result<MapTimes, String> {
     })
     .map_err(|e| err(&e))?;
     let (mut load, mut field, mut bnb, mut hull) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut grid = None;
-    let mut points = (0, 0);
+    let (mut size, mut points) = ((0, 0), (0, 0));
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
         let g = OccupancyGrid::load(path).map_err(|e| err(&e))?;
@@ -151,9 +150,8 @@ pub fn time_map(path: &Path, repeats: usize) -> Result<MapTimes, String> {
             times.push(ms_since(t));
             points = (map.grid().len(), map.kept());
         }
-        grid = Some(g);
+        size = (g.width(), g.height());
     }
-    let size = grid.map_or((0, 0), |g| (g.width(), g.height()));
     Ok(MapTimes {
         name: path
             .file_stem()
@@ -235,8 +233,7 @@ pub fn group_table(rows: &[Row], prefix: &str, baseline: Option<&str>) -> String
         let base = match baseline {
             Some(b) => find(rows, &format!("{group}/{b}")),
             None => rows.iter().find(|b| {
-                b.name.starts_with(group)
-                    && b.name.rsplit_once('/').map(|(g, _)| g) == Some(group)
+                b.name.rsplit_once('/').map(|(g, _)| g) == Some(group)
                     && b.name.ends_with("(baseline)")
             }),
         };
@@ -261,12 +258,6 @@ fn ratio(r: f64) -> String {
     } else {
         format!("{r:.1e}")
     }
-}
-
-fn load_average() -> String {
-    fs::read_to_string("/proc/loadavg")
-        .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "unknown".into())
 }
 
 fn utc_now() -> String {
