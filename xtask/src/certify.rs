@@ -65,7 +65,13 @@ fn report(c: &Certificate) -> String {
     }
 }
 
-fn run_model<S, const N: usize, const M: usize>(model: &S, args: &Args) -> Result<(), String>
+/// Certifies the largest level it can; returns the row of the table it
+/// prints (certified b, falsified b, ratio, boxes, time of the last level,
+/// total time), an error when no level certifies.
+fn run_model<S, const N: usize, const M: usize>(
+    model: &S,
+    args: &Args,
+) -> Result<Vec<String>, String>
 where
     S: ControlAffine<N, M> + Sync,
 {
@@ -133,26 +139,37 @@ where
     };
     bar.finish_and_clear();
     println!();
-    println!("| model | weights | certified b | falsified b | ratio | boxes | time [s] |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| model | weights | certified b | falsified b | ratio | boxes | time of the last level [s] | total [s] |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     let weights = format!("Q = {} I, R = {} I", args.q_scale, args.r_scale);
     let fals = falsified.map_or("none below 1e4".to_string(), |f| format!("{f:.4}"));
-    match &cert {
+    let total = t0.elapsed().as_secs_f64();
+    let row = match &cert {
         Some(Certificate::Certified {
             b, boxes, elapsed, ..
-        }) => println!(
-            "| {} | {weights} | {b:.4} | {fals} | {} | {boxes} | {elapsed:.1} |",
-            model.name(),
+        }) => vec![
+            format!("{b:.4}"),
+            fals,
             falsified.map_or("-".to_string(), |f| format!("{:.3}", b / f)),
-        ),
-        _ => println!(
-            "| {} | {weights} | none | {fals} | - | - | - |",
-            model.name()
-        ),
-    }
-    println!("total {:.2} s", t0.elapsed().as_secs_f64());
+            boxes.to_string(),
+            format!("{elapsed:.1}"),
+            format!("{total:.1}"),
+        ],
+        _ => vec![
+            "none".into(),
+            fals,
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            format!("{total:.1}"),
+        ],
+    };
+    println!("| {} | {weights} | {} |", model.name(), row.join(" | "));
+    println!("total {total:.2} s");
     match cert {
-        Some(Certificate::Certified { .. }) => Ok(()),
+        Some(Certificate::Certified { .. }) => Ok(row),
         other => Err(format!("no level certified: {other:?}")),
     }
 }
@@ -222,6 +239,14 @@ fn run_rover(args: &Args) -> Result<(), String> {
 /// Runs the certificate for `args.model`.
 pub fn run(args: &Args) -> Result<(), String> {
     match args.model.as_str() {
+        "rover" => run_rover(args),
+        _ => quadratic(args).map(|_| ()),
+    }
+}
+
+/// A quadratic CLF's certificate: its table row ([`run_model`]).
+pub fn quadratic(args: &Args) -> Result<Vec<String>, String> {
+    match args.model.as_str() {
         "multirotor" => run_model(
             &PlanarMultirotor::new(Default::default()).map_err(|e| e.to_string())?,
             args,
@@ -230,7 +255,6 @@ pub fn run(args: &Args) -> Result<(), String> {
             &CartPole::new(Default::default()).map_err(|e| e.to_string())?,
             args,
         ),
-        "rover" => run_rover(args),
         other => Err(format!(
             "unknown model `{other}` (multirotor, cartpole, rover)"
         )),

@@ -64,6 +64,10 @@ pub struct Args {
     /// true one, `--lag-ms`).
     #[arg(long)]
     pub told_lag_ms: Option<f64>,
+    /// rover-hw, and the rover sampled (`--sampled-hz`): the filter's slew
+    /// limit (`TimingSettings::slew`, default 0.5; 0: none).
+    #[arg(long)]
+    pub slew: Option<f64>,
     /// Scales the integrator's rtol and atol of every run (0.001: 1000x tighter).
     #[arg(long, default_value_t = 1.0)]
     pub tolerance_scale: f64,
@@ -84,6 +88,7 @@ impl Args {
             ("--obstacle-speed", self.obstacle_speed),
             ("--told-delay-ms", self.told_delay_ms),
             ("--told-lag-ms", self.told_lag_ms),
+            ("--slew", self.slew),
         ] {
             if let Some(v) = v
                 && !(v >= 0.0 && v.is_finite())
@@ -104,6 +109,9 @@ impl Args {
             t.truth.actuator_lag = l * 1e-3;
         }
         t.noise_std = self.noise_std.unwrap_or(0.0);
+        if let Some(s) = self.slew {
+            t.slew = s;
+        }
         t.obstacle_speed = self.obstacle_speed.unwrap_or(0.0);
         if self.untold && (self.told_delay_ms.is_some() || self.told_lag_ms.is_some()) {
             return Err("--untold excludes --told-delay-ms and --told-lag-ms".to_string());
@@ -245,9 +253,8 @@ impl Job {
     }
 }
 
-/// Runs the experiments and writes everything under `args.out`.
-pub fn run(args: &Args) -> Result<(), String> {
-    let started = Instant::now();
+/// The runs the options select, and the scenario options they give.
+fn plan(args: &Args) -> Result<(Vec<Job>, ScenarioOptions), String> {
     let mut jobs: Vec<Job> = (1..=4).map(Job::Multirotor).collect();
     jobs.push(Job::CartPole);
     jobs.extend((1..=4).map(Job::Rover));
@@ -260,12 +267,6 @@ pub fn run(args: &Args) -> Result<(), String> {
             ));
         }
     }
-    let out = if args.out.is_absolute() {
-        args.out.clone()
-    } else {
-        crate::workspace_root().join(&args.out)
-    };
-    fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     if !(args.tolerance_scale > 0.0 && args.tolerance_scale.is_finite()) {
         return Err(format!(
             "--tolerance-scale {}: expected a finite value > 0",
@@ -284,6 +285,27 @@ pub fn run(args: &Args) -> Result<(), String> {
         hardware: Some(args.hardware()?),
         sampled_rate_hz: args.sampled_hz,
     };
+    Ok((jobs, opts))
+}
+
+/// The runs the options select, simulated in parallel, in the order
+/// multirotor 1-4, cart-pole, rover 1-4, rover-hw; nothing written (the
+/// levels are the ones [`run`] certifies).
+pub fn simulate(args: &Args) -> Result<Vec<RunOutput>, String> {
+    let (jobs, opts) = plan(args)?;
+    jobs.par_iter().map(|job| job.run(&opts)).collect()
+}
+
+/// Runs the experiments and writes everything under `args.out`.
+pub fn run(args: &Args) -> Result<(), String> {
+    let started = Instant::now();
+    let (jobs, opts) = plan(args)?;
+    let out = if args.out.is_absolute() {
+        args.out.clone()
+    } else {
+        crate::workspace_root().join(&args.out)
+    };
+    fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let revision = output::git_revision();
     let t_cert = Instant::now();
     let levels = certify_levels(args)?;
@@ -364,6 +386,7 @@ fn timing_flags(args: &Args) -> String {
         ("--told-delay-ms", args.told_delay_ms),
         ("--told-lag-ms", args.told_lag_ms),
         ("--sampled-hz", args.sampled_hz),
+        ("--slew", args.slew),
     ] {
         if let Some(v) = v {
             let _ = write!(s, " {name} {v}");
@@ -378,19 +401,10 @@ fn timing_flags(args: &Args) -> String {
     s
 }
 
-/// Replaces the lines between `<!-- results:begin -->` and `<!--
-/// results:end -->` in the Markdown file `doc` with the results (their
-/// title dropped, headings one level down), keeping the markers.
+/// Writes the results (their title dropped, headings one level down)
+/// between the `<!-- results:begin -->` and `<!-- results:end -->` lines
+/// of the Markdown file `doc`.
 fn splice_results(doc: &std::path::Path, md: &str) -> Result<(), String> {
-    const BEGIN: &str = "<!-- results:begin -->";
-    const END: &str = "<!-- results:end -->";
-    let text = fs::read_to_string(doc).map_err(|e| format!("{}: {e}", doc.display()))?;
-    let (Some(b), Some(e)) = (text.find(BEGIN), text.find(END)) else {
-        return Err(format!("{}: no {BEGIN} ... {END} lines", doc.display()));
-    };
-    if e < b {
-        return Err(format!("{}: {END} before {BEGIN}", doc.display()));
-    }
     let body: String = md
         .lines()
         .skip_while(|l| l.starts_with("# ") || l.is_empty())
@@ -402,13 +416,12 @@ fn splice_results(doc: &std::path::Path, md: &str) -> Result<(), String> {
             }
         })
         .collect();
-    let spliced = format!(
-        "{}{BEGIN}\n<!-- written by `cargo xtask experiments --docs {}`; do not edit -->\n\n{body}\n{}",
-        &text[..b],
-        doc.display(),
-        &text[e..]
-    );
-    fs::write(doc, spliced).map_err(|e| format!("{}: {e}", doc.display()))
+    output::splice(
+        doc,
+        "results",
+        &format!("cargo xtask experiments --docs {}", doc.display()),
+        &body,
+    )
 }
 
 fn results_markdown(
@@ -496,7 +509,7 @@ fn results_markdown(
     let _ = writeln!(s, "## Table II side by side\n");
     let _ = writeln!(
         s,
-        "Paper: MATLAB on a 4 GHz desktop (rover-hw: 1.7 GHz onboard CPU). Ours: this machine, release build; offline = `MarginMap::build`, online = one filter evaluation (argmax + QP), mean over the runs.\n"
+        "Paper: MATLAB on a 4 GHz desktop (rover-hw: 1.7 GHz onboard CPU). Ours: the machine named above, release build; offline = `MarginMap::build`, online = one filter evaluation (argmax + QP), mean over the runs.\n"
     );
     let _ = writeln!(
         s,

@@ -6,8 +6,10 @@
 //! - `campaign`: seeded Monte Carlo campaigns of closed-loop episodes;
 //! - `navigate`: the rover on a ROS map_server map;
 //! - `bench-report`: the medians of the last criterion run;
-//! - `measurements`: every measurement the docs cite, in one file.
+//! - `measurements`: every measurement the docs cite, in one file;
+//! - `ablations`: the experiments' tables beyond the results table.
 
+mod ablations;
 mod bench_report;
 mod campaign;
 mod certify;
@@ -47,6 +49,9 @@ enum Command {
     BenchReport(bench_report::Args),
     /// Every measurement the docs cite, into docs/measurements.md.
     Measurements(measurements::Args),
+    /// The tables of docs/experiments.md beyond the results table, each
+    /// row a command line run here.
+    Ablations(ablations::Args),
 }
 
 /// The workspace root (the xtask's parent directory).
@@ -66,6 +71,7 @@ fn main() -> ExitCode {
         Command::BenchReport(args) => bench_report::run(&args),
         Command::Navigate(args) => navigate::run(&args),
         Command::Measurements(args) => measurements::run(&args),
+        Command::Ablations(args) => ablations::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

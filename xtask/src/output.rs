@@ -94,3 +94,25 @@ pub fn write_run(dir: &Path, run: &RunOutput, revision: &str) -> Result<(), Stri
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     fs::write(dir.join(format!("{}.json", run.name)), text).map_err(io)
 }
+
+/// Replaces the lines between `<!-- NAME:begin -->` and `<!-- NAME:end -->`
+/// in the Markdown file `doc` with `body`, keeping the markers and saying
+/// which command wrote it.
+pub fn splice(doc: &Path, name: &str, command: &str, body: &str) -> Result<(), String> {
+    let begin = format!("<!-- {name}:begin -->");
+    let end = format!("<!-- {name}:end -->");
+    let text = fs::read_to_string(doc).map_err(|e| format!("{}: {e}", doc.display()))?;
+    let (Some(b), Some(e)) = (text.find(&begin), text.find(&end)) else {
+        return Err(format!("{}: no {begin} ... {end} lines", doc.display()));
+    };
+    if e < b {
+        return Err(format!("{}: {end} before {begin}", doc.display()));
+    }
+    let spliced = format!(
+        "{}{begin}\n<!-- written by `{command}`; do not edit -->\n\n{}\n{}",
+        &text[..b],
+        body.trim_end(),
+        &text[e..]
+    );
+    fs::write(doc, spliced).map_err(|e| format!("{}: {e}", doc.display()))
+}

@@ -66,3 +66,35 @@ pub struct Trajectory {
     /// Sampled data: the filter steps (controller ticks).
     pub filter_steps: usize,
 }
+
+impl Trajectory {
+    /// The largest distance between this run's and `other`'s positions
+    /// (state components `ix`, `iy`) at the times both recorded (within
+    /// 1e-9 s; in continuous time the reference-hold instants, where every
+    /// run ends a segment), and how many such times there were.
+    pub fn largest_position_gap(
+        &self,
+        other: &Trajectory,
+        (ix, iy): (usize, usize),
+    ) -> (f64, usize) {
+        let mut worst: f64 = 0.0;
+        let mut shared = 0;
+        let mut j = 0;
+        for s in &self.samples {
+            while j < other.samples.len() && other.samples[j].t < s.t - 1e-9 {
+                j += 1;
+            }
+            let Some(r) = other.samples.get(j) else {
+                break;
+            };
+            if (r.t - s.t).abs() <= 1e-9
+                && let (Some(ax), Some(ay), Some(bx), Some(by)) =
+                    (s.x.get(ix), s.x.get(iy), r.x.get(ix), r.x.get(iy))
+            {
+                worst = worst.max((ax - bx).hypot(ay - by));
+                shared += 1;
+            }
+        }
+        (worst, shared)
+    }
+}

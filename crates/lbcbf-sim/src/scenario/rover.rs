@@ -47,13 +47,13 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             d: family.grid,
             margin: family.margin(),
             filter: lbcbf_filter::FilterSettings {
-                // sampled (`--sampled-hz`): the hardware's slew limit too;
-                // without it the held rover creeps into a corner of C at
-                // a standstill (rover-3 at 50 Hz: h down to -9.3e-4 for
-                // 9 s, 1539 fallbacks; with it h >= 5.7e-3, none)
+                // sampled (`--sampled-hz`): the hardware's slew limit too
+                // (`HardwareTiming::slew`); without it the held rover can
+                // creep into a corner of C at a standstill
+                // (docs/experiments.md, the 50 Hz sampled-data table)
                 timing: lbcbf_filter::TimingSettings {
                     slew: if opts.sampled_rate_hz.is_some() {
-                        HARDWARE_SLEW
+                        opts.hardware.map_or(HARDWARE_SLEW, |h| h.slew)
                     } else {
                         0.0
                     },

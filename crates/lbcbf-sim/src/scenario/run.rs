@@ -86,7 +86,8 @@ pub struct ScenarioOptions {
     /// Run the continuous-time scenarios (multirotor, cart-pole, rover)
     /// as a sampled-data loop at this rate \[Hz\] instead (zero-order
     /// hold, no delay; the filter told the period; the rover's also slew
-    /// limited by [`super::HARDWARE_SLEW`]). Default `None`.
+    /// limited by the hardware's [`HardwareTiming::slew`], default
+    /// [`super::HARDWARE_SLEW`]). Default `None`.
     pub sampled_rate_hz: Option<f64>,
 }
 
