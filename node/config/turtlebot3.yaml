@@ -51,6 +51,7 @@ scan:
   hit_radius: 0.05
   max_beams: 8192          # a scan with more beams is refused
   offset: [-0.032, 0.0, 0.0]  # the burger's LDS-01, until /tf_static gives it
+  person_speed: 0          # people's top speed [m/s]; > 0: returns off the map grow by the walk margin (docs/ros2.md)
 tf:
   enabled: true
   odom_frame: odom

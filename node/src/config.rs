@@ -226,6 +226,13 @@ pub struct ScanConfig {
     /// A scan with more beams is refused (a stop that says so). Default
     /// `8192` (2-D scanners give 360 to about 2,000).
     pub max_beams: usize,
+    /// The people's top walking speed \[m/s\] (`0`: none told). When
+    /// positive, the returns the map explains (within `hit_radius` and a
+    /// cell of an obstacle cell) are dropped, and every other return's
+    /// disk grows by [`NodeConfig::walk_margin`]: how far a person walks
+    /// while the robot stops from its current speed. A person who walks on
+    /// into the robot then meets it at rest. Default `0`.
+    pub person_speed: f64,
 }
 
 impl Default for ScanConfig {
@@ -235,6 +242,7 @@ impl Default for ScanConfig {
             hit_radius: 0.05,
             offset: [0.0; 3],
             max_beams: 8192,
+            person_speed: 0.0,
         }
     }
 }
@@ -482,6 +490,18 @@ impl NodeConfig {
         1.0 / self.rate_hz
     }
 
+    /// How far a person walking at `scan.person_speed` gets while the robot
+    /// stops from `speed` \[m/s\] at `robot.a_m`, after the command's
+    /// latency (`delay` and one period) and the scan's age `scan_age` \[s\]
+    /// \[m\]; `0` when no speed is told. A scan return the map does not
+    /// explain is grown by this, so that the robot stays where it can stop
+    /// before the person reaches it. It grows with the robot's speed: a
+    /// robot at rest keeps only the latency's share.
+    pub fn walk_margin(&self, speed: f64, scan_age: f64) -> f64 {
+        self.scan.person_speed
+            * (speed.abs() / self.robot.a_m + self.delay + self.period() + scan_age.max(0.0))
+    }
+
     /// The Zenoh key of a topic: the name without leading or trailing
     /// slashes, behind the prefix (zenoh-bridge-ros2dds's mapping).
     pub fn key(&self, topic: &str) -> String {
@@ -642,6 +662,12 @@ impl NodeConfig {
             nonneg(self.scan.hit_radius),
             "scan.hit_radius",
             self.scan.hit_radius,
+            ">= 0 and finite",
+        )?;
+        check(
+            nonneg(self.scan.person_speed),
+            "scan.person_speed",
+            self.scan.person_speed,
             ">= 0 and finite",
         )?;
         check(

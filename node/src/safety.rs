@@ -268,6 +268,9 @@ pub struct SafetyNode {
     scan_new: bool,
     map_request: Option<(u64, OccupancyGrid, String)>,
     map_generation: u64,
+    /// The installed map's cells, kept when `scan.person_speed` is told:
+    /// the returns they explain are not people.
+    cells: Option<OccupancyGrid>,
     hits: Vec<Vector2<f64>>,
     /// The speed the previous command ramps the base to.
     v_c: f64,
@@ -307,6 +310,7 @@ impl SafetyNode {
             scan_new: false,
             map_request: None,
             map_generation: 0,
+            cells: None,
             hits: Vec::with_capacity(4096),
             v_c: 0.0,
             running: false,
@@ -410,17 +414,20 @@ impl SafetyNode {
         self.map_request.take()
     }
 
-    /// Installs `W(q)` built for the map of `generation` in `frame` (an
-    /// older generation than one already requested is dropped). The first
-    /// map creates the filter; a later one is offered to it and swapped in
-    /// only at a step whose state lies in the new map's `C`
-    /// (`SwitchingFilter::offer_map`). A failed build (or a filter that
-    /// rejects the map) faults the map topic: the node stops.
+    /// Installs `W(q)` built for the map of `generation` in `frame` from
+    /// `cells` (an older generation than one already requested is
+    /// dropped). The first map creates the filter; a later one is offered
+    /// to it and swapped in only at a step whose state lies in the new
+    /// map's `C` (`SwitchingFilter::offer_map`). A failed build (or a
+    /// filter that rejects the map) faults the map topic: the node stops.
+    /// The cells are kept when `scan.person_speed` is told (they tell the
+    /// scan's returns on the map from the rest).
     pub fn install_map(
         &mut self,
         generation: u64,
         frame: String,
         map: Result<MarginMap, NodeError>,
+        cells: OccupancyGrid,
     ) {
         if generation < self.map_generation {
             return;
@@ -443,6 +450,7 @@ impl SafetyNode {
             Ok(()) => {
                 self.map_frame = frame;
                 slot.fault = None;
+                self.cells = (self.cfg.scan.person_speed > 0.0).then_some(cells);
             }
             // the map is faulted: the node stops until a good map comes
             Err(e) => slot.fault = Some(e.to_string()),
@@ -645,7 +653,25 @@ impl SafetyNode {
         if self.scan_new && self.cfg.scan.enabled {
             self.scan_hits(robot, now);
             self.scan_new = false;
-            let rho = self.cfg.scan.hit_radius;
+            let mut rho = self.cfg.scan.hit_radius;
+            if let Some(cells) = &self.cells {
+                // told the people's speed: the returns on the map's cells
+                // are in W(q) already; the others may be people, grown by
+                // how far one walks while the robot stops
+                let reach = rho + cells.resolution();
+                let unknown = self.cfg.map.unknown_is_obstacle;
+                self.hits
+                    .retain(|h| cells.clearance(h, reach, unknown) > reach);
+                // the scan's age: a scanner's period, as its message says
+                let age = self
+                    .scan
+                    .as_ref()
+                    .map_or(0.0, |s| f64::from(s.scan_time))
+                    .min(1.0);
+                rho += self
+                    .cfg
+                    .walk_margin(v, if age.is_finite() { age } else { 0.0 });
+            }
             if let Some(f) = self.filter.as_mut()
                 && let Err(e) = f.map_mut().set_scan(&self.hits, rho)
             {

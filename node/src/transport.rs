@@ -137,8 +137,14 @@ enum Inbox {
     /// A map input as a grid, with its frame.
     Grid(Topic, Result<(OccupancyGrid, String), NodeError>, f64),
     /// A built `W(q)`: generation, frame, map (boxed: the other variants
-    /// are small, and the channel's slots are as large as its largest).
-    Built(u64, String, Result<Box<MarginMap>, NodeError>),
+    /// are small, and the channel's slots are as large as its largest),
+    /// and the cells it was built from.
+    Built(
+        u64,
+        String,
+        Result<Box<MarginMap>, NodeError>,
+        OccupancyGrid,
+    ),
 }
 
 /// What a run did.
@@ -166,7 +172,7 @@ pub fn run(
         let grid = lbcbf_map::OccupancyGrid::load(file)?;
         // a map given at start must be good: fail now, not at the first tick
         let map = build_map(&grid, node.clf(), &cfg)?;
-        node.install_map(0, cfg.map.frame.clone(), Ok(map));
+        node.install_map(0, cfg.map.frame.clone(), Ok(map), grid);
         if node.filter().is_none() {
             return Err(NodeError::InvalidConfig {
                 field: "map.file",
@@ -245,8 +251,8 @@ pub fn run(
             match item {
                 Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
                 Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
-                Inbox::Built(generation, frame, map) => {
-                    node.install_map(generation, frame, map.map(|m| *m))
+                Inbox::Built(generation, frame, map, cells) => {
+                    node.install_map(generation, frame, map.map(|m| *m), cells)
                 }
             }
         }
@@ -272,7 +278,7 @@ pub fn run(
                     let _ = set_normal_priority();
                 }
                 let map = build_map(&grid, &clf, &cfg);
-                let _ = inbox.send(Inbox::Built(generation, frame, map.map(Box::new)));
+                let _ = inbox.send(Inbox::Built(generation, frame, map.map(Box::new), grid));
             });
         }
     }

@@ -227,7 +227,7 @@ fn a_malformed_payload_stops_until_a_valid_message_comes() {
             node.receive(topic, decode(topic, &valid), 0.04);
             if let Some((g, grid, frame)) = node.take_map_request() {
                 let built = lbcbf_node::build_map(&grid, node.clf(), node.config());
-                node.install_map(g, frame, built);
+                node.install_map(g, frame, built, grid);
             }
             fresh(&mut node, 0.04);
             let tick = node.tick(0.05);
@@ -453,4 +453,101 @@ fn maps_and_scans_larger_than_configured_are_refused_and_said() {
             .to_string()
             .contains("map.max_cells")
     );
+}
+
+/// The robot's speed towards the person at their first contact (`None`:
+/// no contact) when a person walks at 0.4 m/s straight at a robot whose
+/// planner drives at the person at top speed; the filter told the
+/// people's speed `person_speed` (0: not told). Scans at 10 Hz.
+fn a_walker_head_on(person_speed: f64) -> Option<f64> {
+    let map = room(80, 60, None);
+    let g = grid(&map);
+    let mut c = cfg(true);
+    c.scan.person_speed = person_speed;
+    let radius = c.robot.radius;
+    let mut node = node_with_map(c, &map);
+    let mut base = Base::new([0.8, 1.5], 0.0, 0);
+    let mut lid = lidar();
+    let walker = |t: f64| Disk {
+        centre: Vector2::new((3.6 - 0.4 * t).max(0.3), 1.5),
+        radius: 0.2,
+    };
+    for k in 0..(12.0 / T) as usize {
+        let now = k as f64 * T;
+        feed(&mut node, &base, Twist::planar(0.5, 0.0), now);
+        if k % 5 == 0 {
+            let s = scan(&mut lid, &g, &base, &[walker(now)]);
+            node.receive(Topic::Scan, decode(Topic::Scan, &s.to_cdr()), now);
+        }
+        let tick = node.tick(now);
+        let mut touched = false;
+        base.advance(tick.twist, T, 10, &mut |p| {
+            let d = walker(now + T);
+            touched |= (p - d.centre).norm() - d.radius - radius <= 0.0;
+        });
+        if touched {
+            return Some(base.v);
+        }
+    }
+    None
+}
+
+#[test]
+fn told_the_peoples_speed_the_robot_is_at_rest_when_a_walker_reaches_it() {
+    // told: the returns that are not the map's are grown by how far the
+    // person walks while the robot stops, so it stops first
+    let told = a_walker_head_on(0.4);
+    assert!(
+        told.is_none_or(|v| v <= 0.02),
+        "moving at {told:?} m/s towards the walker"
+    );
+    // untold: the robot still drives at the walker when they meet (the
+    // check can fail)
+    let untold = a_walker_head_on(0.0);
+    assert!(
+        untold.is_some_and(|v| v > 0.02),
+        "untold: {untold:?} at contact"
+    );
+}
+
+#[test]
+fn told_the_peoples_speed_the_scan_keeps_only_what_the_map_does_not_explain() {
+    let map = room(80, 60, None);
+    let g = grid(&map);
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let person = [Disk {
+        centre: Vector2::new(2.5, 1.5),
+        radius: 0.2,
+    }];
+    let s = scan(&mut lidar(), &g, &base, &person);
+    let points = |speed: f64| {
+        let mut c = cfg(true);
+        c.scan.person_speed = speed;
+        let mut node = node_with_map(c, &map);
+        feed(&mut node, &base, Twist::planar(0.0, 0.0), 0.0);
+        node.receive(Topic::Scan, decode(Topic::Scan, &s.to_cdr()), 0.0);
+        let t = node.tick(0.01);
+        let status = node.status(&t, 0.01);
+        status
+            .value("scan_points")
+            .unwrap()
+            .parse::<usize>()
+            .unwrap()
+    };
+    // the walls all round return most beams; told, only the person's are
+    // kept: a few dozen of 360
+    let (all, kept) = (points(0.0), points(0.4));
+    assert!(all > 200, "{all} returns");
+    assert!(0 < kept && kept < 60, "{kept} of {all}");
+    let c = NodeConfig {
+        scan: lbcbf_node::ScanConfig {
+            person_speed: 0.4,
+            ..Default::default()
+        },
+        ..NodeConfig::default()
+    };
+    // 0.4 m/s x (0.22 m/s / 0.18 m/s^2 + one 20 ms period + a 0.1 s scan)
+    assert!((c.walk_margin(0.22, 0.1) - 0.4 * (0.22 / 0.18 + 0.02 + 0.1)).abs() < 1e-12);
+    // at rest, the latency's share only
+    assert!((c.walk_margin(0.0, 0.1) - 0.4 * 0.12).abs() < 1e-12);
 }

@@ -42,6 +42,11 @@ def told_configs(ident: dict) -> dict[str, rover_loop.Told | None]:
         "untold": rover_loop.Told(),
         "timing": rover_loop.Told(delay=t["delay"], lag=t["lag"], slew=slew),
         "timing+margin": rover_loop.Told(delay=t["delay"], lag=t["lag"], slew=slew, model_error=bound),
+        # and the walkers' top speed: the returns the map does not explain
+        # grown by how far a walker gets while the robot brakes
+        "timing+margin+walkers": rover_loop.Told(
+            delay=t["delay"], lag=t["lag"], slew=slew, model_error=bound, person_speed=rover_loop.WALKER_SPEED[1]
+        ),
     }
 
 
@@ -191,13 +196,15 @@ def main():
     ablation = args.ablation_episodes if args.ablation_episodes is not None else args.episodes
 
     def count(name, n):
-        return n if name in ("unfiltered", "timing+margin") else min(n, ablation)
+        return n if name in ("unfiltered", "timing+margin", "timing+margin+walkers") else min(n, ablation)
 
     tmp = tempfile.mkdtemp()
     jobs = [
         (fam, name, told, seed, tmp, args.maps, args.seconds)
         for fam, n in families
         for name, told in configs.items()
+        # the walkers' bound acts on the LiDAR layer: families with walkers
+        if name != "timing+margin+walkers" or fam[2] > 0
         for seed in range(count(name, n))
     ]
     mr = args.multirotor_episodes if args.multirotor_episodes is not None else args.episodes
@@ -239,14 +246,17 @@ def main():
             )
     (args.out / "campaign.md").write_text("\n".join(lines) + f"\n\nWritten by `{_command(args)}`.\n")
     print("\n".join(lines))
-    # the claim: with the identified timing and the margin, no contact
-    # while the robot moves, and none at all without walkers (a walker may
-    # walk into a robot at rest: passive safety)
+    # the claims: with the identified timing and the margin, no contact at
+    # all without walkers; told the walkers' top speed as well, no contact
+    # while the robot moves (a walker may walk into a robot at rest:
+    # passive safety). Untold the walkers' speed nothing is claimed around
+    # them.
     bad = [
-        f"{fam}: {s['contacts']} contacts, {s['contacts_moving']} while moving"
+        f"{fam} {name}: {s['contacts']} contacts, {s['contacts_moving']} while moving"
         for fam, by in summary["families"].items()
         for name, s in by.items()
-        if name == "timing+margin" and (s["contacts_moving"] > 0 or ("people" not in fam and s["contacts"] > 0))
+        if (name == "timing+margin" and "people" not in fam and s["contacts"] > 0)
+        or (name == "timing+margin+walkers" and s["contacts_moving"] > 0)
     ]
     if bad:
         sys.exit("contact under the filter told the identified plant: " + "; ".join(bad))

@@ -59,7 +59,7 @@ pub fn node_with_map(cfg: NodeConfig, map: &OccupancyGridMsg) -> SafetyNode {
     node.receive(Topic::Map, decode(Topic::Map, &map.to_cdr()), 0.0);
     let (generation, g, frame) = node.take_map_request().unwrap();
     let built = lbcbf_node::build_map(&g, node.clf(), node.config());
-    node.install_map(generation, frame, built);
+    node.install_map(generation, frame, built, g);
     assert!(node.filter().is_some());
     node
 }

@@ -29,6 +29,8 @@ CHASSIS_RADIUS = 0.09
 ROBOT_EXTENT = float(np.hypot(TRACK / 2 + 0.009, WHEEL_RADIUS))
 # the disk the filter protects: the extent and 1 cm
 ROBOT_RADIUS = 0.105
+# a person: a cylinder of this radius [m]
+PERSON_RADIUS = 0.2
 
 
 @dataclasses.dataclass
@@ -63,7 +65,7 @@ def _mjcf(obstacles: np.ndarray, servo: Servo, people: int, start: np.ndarray) -
     )
     walkers = "\n".join(
         f'    <body name="person{k}" mocap="true" pos="0 0 -5"><geom name="person{k}" type="cylinder" '
-        'size="0.2 0.85" pos="0 0 0.85" contype="2" conaffinity="2" group="2" rgba="0.8 0.5 0.3 1"/></body>'
+        f'size="{PERSON_RADIUS} 0.85" pos="0 0 0.85" contype="2" conaffinity="2" group="2" rgba="0.8 0.5 0.3 1"/></body>'
         for k in range(people)
     )
     r = WHEEL_RADIUS

@@ -33,6 +33,19 @@ class Told:
     slew: float = 0.0
     # bound on |xdot - f - g u| per state component (x, y, v, theta)
     model_error: tuple[float, float, float, float] | None = None
+    # bound on the people's walking speed [m/s] (0: none told): the LiDAR
+    # returns the map does not explain are grown by how far a person walks
+    # while the robot brakes from its speed (``walk_margin``)
+    person_speed: float = 0.0
+
+    def walk_margin(self, speed: float = V_MAX) -> float:
+        """How far a person walking at ``person_speed`` gets while the robot
+        stops from ``speed`` at full deceleration, after the command's
+        latency (the delay and one period) and a scan period [m]: a return
+        grown by it keeps the robot where it can stop before that person
+        reaches it, so a person who walks on into the robot meets it at
+        rest."""
+        return self.person_speed * (speed / A_MAX + self.delay + 1.0 / self.rate_hz + 1.0 / SCAN_HZ)
 
 
 class MapFilter:
@@ -49,6 +62,23 @@ class MapFilter:
         self.told = told
         self.yaml_path = str(yaml_path)
         self._astar = None
+        self._explained = None
+
+    def unexplained(self, hits: np.ndarray) -> np.ndarray:
+        """The returns the map does not explain: those farther than
+        ``EXPLAINED`` from every obstacle cell (the map's cells are in
+        ``W(q)`` already; what is left is people and anything moved)."""
+        if self._explained is None:
+            m = maps.load(self.yaml_path)
+            self._explained = (m, astar.inflate(m, EXPLAINED + m.resolution))
+        m, near = self._explained
+        h, w = near.shape
+        cols = np.floor((hits[:, 0] - m.origin[0]) / m.resolution).astype(int)
+        rows = h - 1 - np.floor((hits[:, 1] - m.origin[1]) / m.resolution).astype(int)
+        inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+        keep = np.ones(len(hits), dtype=bool)
+        keep[inside] = ~near[rows[inside], cols[inside]]
+        return hits[keep]
 
     def astar(self) -> astar.AStar:
         """A* on the same map, inflated by the protected disk and 5 cm
@@ -112,7 +142,8 @@ def run(
     at 0.2-0.4 m/s on seeded straight paths, back and forth, regardless of
     the robot; with ``scan`` the filter sees them (and everything else)
     only through a 360-beam LiDAR at 10 Hz (``SafetyFilter.set_scan``,
-    returns as disks of ``SCAN_RHO``). ``trace``, if given, receives the
+    returns as disks of ``SCAN_RHO``; told a ``person_speed``, the returns
+    the map does not explain, grown by ``Told.walk_margin``). ``trace``, if given, receives the
     plant's state at every physics step (``"t"``, ``"x"``) and the
     setpoints sent (``"cmd"``: time, speed, turn rate). ``odometry``, if
     given, is what the filter and the planner see instead of the body's
@@ -198,7 +229,10 @@ def run(
             if odo is not None:
                 # the returns placed from the estimated pose, as a robot does
                 hits = _reframe(hits, sim.state(), x)
-            f.set_scan(hits, SCAN_RHO)
+            if mf.told.person_speed > 0.0:
+                f.set_scan(mf.unexplained(hits), SCAN_RHO + mf.told.walk_margin(abs(float(x[2]))))
+            else:
+                f.set_scan(hits, SCAN_RHO)
         if f is not None:
             u, info = f.step(t, x, u_ref)
             fallbacks += info["status"] == "fallback"
@@ -269,6 +303,13 @@ SCAN_HZ = 10.0
 # a return's disk: 3 sigma of the range noise and what a walker covers
 # between scans (0.4 m/s x 0.1 s)
 SCAN_RHO = 0.08
+# a return this close to an obstacle cell is the map's (3 sigma of the
+# range noise and 2 cm) [m]
+EXPLAINED = 0.05
+
+
+# the walkers' speeds are drawn from this range [m/s]
+WALKER_SPEED = (0.2, 0.4)
 
 
 @dataclasses.dataclass
@@ -298,7 +339,7 @@ def _walker(mf: MapFilter, rng: np.random.Generator, robot: np.ndarray) -> Walke
         if np.linalg.norm(a - robot) < 1.0 or np.any(b < lo) or np.any(b > hi):
             continue
         if all(mf.world.clearance(a + s * (b - a)) > 0.3 for s in np.linspace(0.0, 1.0, 40)):
-            return Walker(a, b, float(rng.uniform(0.2, 0.4)))
+            return Walker(a, b, float(rng.uniform(*WALKER_SPEED)))
     raise RuntimeError("no free path for a walker")
 
 

@@ -150,3 +150,57 @@ def test_odometry_noise_and_drift_reach_the_filter_not_the_ground_truth(tmp_path
     assert np.allclose(np.linalg.norm(errs[:, :2].mean(axis=0)), 0.007, atol=5e-4)
     assert np.allclose(errs[:, 2].std(), 0.005, rtol=0.1)
     assert np.allclose(abs(errs[:, 3].mean()), 0.005, atol=5e-4)
+
+
+def test_the_returns_the_map_does_not_explain_are_the_person(tmp_path):
+    # a room and one person in its free space: the returns on the walls are
+    # explained by the map and dropped; what is left lies on the person
+    yaml_path, boxes = rover_loop.room(2, tmp_path)
+    mf = rover_loop.MapFilter(yaml_path, rover_loop.Told())
+    m = maps.load(yaml_path)
+    cells = np.array([m.cell_center(r, c) for r, c in np.argwhere(m.blocked)])
+
+    def to_cells(p):
+        return np.min(np.linalg.norm(cells[None, :, :] - np.atleast_2d(p)[:, None, :], axis=2), axis=1)
+
+    rng = np.random.default_rng(0)
+    x0 = rover_loop.random_start(mf, rng, margin=0.05)
+    (lo, hi) = mf.world.bounds
+    sim = rover.RoverSim(boxes, np.array([x0[0], x0[1], x0[3]]), people=1)
+    # a place in the room, clear of the walls, that the LiDAR sees
+    for _ in range(1000):
+        person = x0[:2] + rng.uniform(-1.5, 1.5, 2)
+        if np.any(person < lo) or np.any(person > hi) or to_cells(person)[0] <= rover.PERSON_RADIUS + 0.3:
+            continue
+        sim.move_person(0, person)
+        sim.step(0.002)
+        hits = sim.scan(360, 3.5, 0.01, rng)
+        if (np.linalg.norm(hits - person, axis=1) <= rover.PERSON_RADIUS + 0.03).sum() >= 5:
+            break
+    else:
+        raise AssertionError("no place for the person in view")
+    left = mf.unexplained(hits)
+    assert 0 < len(left) < len(hits)
+    # what is left lies on the person's cylinder (3 sigma of the noise)
+    r = np.linalg.norm(left - person, axis=1)
+    assert r.max() <= rover.PERSON_RADIUS + 0.03, r.max()
+    # and every return of the person is kept (the person stands clear of
+    # the walls by more than the explained distance)
+    on_person = np.linalg.norm(hits - person, axis=1) <= rover.PERSON_RADIUS + 0.03
+    assert on_person.sum() == len(left)
+    # the dropped ones lie on the map's cells
+    dropped = hits[~on_person]
+    assert to_cells(dropped).max() <= rover_loop.EXPLAINED + 2 * m.resolution
+
+
+def test_told_the_walkers_speed_the_robot_is_at_rest_when_a_walker_meets_it(tmp_path):
+    # rooms with two walkers and the A* planner: contacts may happen, but
+    # only with the robot at rest (a walker walks on into it)
+    ident = json.loads(campaign.IDENTIFIED.read_text())
+    told = campaign.told_configs(ident)["timing+margin+walkers"]
+    assert told.walk_margin() > 0.4 and told.walk_margin(0.0) < 0.1
+    for seed in range(4):
+        yaml_path, boxes = rover_loop.room(seed, tmp_path)
+        mf = rover_loop.MapFilter(yaml_path, told)
+        e = rover_loop.run(mf, boxes, seed, seconds=15.0, planner="astar", people=2, scan=True)
+        assert not e.contact or e.contact_speed <= campaign.AT_REST, e
