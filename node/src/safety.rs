@@ -662,15 +662,13 @@ impl SafetyNode {
                 let unknown = self.cfg.map.unknown_is_obstacle;
                 self.hits
                     .retain(|h| cells.clearance(h, reach, unknown) > reach);
-                // the scan's age: a scanner's period, as its message says
-                let age = self
-                    .scan
-                    .as_ref()
-                    .map_or(0.0, |s| f64::from(s.scan_time))
-                    .min(1.0);
-                rho += self
-                    .cfg
-                    .walk_margin(v, if age.is_finite() { age } else { 0.0 });
+                // the scan's age: a scanner's period, as its message says,
+                // within [0, 1] s (a NaN taken as the bound)
+                let age = self.scan.as_ref().map_or(0.0, |s| {
+                    let a = f64::from(s.scan_time);
+                    if a.is_nan() { 1.0 } else { a.clamp(0.0, 1.0) }
+                });
+                rho += self.cfg.walk_margin(v, age);
             }
             if let Some(f) = self.filter.as_mut()
                 && let Err(e) = f.map_mut().set_scan(&self.hits, rho)

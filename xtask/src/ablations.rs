@@ -18,7 +18,8 @@ use clap::Parser as _;
 use lbcbf::sim::scenario::RunOutput;
 use serde_json::Value;
 
-use crate::{Cli, Command, output};
+use crate::output::{self, thousands};
+use crate::{Cli, Command};
 
 /// Options of `cargo xtask ablations`.
 #[derive(Debug, Clone, clap::Args)]
@@ -501,18 +502,6 @@ fn sci(v: f64) -> String {
 
 fn yes_no(b: bool) -> String {
     if b { "yes" } else { "no" }.to_string()
-}
-
-fn thousands(n: u64) -> String {
-    let s = n.to_string();
-    let mut out = String::new();
-    for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
 }
 
 /// The cells of several runs in one: one value when they agree, else each

@@ -21,7 +21,7 @@ use lbcbf::lyapunov::{RoverClf, RoverClfParams};
 use lbcbf::map::{DistanceField, MapSettings, OccupancyGrid, margin_map};
 
 use crate::bench_report::{self, Row, human, load_average};
-use crate::output;
+use crate::output::{self, thousands};
 
 /// Options of `cargo xtask measurements`.
 #[derive(Debug, ClapArgs)]
@@ -180,23 +180,11 @@ pub fn maps_table(maps: &[MapTimes]) -> String {
             m.field_ms,
             m.build_ms.0,
             m.build_ms.1,
-            thousands(m.points.0),
-            thousands(m.points.1)
+            thousands(m.points.0 as u64),
+            thousands(m.points.1 as u64)
         );
     }
     s
-}
-
-fn thousands(n: usize) -> String {
-    let digits = n.to_string();
-    let mut out = String::new();
-    for (i, c) in digits.chars().enumerate() {
-        if i > 0 && (digits.len() - i).is_multiple_of(3) {
-            out.push(',');
-        }
-        out.push(c);
-    }
-    out
 }
 
 fn find<'a>(rows: &'a [Row], name: &str) -> Option<&'a Row> {

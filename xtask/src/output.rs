@@ -34,6 +34,19 @@ pub fn trajectory_csv(run: &RunOutput, traj: &Trajectory) -> String {
     s
 }
 
+/// `n` with a comma between groups of three digits (`185,428`).
+pub fn thousands(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
 /// The machine: CPU model, cores, OS and architecture.
 pub fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
