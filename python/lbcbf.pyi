@@ -227,6 +227,7 @@ class SafetyFilter:
         lag: float = 0.0,
         slew: float = 0.0,
         model_error: Optional[Sequence[float]] = None,
+        fallback: Literal["ascent", "brake"] = "ascent",
     ) -> None: ...
     def step(self, t: float, x: ArrayLike, u_ref: ArrayLike) -> Tuple[Array, StepInfo]: ...
     @overload

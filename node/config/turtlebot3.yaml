@@ -41,6 +41,7 @@ barrier:
   delta_t: 0.01
   slew: 0                  # command slew limit (0: none)
   model_error: [0, 0, 0, 0]  # |xdot - f - g u| bound per x, y, v, theta (docs/mujoco.md)
+  fallback: ascent         # no input meets the condition: ascent (steer back) or brake (stop; with person_speed)
 map:
   unknown_is_obstacle: true
   occupied_thresh: 65

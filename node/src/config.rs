@@ -7,7 +7,8 @@ use serde::Deserialize;
 
 use lbcbf_dynamics::{DynamicsError, Rover, RoverParams};
 use lbcbf_filter::{
-    FilterError, FilterSettings, InvalidSetting, LinearAlpha, ModelError, Selection, Validate,
+    Fallback, FilterError, FilterSettings, InvalidSetting, LinearAlpha, ModelError, Selection,
+    Validate,
 };
 use lbcbf_grid::{ArgmaxIndex, GridError, MarginSettings};
 use lbcbf_lyapunov::{LyapunovError, RoverClf, RoverClfParams};
@@ -156,6 +157,32 @@ pub struct Barrier {
     /// with the told delay and lag, as `sim/mujoco/identify.py` measures
     /// it. Default zeros.
     pub model_error: [f64; 4],
+    /// What the filter applies when no input meets the CBF condition
+    /// (`lbcbf_filter::Fallback`): `ascent` (the paper's: steer back into
+    /// the safe set) or `brake` (full braking without turning; the robot
+    /// comes to rest and stays there until the safe set returns). `brake`
+    /// goes with `scan.person_speed`. Default `ascent`.
+    pub fallback: FallbackConfig,
+}
+
+/// `barrier.fallback`, as the YAML file spells it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FallbackConfig {
+    /// [`Fallback::Ascent`].
+    #[default]
+    Ascent,
+    /// [`Fallback::Brake`].
+    Brake,
+}
+
+impl From<FallbackConfig> for Fallback {
+    fn from(f: FallbackConfig) -> Self {
+        match f {
+            FallbackConfig::Ascent => Fallback::Ascent,
+            FallbackConfig::Brake => Fallback::Brake,
+        }
+    }
 }
 
 impl Default for Barrier {
@@ -170,6 +197,7 @@ impl Default for Barrier {
             delta_t: 0.01,
             slew: 0.0,
             model_error: [0.0; 4],
+            fallback: FallbackConfig::Ascent,
         }
     }
 }
@@ -552,7 +580,8 @@ impl NodeConfig {
         }
     }
 
-    /// The filter's settings: `barrier.gamma`, `barrier.delta_t`, the timing.
+    /// The filter's settings: `barrier.gamma`, `barrier.delta_t`, the
+    /// timing, `barrier.fallback`.
     pub fn filter_settings(&self) -> FilterSettings<LinearAlpha> {
         FilterSettings {
             alpha: LinearAlpha {
@@ -561,6 +590,7 @@ impl NodeConfig {
             delta_t: self.barrier.delta_t,
             selection: Selection::MaxH,
             timing: self.timing(),
+            fallback: self.barrier.fallback.into(),
             ..Default::default()
         }
     }

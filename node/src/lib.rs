@@ -79,8 +79,8 @@ mod transport;
 mod twist_map;
 
 pub use config::{
-    Barrier, MapConfig, NodeConfig, RmwZenohConfig, Robot, ScanConfig, TfConfig, Topics,
-    ZenohConfig,
+    Barrier, FallbackConfig, MapConfig, NodeConfig, RmwZenohConfig, Robot, ScanConfig, TfConfig,
+    Topics, ZenohConfig,
 };
 pub use error::NodeError;
 pub use map_input::{build_map, grid_of, grid_with_frame};

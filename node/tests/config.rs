@@ -50,6 +50,24 @@ fn an_empty_file_is_the_defaults_and_a_relative_map_is_beside_it() {
 }
 
 #[test]
+fn the_fallback_is_the_filters() {
+    use lbcbf_filter::Fallback;
+    assert_eq!(
+        load("").unwrap().filter_settings().fallback,
+        Fallback::Ascent
+    );
+    let c = load("barrier: {fallback: brake}").unwrap();
+    assert_eq!(c.filter_settings().fallback, Fallback::Brake);
+    assert_eq!(
+        load("barrier: {fallback: ascent}")
+            .unwrap()
+            .filter_settings()
+            .fallback,
+        Fallback::Ascent
+    );
+}
+
+#[test]
 fn bad_values_are_typed_errors() {
     for (text, field) in [
         ("rate_hz: 0", "rate_hz"),
@@ -99,6 +117,7 @@ fn bad_values_are_typed_errors() {
     for text in [
         "rate: 50",
         "robot: {radius: big}",
+        "barrier: {fallback: stop}",
         "[1, 2",
         "tf: {frame: x}",
         "topics: {stamped: 1}",

@@ -8,7 +8,7 @@ mod common;
 use common::{Base, grid, lidar, node_with_map, room, scan};
 use lbcbf_map::Disk;
 use lbcbf_node::msgs::{LaserScan, RosMessage, TfMessage, Time, TransformStamped, Twist};
-use lbcbf_node::{NodeConfig, SafetyNode, StopReason, Topic, decode};
+use lbcbf_node::{FallbackConfig, NodeConfig, SafetyNode, StopReason, Topic, decode};
 use nalgebra::Vector2;
 use rand::{RngExt, SeedableRng};
 
@@ -456,20 +456,22 @@ fn maps_and_scans_larger_than_configured_are_refused_and_said() {
 }
 
 /// The robot's speed towards the person at their first contact (`None`:
-/// no contact) when a person walks at 0.4 m/s straight at a robot whose
+/// no contact) when a person walks at `speed` straight at a robot whose
 /// planner drives at the person at top speed; the filter told the
-/// people's speed `person_speed` (0: not told). Scans at 10 Hz.
-fn a_walker_head_on(person_speed: f64) -> Option<f64> {
+/// people's speed `person_speed` (0: not told) and its `fallback`. Scans
+/// at 10 Hz.
+fn a_walker_head_on(speed: f64, person_speed: f64, fallback: FallbackConfig) -> Option<f64> {
     let map = room(80, 60, None);
     let g = grid(&map);
     let mut c = cfg(true);
     c.scan.person_speed = person_speed;
+    c.barrier.fallback = fallback;
     let radius = c.robot.radius;
     let mut node = node_with_map(c, &map);
     let mut base = Base::new([0.8, 1.5], 0.0, 0);
     let mut lid = lidar();
     let walker = |t: f64| Disk {
-        centre: Vector2::new((3.6 - 0.4 * t).max(0.3), 1.5),
+        centre: Vector2::new((3.6 - speed * t).max(0.3), 1.5),
         radius: 0.2,
     };
     for k in 0..(12.0 / T) as usize {
@@ -496,18 +498,26 @@ fn a_walker_head_on(person_speed: f64) -> Option<f64> {
 fn told_the_peoples_speed_the_robot_is_at_rest_when_a_walker_reaches_it() {
     // told: the returns that are not the map's are grown by how far the
     // person walks while the robot stops, so it stops first
-    let told = a_walker_head_on(0.4);
+    let told = a_walker_head_on(0.4, 0.4, FallbackConfig::Ascent);
     assert!(
         told.is_none_or(|v| v <= 0.02),
         "moving at {told:?} m/s towards the walker"
     );
+    // and at a brisk walk with the braking fallback
+    let brisk = a_walker_head_on(1.4, 1.4, FallbackConfig::Brake);
+    assert!(
+        brisk.is_none_or(|v| v <= 0.02),
+        "moving at {brisk:?} m/s towards the 1.4 m/s walker"
+    );
     // untold: the robot still drives at the walker when they meet (the
     // check can fail)
-    let untold = a_walker_head_on(0.0);
-    assert!(
-        untold.is_some_and(|v| v > 0.02),
-        "untold: {untold:?} at contact"
-    );
+    for (speed, fallback) in [(0.4, FallbackConfig::Ascent), (1.4, FallbackConfig::Brake)] {
+        let untold = a_walker_head_on(speed, 0.0, fallback);
+        assert!(
+            untold.is_some_and(|v| v > 0.02),
+            "untold, {speed} m/s: {untold:?} at contact"
+        );
+    }
 }
 
 #[test]

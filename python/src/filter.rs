@@ -5,7 +5,7 @@ use std::fmt::Debug;
 
 use lbcbf_dynamics::{CartPole, ControlAffine, PlanarMultirotor, Rover};
 use lbcbf_filter::{
-    FilterBuilder, FilterSettings, FilterStatus, LinearAlpha, Selection, SwitchingFilter,
+    Fallback, FilterBuilder, FilterSettings, FilterStatus, LinearAlpha, Selection, SwitchingFilter,
     TimingSettings,
 };
 use lbcbf_lyapunov::Clf;
@@ -269,6 +269,16 @@ fn selection(name: &str, eta: f64, window: usize) -> PyResult<Selection> {
     }
 }
 
+fn fallback(name: &str) -> PyResult<Fallback> {
+    match name {
+        "ascent" => Ok(Fallback::Ascent),
+        "brake" => Ok(Fallback::Brake),
+        other => Err(bad_argument(format!(
+            "fallback = {other:?}: expected \"ascent\" or \"brake\""
+        ))),
+    }
+}
+
 /// The largest state and input dimensions (stack buffers of `step`).
 const MAX_N: usize = 8;
 const MAX_M: usize = 3;
@@ -283,7 +293,9 @@ const MAX_M: usize = 3;
 /// timing (the sampled-data guarantee; built-in models only).
 /// `model_error`: a bound on `|xdot - f(x) - g(x) u|` per state component
 /// (one value per state; the rows are tightened so that `h` stays
-/// nonnegative for every plant within it).
+/// nonnegative for every plant within it). `fallback`: what is applied
+/// when no input meets the condition, `"ascent"` (the paper's: maximise
+/// `hdot_j`) or `"brake"` (the model's braking input; the rover only).
 #[pyclass(module = "lbcbf")]
 #[derive(Debug)]
 pub struct SafetyFilter {
@@ -297,7 +309,7 @@ pub struct SafetyFilter {
 #[pymethods]
 impl SafetyFilter {
     #[new]
-    #[pyo3(signature = (model, clf, margin_map, gamma = 1.0, delta_t = 0.0, selection = "max_h", *, eta = 0.0, window = 2, period = 0.0, delay = 0.0, lag = 0.0, slew = 0.0, model_error = None))]
+    #[pyo3(signature = (model, clf, margin_map, gamma = 1.0, delta_t = 0.0, selection = "max_h", *, eta = 0.0, window = 2, period = 0.0, delay = 0.0, lag = 0.0, slew = 0.0, model_error = None, fallback = "ascent"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         model: &Bound<'_, PyAny>,
@@ -313,6 +325,7 @@ impl SafetyFilter {
         lag: f64,
         slew: f64,
         model_error: Option<Vec<f64>>,
+        fallback: &str,
     ) -> PyResult<Self> {
         let model = AnyModel::extract(model)?;
         let clf = AnyClf::extract(clf)?;
@@ -327,6 +340,7 @@ impl SafetyFilter {
                 slew,
                 ..TimingSettings::CONTINUOUS
             },
+            fallback: self::fallback(fallback)?,
             ..FilterSettings::default()
         };
         let inner = build(&model, &clf, &margin_map, settings, model_error.as_deref())?;

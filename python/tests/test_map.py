@@ -90,3 +90,30 @@ def test_set_scan_brakes_for_a_return_and_clears(tmp_path):
         f.set_scan(np.zeros((2, 3)), 0.03)
     f.reset()
     assert f.step(0.0, x, u_ref)[1]["status"] == "nominal"
+
+
+def test_the_braking_fallback_stops_a_rover_that_a_scan_put_outside_c(tmp_path, multirotor_setup):
+    """A return right ahead leaves no input that meets the condition: with
+    ``fallback="brake"`` the filter brakes at ``a_m`` without turning (the
+    rover's braking input); the multirotor has none and is refused."""
+    world = lbcbf.World.from_map(write_map(tmp_path), robot_radius=0.1)
+    model = lbcbf.Rover.hardware()
+    clf = lbcbf.RoverClf(a_m=model.a_m)
+    mm = lbcbf.MarginMap(world, clf, b=0.1, spacing=0.05)
+    x = np.array([0.5, 0.35, 0.1, 0.0])
+    u_ref = [0.05, 0.3]
+    outs = {}
+    for fallback in ("ascent", "brake"):
+        f = lbcbf.SafetyFilter(model, clf, mm, gamma=1.0, period=0.02, fallback=fallback)
+        f.step(0.0, x, u_ref)
+        f.set_scan(np.array([[0.66, 0.35]]), 0.03)
+        outs[fallback] = f.step(0.02, x, u_ref)
+    u, info = outs["brake"]
+    assert info["status"] == "fallback" and not info["guaranteed"]
+    assert np.allclose(u, [-model.a_m, 0.0])
+    assert outs["ascent"][1]["status"] == "fallback"
+    with pytest.raises(lbcbf.FilterError, match="fallback"):
+        lbcbf.SafetyFilter(model, clf, mm, fallback="stop")
+    _, m6, c6, mm6 = multirotor_setup
+    with pytest.raises(lbcbf.FilterError, match="no braking input"):
+        lbcbf.SafetyFilter(m6, c6, mm6, fallback="brake")

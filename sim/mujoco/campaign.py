@@ -43,9 +43,10 @@ def told_configs(ident: dict) -> dict[str, rover_loop.Told | None]:
         "timing": rover_loop.Told(delay=t["delay"], lag=t["lag"], slew=slew),
         "timing+margin": rover_loop.Told(delay=t["delay"], lag=t["lag"], slew=slew, model_error=bound),
         # and the walkers' top speed: the returns the map does not explain
-        # grown by how far a walker gets while the robot brakes
+        # grown by how far a walker gets while the robot brakes; where a
+        # scan leaves no input that meets the condition, the robot brakes
         "timing+margin+walkers": rover_loop.Told(
-            delay=t["delay"], lag=t["lag"], slew=slew, model_error=bound, person_speed=rover_loop.WALKER_SPEED[1]
+            delay=t["delay"], lag=t["lag"], slew=slew, model_error=bound, person_speed=rover_loop.WALKER_SPEED[1], fallback="brake"
         ),
     }
 
@@ -91,7 +92,7 @@ _MAP_FILTERS: dict = {}
 def _job(args):
     if args[0] == "multirotor":
         return _multirotor_job(args[1:])
-    (spec, planner, people), name, told, seed, tmp, maps_dir, seconds = args
+    (spec, planner, people, looks), name, told, seed, tmp, maps_dir, seconds = args
     yaml_path, boxes = _world(spec, pathlib.Path(tmp), maps_dir, seed)
     key = (yaml_path, name)
     if spec == "rooms" or key not in _MAP_FILTERS:
@@ -99,9 +100,9 @@ def _job(args):
         _MAP_FILTERS[key] = rover_loop.MapFilter(yaml_path, told or rover_loop.Told())
     mf = _MAP_FILTERS[key]
     e = rover_loop.run(
-        mf, boxes, seed, filtered=told is not None, seconds=seconds, planner=planner, people=people, scan=people > 0
+        mf, boxes, seed, filtered=told is not None, seconds=seconds, planner=planner, people=people, scan=people > 0, looks=looks
     )
-    family = f"{spec}/{planner}" + (f"+{people} people" if people else "")
+    family = f"{spec}/{planner}" + (f"+{people} people" if people else "") + ("" if looks or not people else " who do not look")
     return family, name, dataclasses.asdict(e)
 
 
@@ -161,6 +162,8 @@ def _command(args) -> str:
         cmd += f" --map-episodes {args.map_episodes}"
     if args.seconds != 25.0:
         cmd += f" --seconds {args.seconds:g}"
+    if args.oblivious_episodes is not None:
+        cmd += f" --oblivious-episodes {args.oblivious_episodes}"
     if args.multirotor_episodes is not None:
         cmd += f" --multirotor-episodes {args.multirotor_episodes}"
     if args.node is not None:
@@ -179,6 +182,7 @@ def main():
     ap.add_argument("--seconds", type=float, default=25.0)
     ap.add_argument("--identified", type=pathlib.Path, default=IDENTIFIED)
     ap.add_argument("--out", type=pathlib.Path, default=pathlib.Path("target/mujoco"))
+    ap.add_argument("--oblivious-episodes", type=int, default=None, help="per family with walkers who do not look (default: --episodes)")
     ap.add_argument("--multirotor-episodes", type=int, default=None, help="in the four V-A worlds (default: --episodes)")
     ap.add_argument("--node", default=None, help="an lbcbf-node binary: also run it in the loop (real time, after the rest)")
     ap.add_argument("--node-episodes", type=int, default=30)
@@ -187,24 +191,35 @@ def main():
     args = ap.parse_args()
     ident = json.loads(args.identified.read_text())
     configs = told_configs(ident)
-    # (map, planner, walkers): the walkers come with the LiDAR layer
-    # planners: straight at obstacles, A* paths, random waypoints
-    families = [(("rooms", "straight", 0), args.episodes), (("rooms", "astar", 2), args.episodes)]
+    # (map, planner, walkers, whether they look): the walkers come with the
+    # LiDAR layer; planners: straight at obstacles, A* paths, random
+    # waypoints
+    k = args.map_episodes or args.episodes
+    with_people = [("rooms", "astar", 2, args.episodes)]
     if args.maps is not None:
-        k = args.map_episodes or args.episodes
-        families += [(("turtlebot3_world", "straight", 2), k), (("depot", "waypoints", 3), k)]
+        with_people += [("turtlebot3_world", "straight", 2, k), ("depot", "waypoints", 3, k)]
+    families = [(("rooms", "straight", 0, True), args.episodes)]
+    families += [((spec, planner, people, True), n) for spec, planner, people, n in with_people]
+    oblivious = args.oblivious_episodes if args.oblivious_episodes is not None else args.episodes
+    families += [((spec, planner, people, False), min(n, oblivious)) for spec, planner, people, n in with_people]
     ablation = args.ablation_episodes if args.ablation_episodes is not None else args.episodes
 
     def count(name, n):
         return n if name in ("unfiltered", "timing+margin", "timing+margin+walkers") else min(n, ablation)
+
+    def runs(fam, name):
+        # the walkers' bound acts on the LiDAR layer: families with walkers;
+        # walkers who do not look: the walkers' configuration only
+        if name == "timing+margin+walkers":
+            return fam[2] > 0
+        return fam[3]
 
     tmp = tempfile.mkdtemp()
     jobs = [
         (fam, name, told, seed, tmp, args.maps, args.seconds)
         for fam, n in families
         for name, told in configs.items()
-        # the walkers' bound acts on the LiDAR layer: families with walkers
-        if name != "timing+margin+walkers" or fam[2] > 0
+        if runs(fam, name)
         for seed in range(count(name, n))
     ]
     mr = args.multirotor_episodes if args.multirotor_episodes is not None else args.episodes
@@ -248,14 +263,15 @@ def main():
     print("\n".join(lines))
     # the claims: with the identified timing and the margin, no contact at
     # all without walkers; told the walkers' top speed as well, no contact
-    # while the robot moves (a walker may walk into a robot at rest:
-    # passive safety). Untold the walkers' speed nothing is claimed around
-    # them.
+    # with walkers who look, and none while the robot moves with walkers
+    # who do not (one may walk into a robot at rest: passive safety).
+    # Untold the walkers' speed nothing is claimed around them.
     bad = [
         f"{fam} {name}: {s['contacts']} contacts, {s['contacts_moving']} while moving"
         for fam, by in summary["families"].items()
         for name, s in by.items()
         if (name == "timing+margin" and "people" not in fam and s["contacts"] > 0)
+        or (name == "timing+margin+walkers" and "do not look" not in fam and s["contacts"] > 0)
         or (name == "timing+margin+walkers" and s["contacts_moving"] > 0)
     ]
     if bad:

@@ -37,6 +37,16 @@ pub trait ControlAffine<const N: usize, const M: usize> {
     /// The embedding `E` (which coordinates are positions).
     fn embedding(&self) -> &Embedding;
 
+    /// An input in `U` that brings the system to rest from `x` as fast as
+    /// `U` allows, without overshooting rest within a hold of `period`
+    /// seconds (`0`: no hold), if the model has one: a wheeled base brakes.
+    /// `None` (the default) for a model that cannot stop where it is (a
+    /// multirotor must keep its thrust, a cart-pole its pole). The filter's
+    /// braking fallback applies it (`lbcbf_filter::Fallback::Brake`).
+    fn braking_input(&self, _x: &SVector<f64, N>, _period: f64) -> Option<SVector<f64, M>> {
+        None
+    }
+
     /// `xdot = f(x) + g(x) u`.
     #[inline]
     fn dynamics<T: Real>(&self, x: &SVector<T, N>, u: &SVector<T, M>) -> SVector<T, N> {

@@ -101,4 +101,30 @@ impl ControlAffine<4, 2> for Rover {
     fn embedding(&self) -> &Embedding {
         &self.embedding
     }
+
+    /// Full braking without turning: `a = -sign(v) min(a_m, |v| / period)`
+    /// (the whole `a_m` when `period = 0`), `omega = 0`. Along it the
+    /// braking point `p + (v|v| / (2 a_m)) e_theta` and the heading stay
+    /// fixed while `|v|` falls (at `|a| = a_m`, exactly).
+    fn braking_input(&self, x: &SVector<f64, 4>, period: f64) -> Option<SVector<f64, 2>> {
+        let v = x[2];
+        if !v.is_finite() {
+            return None;
+        }
+        let a = if period > 0.0 {
+            self.params.a_m.min(v.abs() / period)
+        } else {
+            self.params.a_m
+        };
+        Some(Vector2::new(
+            if v > 0.0 {
+                -a
+            } else if v < 0.0 {
+                a
+            } else {
+                0.0
+            },
+            0.0,
+        ))
+    }
 }

@@ -160,6 +160,32 @@ fn equilibria_are_equilibria() {
 }
 
 #[test]
+fn only_the_rover_brakes_and_it_stops_within_the_hold() {
+    let rv = Rover::new(RoverParams::HARDWARE).unwrap();
+    let a_m = RoverParams::HARDWARE.a_m;
+    let at = |v: f64, period: f64| {
+        rv.braking_input(&SVector::from([0.3, -0.2, v, 1.0]), period)
+            .unwrap()
+    };
+    // full braking against the motion, no turn, inside U
+    assert_eq!(at(0.2, 0.02), Vector2::new(-a_m, 0.0));
+    assert_eq!(at(-0.2, 0.02), Vector2::new(a_m, 0.0));
+    assert_eq!(at(0.2, 0.0), Vector2::new(-a_m, 0.0));
+    assert_eq!(at(0.0, 0.02), Vector2::zeros());
+    // a speed the hold would take past rest stops at rest
+    assert!((0.001 + at(0.001, 0.02)[0] * 0.02).abs() <= 1e-15);
+    assert!(rv.input_set().contains(&at(5.0, 0.02), 0.0));
+    assert!(
+        rv.braking_input(&SVector::from([0.0, 0.0, f64::NAN, 0.0]), 0.02)
+            .is_none()
+    );
+    let mr = PlanarMultirotor::new(Default::default()).unwrap();
+    assert!(mr.braking_input(&SVector::zeros(), 0.01).is_none());
+    let cp = CartPole::new(Default::default()).unwrap();
+    assert!(cp.braking_input(&SVector::zeros(), 0.01).is_none());
+}
+
+#[test]
 fn input_sets_follow_table_1() {
     let mr = PlanarMultirotor::new(Default::default()).unwrap();
     let (lo, hi) = mr.input_set().bounds().unwrap();

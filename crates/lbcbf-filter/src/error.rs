@@ -87,6 +87,13 @@ pub enum FilterError {
         /// The input dimension.
         m: usize,
     },
+    /// [`crate::Fallback::Brake`] for a model without a braking input
+    /// ([`lbcbf_dynamics::ControlAffine::braking_input`] is `None`).
+    #[error("fallback = brake, but the {model} model has no braking input")]
+    NoBrakingInput {
+        /// The model's name.
+        model: &'static str,
+    },
     /// The input set `U` is empty (no vertex).
     #[error("the input set U is empty")]
     EmptyInputSet,

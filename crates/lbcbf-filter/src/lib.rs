@@ -121,6 +121,6 @@ pub use output::{FilterOutput, FilterStatus};
 pub use predictor::Predictor;
 pub use qp_clarabel::solve_cbf_clarabel;
 pub use qp_exact::{ExactQp, ExactQpSettings, QpSolution};
-pub use settings::{FilterSettings, QpBackend, Selection};
+pub use settings::{Fallback, FilterSettings, QpBackend, Selection};
 pub use switching_filter::SwitchingFilter;
 pub use timing::TimingSettings;

@@ -42,6 +42,33 @@ pub enum QpBackend {
     Clarabel,
 }
 
+/// What the filter applies when no input meets the CBF condition (the QP
+/// is infeasible: numerically at the boundary of `C`, or `h_j < 0` after
+/// a map or scan update put the state outside `C`). The output's status
+/// is [`crate::FilterStatus::Fallback`] and it carries no guarantee either
+/// way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Fallback {
+    /// Maximise `hdot_j` over `U`, closest to `u_ref` among ties; in
+    /// sampled data, the input among that one and the vertices of `U`
+    /// whose held trajectory keeps `min h_j` largest. The paper's: it
+    /// steers back into the active set, which outside `C` may cross what
+    /// lies between the state and `q_j`.
+    #[default]
+    Ascent,
+    /// The model's braking input
+    /// ([`lbcbf_dynamics::ControlAffine::braking_input`]; a model without
+    /// one is refused at construction). For the rover under its CLF with
+    /// the model's `a_m`, braking at `a_m` without turning keeps the braking
+    /// point and the heading fixed while `v^2` falls, so no `h_q` decreases
+    /// (in continuous time; the last period's `|a| = |v| / T < a_m` moves
+    /// the braking point by less than `a_m T^2 / 2`): a state that an
+    /// update put outside `C` gets no farther out, and the robot comes to
+    /// rest (passive safety: around obstacles that move, any contact is
+    /// theirs, with the robot at rest).
+    Brake,
+}
+
 /// Settings of [`crate::SwitchingFilter`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
@@ -73,6 +100,9 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     /// the true margin, so the true `h_q` stays `>= 0` between updates and a
     /// new map never lowers `h` below them. Default `0`.
     pub obstacle_speed: f64,
+    /// What the filter applies when no input meets the condition. Default
+    /// [`Fallback::Ascent`] (the paper's).
+    pub fallback: Fallback,
 }
 
 impl Default for FilterSettings<LinearAlpha> {
@@ -85,6 +115,7 @@ impl Default for FilterSettings<LinearAlpha> {
             qp: ExactQpSettings::default(),
             timing: TimingSettings::CONTINUOUS,
             obstacle_speed: 0.0,
+            fallback: Fallback::Ascent,
         }
     }
 }

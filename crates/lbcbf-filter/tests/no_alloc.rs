@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use lbcbf_dynamics::{CartPole, Rover, RoverParams};
 use lbcbf_filter::{
-    FilterSettings, LinearAlpha, ModelError, Selection, SwitchingFilter, TimingSettings,
+    Fallback, FilterSettings, LinearAlpha, ModelError, Selection, SwitchingFilter, TimingSettings,
 };
 use lbcbf_geometry::{Boundary, RandomDiskWorld, World};
 use lbcbf_grid::{MarginMap, MarginSettings};
@@ -67,23 +67,40 @@ fn step_does_not_allocate() {
     // and a model-error bound, continuous and sampled
     let none = ModelError::NONE;
     let err = ModelError::new(&[0.0, 0.0, 0.05, 0.1]).unwrap();
-    for (selection, timing, obstacle_speed, model_error) in [
-        (Selection::MaxH, TimingSettings::CONTINUOUS, 0.0, none),
+    // and the braking fallback
+    let (ascent, brake) = (Fallback::Ascent, Fallback::Brake);
+    for (selection, timing, obstacle_speed, model_error, fallback) in [
+        (
+            Selection::MaxH,
+            TimingSettings::CONTINUOUS,
+            0.0,
+            none,
+            ascent,
+        ),
         (
             Selection::Hysteresis { eta: 0.01 },
             TimingSettings::CONTINUOUS,
             0.0,
             none,
+            ascent,
         ),
         (
             Selection::LeastIntervention { window: 2 },
             TimingSettings::CONTINUOUS,
             0.0,
             none,
+            ascent,
         ),
-        (Selection::MaxH, TimingSettings::CONTINUOUS, 0.0, err),
-        (Selection::MaxH, sampled, 0.1, none),
-        (Selection::MaxH, sampled, 0.1, err),
+        (
+            Selection::MaxH,
+            TimingSettings::CONTINUOUS,
+            0.0,
+            err,
+            ascent,
+        ),
+        (Selection::MaxH, sampled, 0.1, none, ascent),
+        (Selection::MaxH, sampled, 0.1, err, ascent),
+        (Selection::MaxH, sampled, 0.1, none, brake),
     ] {
         let settings = FilterSettings {
             alpha: LinearAlpha { gamma: 1.0 },
@@ -91,6 +108,7 @@ fn step_does_not_allocate() {
             selection,
             timing,
             obstacle_speed,
+            fallback,
             ..Default::default()
         };
         let mut f = SwitchingFilter::new(

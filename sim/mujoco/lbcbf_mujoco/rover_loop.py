@@ -37,6 +37,9 @@ class Told:
     # returns the map does not explain are grown by how far a person walks
     # while the robot brakes from its speed (``walk_margin``)
     person_speed: float = 0.0
+    # what the filter applies when no input meets the condition: "ascent"
+    # (the paper's) or "brake" (lbcbf's braking fallback: the robot stops)
+    fallback: str = "ascent"
 
     def walk_margin(self, speed: float = V_MAX) -> float:
         """How far a person walking at ``person_speed`` gets while the robot
@@ -91,7 +94,7 @@ class MapFilter:
         t = self.told
         me = None if t.model_error is None else list(t.model_error)
         return lbcbf.SafetyFilter(
-            self.model, self.clf, self.mm, gamma=1.0, period=1.0 / t.rate_hz, delay=t.delay, lag=t.lag, slew=t.slew, model_error=me
+            self.model, self.clf, self.mm, gamma=1.0, period=1.0 / t.rate_hz, delay=t.delay, lag=t.lag, slew=t.slew, model_error=me, fallback=t.fallback
         )
 
 
@@ -132,15 +135,16 @@ def run(
     people: int = 0,
     scan: bool = False,
     odometry: Odometry | None = None,
+    looks: bool = True,
 ) -> Episode:
     """One seeded episode. ``planner``: ``"straight"`` drives at full
     acceleration towards random goals across the map, through whatever
     stands between (with a slow weave); ``"waypoints"`` the same towards
     random free points near the robot; ``"astar"`` follows A* paths on
     the static map (``planner.AStar``) to random reachable goals, steering
-    at a point 0.3 m ahead. ``people`` walkers cross the map
-    at 0.2-0.4 m/s on seeded straight paths, back and forth, regardless of
-    the robot; with ``scan`` the filter sees them (and everything else)
+    at a point 0.3 m ahead. ``people`` walkers cross the robot's
+    path at 0.5-1.4 m/s (``Walker``; ``looks``: whether they halt before
+    walking into the robot); with ``scan`` the filter sees them (and everything else)
     only through a 360-beam LiDAR at 10 Hz (``SafetyFilter.set_scan``,
     returns as disks of ``SCAN_RHO``; told a ``person_speed``, the returns
     the map does not explain, grown by ``Told.walk_margin``). ``trace``, if given, receives the
@@ -154,12 +158,13 @@ def run(
     # the walkers and the range noise draw from their own stream: the same
     # in the filtered and the unfiltered run of a seed
     side = np.random.default_rng([seed, 1])
-    walkers = [_walker(mf, side, x0[:2]) for _ in range(people)]
+    steps_of = np.random.default_rng([seed, 3])
+    walkers = [Walker(mf, steps_of, x0, looks) for _ in range(people)]
     sim = rover.RoverSim(
         obstacles, np.array([x0[0], x0[1], x0[3]]), servo=servo, driver=driver, people=people
     )
     for k, w in enumerate(walkers):
-        sim.move_person(k, w.at(0.0))
+        sim.move_person(k, w.pos)
     f = mf.filter() if filtered else None
     (lo, hi) = mf.world.bounds
     period = 1.0 / mf.told.rate_hz
@@ -194,12 +199,13 @@ def run(
         trace.update(t=[], x=[], cmd=[])
 
     contact_speed = 0.0
+    dt = sim.model.opt.timestep
 
     def each(s):
         nonlocal min_h, contact_t, contact_speed
-        for k, w in enumerate(walkers):
-            s.move_person(k, w.at(s.t))
         x = s.state()
+        for k, w in enumerate(walkers):
+            s.move_person(k, w.advance(dt, x))
         if trace is not None:
             trace["t"].append(s.t)
             trace["x"].append(x)
@@ -300,47 +306,106 @@ class OdometryStream:
 
 
 SCAN_HZ = 10.0
-# a return's disk: 3 sigma of the range noise and what a walker covers
-# between scans (0.4 m/s x 0.1 s)
+# a return's disk: 3 sigma of the range noise and 5 cm (how far a
+# walker gets between scans and while the robot brakes is the walk
+# margin's, ``Told.walk_margin``)
 SCAN_RHO = 0.08
 # a return this close to an obstacle cell is the map's (3 sigma of the
 # range noise and 2 cm) [m]
 EXPLAINED = 0.05
 
 
-# the walkers' speeds are drawn from this range [m/s]
-WALKER_SPEED = (0.2, 0.4)
+# the walkers' speeds are drawn from this range, a stroll to a brisk walk [m/s]
+WALKER_SPEED = (0.5, 1.4)
+# a walker who looks where it walks does not step closer to the robot
+# once their disks (the person's and the protected one) are this close [m]
+LOOK_GAP = 0.1
+# and, halted this long, walks on along a new leg [s]
+LOOK_PATIENCE = 1.0
+# a walker's legs keep this far from every obstacle cell [m]
+WALKER_CLEARANCE = 0.3
 
 
-@dataclasses.dataclass
 class Walker:
-    """A person walking from ``a`` to ``b`` and back at ``speed``."""
+    """A person who crosses the robot's path: straight legs at ``speed``,
+    each aimed, when it starts, through a point 0.5-2.5 m ahead of the
+    robot on its heading, at 30-150 degrees to it, and on for 1-2 m past
+    it; no leg passes through the robot where it stands when the leg
+    starts, and once started a leg does not follow the robot (a crossing,
+    not a chase). Where no crossing leg is free, a leg in a random free
+    direction. A walker that ``looks`` does not step closer to the robot
+    once the gap between them is under ``LOOK_GAP`` (as people do not walk
+    into what stands in front of them) and after ``LOOK_PATIENCE`` walks a
+    new leg; one that does not look walks on into it."""
 
-    a: np.ndarray
-    b: np.ndarray
-    speed: float
+    def __init__(self, mf: MapFilter, rng: np.random.Generator, robot: np.ndarray, looks: bool):
+        self.mf = mf
+        self.rng = rng
+        self.looks = looks
+        self.speed = float(rng.uniform(*WALKER_SPEED))
+        (lo, hi) = mf.world.bounds
+        for _ in range(10000):
+            p = rng.uniform(lo, hi)
+            if np.linalg.norm(p - robot[:2]) >= 1.5 and mf.world.clearance(p) > WALKER_CLEARANCE:
+                self.pos = p
+                break
+        else:
+            raise RuntimeError("no free place for a walker")
+        self.goal = self.pos.copy()
+        self.halted = 0.0
 
-    def at(self, t: float) -> np.ndarray:
-        length = float(np.linalg.norm(self.b - self.a))
-        s = (self.speed * t) % (2 * length)
-        s = s if s <= length else 2 * length - s
-        return self.a + (self.b - self.a) * (s / length)
+    def _free(self, a: np.ndarray, b: np.ndarray, robot: np.ndarray) -> bool:
+        (lo, hi) = self.mf.world.bounds
+        if np.any(b < lo) or np.any(b > hi):
+            return False
+        d = b - a
+        s = np.clip(np.dot(robot[:2] - a, d) / max(np.dot(d, d), 1e-12), 0.0, 1.0)
+        if np.linalg.norm(a + s * d - robot[:2]) < rover.PERSON_RADIUS + rover.ROBOT_RADIUS + LOOK_GAP:
+            return False
+        n = max(2, int(np.linalg.norm(d) / 0.05))
+        return all(self.mf.world.clearance(a + t * d) > WALKER_CLEARANCE for t in np.linspace(0.0, 1.0, n))
 
+    def _leg(self, robot: np.ndarray) -> np.ndarray:
+        heading = np.array([np.cos(robot[3]), np.sin(robot[3])])
+        rng = self.rng
+        for _ in range(60):
+            c = robot[:2] + rng.uniform(0.5, 2.5) * heading
+            d = c - self.pos
+            if np.linalg.norm(d) < 0.3:
+                continue
+            d /= np.linalg.norm(d)
+            if abs(d[0] * heading[1] - d[1] * heading[0]) < 0.5:
+                continue
+            b = c + rng.uniform(1.0, 2.0) * d
+            if self._free(self.pos, b, robot):
+                return b
+        for _ in range(60):
+            ang = rng.uniform(-np.pi, np.pi)
+            b = self.pos + rng.uniform(1.0, 3.0) * np.array([np.cos(ang), np.sin(ang)])
+            if self._free(self.pos, b, robot):
+                return b
+        return self.pos.copy()
 
-def _walker(mf: MapFilter, rng: np.random.Generator, robot: np.ndarray) -> Walker:
-    """A straight path of 1.5-4 m through free space (0.3 m from every
-    obstacle along it) whose start is at least 1 m from the robot."""
-    (lo, hi) = mf.world.bounds
-    for _ in range(10000):
-        a = rng.uniform(lo, hi)
-        d = rng.uniform(1.5, 4.0)
-        ang = rng.uniform(-np.pi, np.pi)
-        b = a + d * np.array([np.cos(ang), np.sin(ang)])
-        if np.linalg.norm(a - robot) < 1.0 or np.any(b < lo) or np.any(b > hi):
-            continue
-        if all(mf.world.clearance(a + s * (b - a)) > 0.3 for s in np.linspace(0.0, 1.0, 40)):
-            return Walker(a, b, float(rng.uniform(*WALKER_SPEED)))
-    raise RuntimeError("no free path for a walker")
+    def advance(self, dt: float, robot: np.ndarray) -> np.ndarray:
+        """The walker's place after ``dt`` more seconds, with the robot's
+        state ``robot`` now."""
+        if self.halted > LOOK_PATIENCE or np.linalg.norm(self.goal - self.pos) < 1e-9:
+            self.goal = self._leg(robot)
+            self.halted = 0.0
+        d = self.goal - self.pos
+        dist = float(np.linalg.norm(d))
+        if dist < 1e-9:
+            self.halted += dt  # no free leg: stand, and look again later
+            return self.pos
+        nxt = self.pos + d * min(1.0, self.speed * dt / dist)
+        if self.looks:
+            near = rover.PERSON_RADIUS + rover.ROBOT_RADIUS + LOOK_GAP
+            gap = np.linalg.norm(nxt - robot[:2])
+            if gap < near and gap < np.linalg.norm(self.pos - robot[:2]):
+                self.halted += dt
+                return self.pos
+        self.pos = nxt
+        return self.pos
 
 
 def room(seed: int, tmp) -> tuple[str, np.ndarray]:

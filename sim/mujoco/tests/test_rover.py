@@ -194,13 +194,68 @@ def test_the_returns_the_map_does_not_explain_are_the_person(tmp_path):
 
 
 def test_told_the_walkers_speed_the_robot_is_at_rest_when_a_walker_meets_it(tmp_path):
-    # rooms with two walkers and the A* planner: contacts may happen, but
-    # only with the robot at rest (a walker walks on into it)
+    # rooms with two walkers who cross the robot's path at up to 1.4 m/s and
+    # do not look, the A* planner: contacts may happen, but only with the
+    # robot at rest (a walker walks on into it); walkers who look: none
     ident = json.loads(campaign.IDENTIFIED.read_text())
     told = campaign.told_configs(ident)["timing+margin+walkers"]
-    assert told.walk_margin() > 0.4 and told.walk_margin(0.0) < 0.1
-    for seed in range(4):
+    assert told.fallback == "brake" and told.person_speed == rover_loop.WALKER_SPEED[1]
+    # the margin: what a 1.4 m/s walker covers while the robot stops from
+    # its top speed (1.2 s at 0.18 m/s^2) and at rest (the latency)
+    assert 1.8 < told.walk_margin() < 2.0 and told.walk_margin(0.0) < 0.25
+    for seed in range(3):
         yaml_path, boxes = rover_loop.room(seed, tmp_path)
         mf = rover_loop.MapFilter(yaml_path, told)
-        e = rover_loop.run(mf, boxes, seed, seconds=15.0, planner="astar", people=2, scan=True)
-        assert not e.contact or e.contact_speed <= campaign.AT_REST, e
+        for looks in (False, True):
+            e = rover_loop.run(mf, boxes, seed, seconds=15.0, planner="astar", people=2, scan=True, looks=looks)
+            assert not e.contact or (not looks and e.contact_speed <= campaign.AT_REST), e
+            assert e.min_h >= 0.0, e
+
+
+def _walker_at(mf, robot, looks, seed=0):
+    return rover_loop.Walker(mf, np.random.default_rng(seed), robot, looks)
+
+
+def test_walkers_cross_the_path_ahead_and_those_who_look_halt_before_the_robot(tmp_path):
+    yaml_path, _ = rover_loop.room(1, tmp_path)
+    mf = rover_loop.MapFilter(yaml_path, rover_loop.Told())
+    rng = np.random.default_rng(3)
+    crossings = 0
+    for k in range(20):
+        robot = rover_loop.random_start(mf, rng, margin=0.05)
+        w = _walker_at(mf, robot, True, seed=k)
+        assert np.linalg.norm(w.pos - robot[:2]) >= 1.5
+        assert rover_loop.WALKER_SPEED[0] <= w.speed <= rover_loop.WALKER_SPEED[1]
+        start = w.pos.copy()
+        w.advance(1e-3, robot)
+        leg = w.goal - start
+        # every leg stays clear of the map and of the robot where it stands
+        assert w._free(start, w.goal, robot) or np.allclose(w.goal, start)
+        heading = np.array([np.cos(robot[3]), np.sin(robot[3])])
+        # a crossing leg meets the heading line 0.5-2.5 m ahead at 30-150 deg
+        cross = leg[0] * heading[1] - leg[1] * heading[0]
+        if abs(cross) >= 0.5 * np.linalg.norm(leg) > 0:
+            # where the leg meets the line p + s heading
+            rel = start - robot[:2]
+            s_hit = (rel[0] * leg[1] - rel[1] * leg[0]) / (heading[0] * leg[1] - heading[1] * leg[0])
+            if 0.5 - 1e-9 <= s_hit <= 2.5 + 1e-9:
+                crossings += 1
+    assert crossings >= 10, crossings
+    # a walker aimed straight at a robot at rest: the one who looks halts
+    # LOOK_GAP short of the protected disk, the other walks into it
+    for looks in (True, False):
+        robot = rover_loop.random_start(mf, np.random.default_rng(5), margin=0.05)
+        w = _walker_at(mf, robot, looks)
+        w.pos = robot[:2] + np.array([1.0, 0.0])
+        w.goal = robot[:2] - np.array([1.0, 0.0])
+        least = np.inf
+        for _ in range(2000):
+            p = w.advance(0.002, robot)
+            least = min(least, np.linalg.norm(p - robot[:2]))
+            if w.halted > rover_loop.LOOK_PATIENCE / 2:
+                break
+        reach = rover.PERSON_RADIUS + rover.ROBOT_RADIUS
+        if looks:
+            assert reach + rover_loop.LOOK_GAP <= least < reach + rover_loop.LOOK_GAP + w.speed * 0.002
+        else:
+            assert least < reach

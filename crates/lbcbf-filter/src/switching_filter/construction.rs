@@ -39,6 +39,15 @@ where
             }
             None => SVector::from_element(Interval::entire()),
         };
+        if settings.fallback == Fallback::Brake
+            && model
+                .braking_input(&SVector::zeros(), settings.timing.period)
+                .is_none()
+        {
+            return Err(FilterError::NoBrakingInput {
+                model: model.name(),
+            });
+        }
         let predictor = Predictor::new(settings.timing, model.equilibrium_input())?;
         let timing = settings.timing;
         let lag = (timing.is_sampled() && timing.lag > 0.0)

@@ -15,7 +15,7 @@ use crate::output::{FilterOutput, FilterStatus};
 use crate::predictor::{Predictor, lagged};
 use crate::qp_clarabel::solve_cbf_clarabel;
 use crate::qp_exact::{ExactQp, QpSolution};
-use crate::settings::{FilterSettings, QpBackend, Selection};
+use crate::settings::{Fallback, FilterSettings, QpBackend, Selection};
 use lbcbf_validate::{InvalidSetting, finite_entries, require};
 
 /// The CBF row `c . u >= d` of `h_j` at `x`: `c = Lg h_j`,

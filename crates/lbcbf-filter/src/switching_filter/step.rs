@@ -124,7 +124,7 @@ where
                 row = loosest;
             }
             self.slew_limit(&mut out, u_ref, &row);
-            if out.status == FilterStatus::Fallback {
+            if out.status == FilterStatus::Fallback && self.settings.fallback == Fallback::Ascent {
                 self.hold_fallback(&mut out, x, j, &u_applied);
             }
             out.nu = nu;
@@ -133,6 +133,17 @@ where
         } else {
             self.solve_for(x, u_ref, j)
         };
+        if out.status == FilterStatus::Fallback && self.settings.fallback == Fallback::Brake {
+            // checked at construction: the model has a braking input
+            let hold = if sampled {
+                self.settings.timing.period
+            } else {
+                self.settings.delta_t
+            };
+            if let Some(u) = self.model.braking_input(x, hold) {
+                out.u = u;
+            }
+        }
         out.h_max = best.map(|k| {
             if k == j {
                 out.h_active
