@@ -174,3 +174,36 @@ fn the_paper_scenarios_sampled_at_50_hz_keep_h_nonnegative() {
         );
     }
 }
+
+#[test]
+fn the_rover_sampled_at_50_hz_without_the_slew_limit_keeps_h_nonnegative_braking() {
+    // without the slew limit the held rover creeps into a corner of C at a
+    // standstill under the ascent fallback (rover-3: h < 0 for seconds);
+    // braking on fallback keeps h >= 0
+    use lbcbf::filter::Fallback;
+    use lbcbf::sim::scenario::{HardwareTiming, rover};
+    let opts = |fallback| ScenarioOptions {
+        sampled_rate_hz: Some(50.0),
+        hardware: Some(HardwareTiming {
+            slew: 0.0,
+            ..Default::default()
+        }),
+        fallback,
+        ..Default::default()
+    };
+    let ascent = rover(3, &opts(Fallback::Ascent)).unwrap().metrics;
+    assert!(ascent.min_h < 0.0, "the check can fail: {}", ascent.min_h);
+    for w in 1..=4 {
+        let m = rover(w, &opts(Fallback::Brake)).unwrap().metrics;
+        println!(
+            "rover-{w} at 50 Hz, no slew limit, braking: min h {:.3e}, fallbacks {}",
+            m.min_h, m.fallbacks
+        );
+        assert!(!m.collided && m.input_violations == 0, "rover-{w}");
+        assert!(
+            m.min_h >= 0.0 && m.time_h_negative == 0.0,
+            "rover-{w}: {}",
+            m.min_h
+        );
+    }
+}

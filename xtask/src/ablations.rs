@@ -392,6 +392,10 @@ const TABLES: &[Table] = &[
                 "rover 1 / 2 / 3 / 4, no slew limit",
                 "experiments --only rover --sampled-hz 50 --slew 0",
             ),
+            row(
+                "rover 1 / 2 / 3 / 4, no slew limit, braking fallback",
+                "experiments --only rover --sampled-hz 50 --slew 0 --fallback brake",
+            ),
         ],
     },
     Table {

@@ -74,6 +74,28 @@ pub struct Args {
     /// multirotor, cartpole, rover: run as a sampled-data loop at this rate (Hz).
     #[arg(long)]
     pub sampled_hz: Option<f64>,
+    /// rover, rover-hw: what the filter applies when no input meets the
+    /// condition (`FilterSettings::fallback`).
+    #[arg(long, value_enum, default_value_t = FallbackArg::Ascent)]
+    pub fallback: FallbackArg,
+}
+
+/// `--fallback`: the filter's [`lbcbf::filter::Fallback`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FallbackArg {
+    /// Maximise `hdot_j` (the paper's).
+    Ascent,
+    /// The rover's braking input.
+    Brake,
+}
+
+impl From<FallbackArg> for lbcbf::filter::Fallback {
+    fn from(f: FallbackArg) -> Self {
+        match f {
+            FallbackArg::Ascent => Self::Ascent,
+            FallbackArg::Brake => Self::Brake,
+        }
+    }
 }
 
 impl Args {
@@ -284,6 +306,7 @@ fn plan(args: &Args) -> Result<(Vec<Job>, ScenarioOptions), String> {
         tolerance_scale: args.tolerance_scale,
         hardware: Some(args.hardware()?),
         sampled_rate_hz: args.sampled_hz,
+        fallback: args.fallback.into(),
     };
     Ok((jobs, opts))
 }
@@ -397,6 +420,9 @@ fn timing_flags(args: &Args) -> String {
     }
     if args.tolerance_scale != 1.0 {
         let _ = write!(s, " --tolerance-scale {}", args.tolerance_scale);
+    }
+    if args.fallback == FallbackArg::Brake {
+        s.push_str(" --fallback brake");
     }
     s
 }

@@ -59,6 +59,7 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
                     },
                     ..opts.filter_timing()
                 },
+                fallback: opts.fallback,
                 ..family.filter()
             },
             reference: reference.clone(),

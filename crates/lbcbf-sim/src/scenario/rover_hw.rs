@@ -232,6 +232,7 @@ pub fn rover_hw_with(
             filter: FilterSettings {
                 timing: timing.filter_timing(),
                 obstacle_speed: timing.obstacle_speed,
+                fallback: opts.fallback,
                 ..family.filter()
             },
             reference,

@@ -4,7 +4,8 @@ use std::time::Instant;
 
 use lbcbf_dynamics::{ControlAffine, Embedding};
 use lbcbf_filter::{
-    Controller, FilterBuilder, FilterSettings, LinearAlpha, SwitchingFilter, TimingSettings,
+    Controller, Fallback, FilterBuilder, FilterSettings, LinearAlpha, SwitchingFilter,
+    TimingSettings,
 };
 use lbcbf_geometry::World;
 use lbcbf_grid::{MarginMap, MarginSettings};
@@ -89,6 +90,10 @@ pub struct ScenarioOptions {
     /// limited by the hardware's [`HardwareTiming::slew`], default
     /// [`super::HARDWARE_SLEW`]). Default `None`.
     pub sampled_rate_hz: Option<f64>,
+    /// The rover filters' fallback (rover, rover-hw;
+    /// [`lbcbf_filter::FilterSettings::fallback`]; the other models have no
+    /// braking input). Default [`Fallback::Ascent`], the paper's.
+    pub fallback: Fallback,
 }
 
 impl Default for ScenarioOptions {
@@ -99,6 +104,7 @@ impl Default for ScenarioOptions {
             tolerance_scale: 1.0,
             hardware: None,
             sampled_rate_hz: None,
+            fallback: Fallback::Ascent,
         }
     }
 }
