@@ -28,6 +28,10 @@ class Episode:
     world: int | None = None
     # the robot's speed at the first contact [m/s] (0 at rest)
     contact_speed: float = 0.0
+    # a first contact with a walker who came into the LiDAR's view later
+    # than the robot's stopping time before it (from behind an obstacle,
+    # say): the walk margin's assumption fails (``Told.stopping_time``)
+    contact_unseen: bool = False
 
     @property
     def contact(self) -> bool:

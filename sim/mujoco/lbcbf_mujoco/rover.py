@@ -142,6 +142,7 @@ class RoverSim:
             name = m.geom(k).name
             self.is_obstacle[k] = name.startswith("obs") or name.startswith("person")
         self.people = [m.body(f"person{k}").mocapid[0] for k in range(people)]
+        self.person_geoms = {m.geom(f"person{k}").id: k for k in range(people)}
         self.lidar = m.site("lidar").id
         self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 4)
         # pending setpoints (t_effect, v, omega) and the ramp's state
@@ -220,6 +221,17 @@ class RoverSim:
             if (self.is_robot[g1] and self.is_obstacle[g2]) or (self.is_robot[g2] and self.is_obstacle[g1]):
                 return True
         return False
+
+    def people_touching(self) -> list[int]:
+        """The walkers a robot geom touches now."""
+        d = self.data
+        out = []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            for r, o in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if self.is_robot[r] and o in self.person_geoms:
+                    out.append(self.person_geoms[o])
+        return out
 
     def clearance(self, candidates: int = 6) -> float:
         """The least distance between a robot geom and an obstacle box

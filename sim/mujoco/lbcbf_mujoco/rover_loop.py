@@ -41,14 +41,18 @@ class Told:
     # (the paper's) or "brake" (lbcbf's braking fallback: the robot stops)
     fallback: str = "ascent"
 
+    def stopping_time(self, speed: float = V_MAX) -> float:
+        """How long the robot takes to stop from ``speed`` at full
+        deceleration, after the command's latency (the delay and one
+        period) and a scan period [s]."""
+        return speed / A_MAX + self.delay + 1.0 / self.rate_hz + 1.0 / SCAN_HZ
+
     def walk_margin(self, speed: float = V_MAX) -> float:
-        """How far a person walking at ``person_speed`` gets while the robot
-        stops from ``speed`` at full deceleration, after the command's
-        latency (the delay and one period) and a scan period [m]: a return
-        grown by it keeps the robot where it can stop before that person
-        reaches it, so a person who walks on into the robot meets it at
-        rest."""
-        return self.person_speed * (speed / A_MAX + self.delay + 1.0 / self.rate_hz + 1.0 / SCAN_HZ)
+        """How far a person walking at ``person_speed`` gets in the
+        ``stopping_time`` from ``speed`` [m]: a return grown by it keeps the
+        robot where it can stop before that person reaches it, so a person
+        in view who walks on into the robot meets it at rest."""
+        return self.person_speed * self.stopping_time(speed)
 
 
 class MapFilter:
@@ -199,10 +203,14 @@ def run(
         trace.update(t=[], x=[], cmd=[])
 
     contact_speed = 0.0
+    contact_unseen = False
     dt = sim.model.opt.timestep
+    # per walker: since when the LiDAR has seen it without a break, and the
+    # robot's speed then (None: not in the last scan)
+    seen_since: list = [None] * people
 
     def each(s):
-        nonlocal min_h, contact_t, contact_speed
+        nonlocal min_h, contact_t, contact_speed, contact_unseen
         x = s.state()
         for k, w in enumerate(walkers):
             s.move_person(k, w.advance(dt, x))
@@ -211,6 +219,11 @@ def run(
             trace["x"].append(x)
         if contact_t is None and s.contact():
             contact_t, contact_speed = s.t, abs(float(x[2]))
+            told = mf.told
+            contact_unseen = any(
+                seen_since[k] is None or s.t - seen_since[k][0] < told.stopping_time(seen_since[k][1])
+                for k in s.people_touching()
+            )
         min_h = min(min_h, mf.mm.h_max(x)[0])
 
     min_clear = sim.clearance()
@@ -232,6 +245,9 @@ def run(
             v_c = float(x[2])
         if f is not None and scan and k % int(round(mf.told.rate_hz / SCAN_HZ)) == 0:
             hits = sim.scan(360, 3.5, 0.01, side)
+            for j, w in enumerate(walkers):
+                seen = len(hits) > 0 and np.min(np.linalg.norm(hits - w.pos, axis=1)) <= rover.PERSON_RADIUS + 0.05
+                seen_since[j] = (seen_since[j] or (sim.t, abs(float(sim.state()[2])))) if seen else None
             if odo is not None:
                 # the returns placed from the estimated pose, as a robot does
                 hits = _reframe(hits, sim.state(), x)
@@ -269,6 +285,7 @@ def run(
         fallbacks=fallbacks,
         unguaranteed=unguaranteed,
         contact_speed=contact_speed,
+        contact_unseen=contact_unseen,
     )
 
 

@@ -259,3 +259,18 @@ def test_walkers_cross_the_path_ahead_and_those_who_look_halt_before_the_robot(t
             assert reach + rover_loop.LOOK_GAP <= least < reach + rover_loop.LOOK_GAP + w.speed * 0.002
         else:
             assert least < reach
+
+
+def test_a_walker_on_the_robot_is_the_one_touching_it(tmp_path):
+    # the contact's walker is named (the campaign's "seen too late" column
+    # asks whether that walker was in view for the robot's stopping time)
+    yaml_path, boxes = rover_loop.room(2, tmp_path)
+    mf = rover_loop.MapFilter(yaml_path, rover_loop.Told())
+    x0 = rover_loop.random_start(mf, np.random.default_rng(0), margin=0.05)
+    sim = rover.RoverSim(boxes, np.array([x0[0], x0[1], x0[3]]), people=2)
+    sim.move_person(0, x0[:2] + np.array([5.0, 5.0]))
+    sim.move_person(1, x0[:2] + np.array([rover.PERSON_RADIUS + 0.05, 0.0]))
+    sim.step(0.01)
+    assert sim.contact() and sim.people_touching() == [1]
+    told = rover_loop.Told(person_speed=1.4)
+    assert np.isclose(told.walk_margin(0.1), 1.4 * told.stopping_time(0.1))
