@@ -11,6 +11,7 @@ use lbcbf::geometry::{Inflation, RandomDiskWorld, RandomGridWorld};
 use lbcbf::grid::{GridAlignment, MarginMap, MarginSettings};
 use lbcbf::lyapunov::{Clf, RoverClf, RoverClfParams, min_vdot};
 use lbcbf::sim::episode::{EpisodeSettings, Family, random_episode};
+use lbcbf::sim::scenario::ObstacleMotion;
 use lbcbf_testkit::multirotor_clf;
 use nalgebra::{SVector, Vector2};
 use proptest::prelude::*;
@@ -52,18 +53,21 @@ proptest! {
     /// Theorem 1 along continuous closed loops with tight tolerances: random
     /// world, random start with h(x0) >= 0, random bang-bang reference beyond
     /// the input bounds, every selection rule, delta_t in {0, 0.01, 0.05}:
-    /// `h >= -1e-6`, no collision (parry), `u` always in `U`.
+    /// `h >= -1e-6`, no collision (parry), `u` always in `U`. rover-hw's
+    /// obstacles move, and the filter is told their speed bound.
     #[test]
     fn closed_loops_stay_in_c(family in 0usize..4, seed in 0u64..1_000_000, sel in 0usize..3, dt in 0usize..3) {
         let settings = EpisodeSettings {
             horizon: 2.0,
             delta_t: DELTA_T[dt],
             selection: selection(sel),
+            obstacle_speed: ObstacleMotion::default().max_speed,
             ..Default::default()
         };
         let r = random_episode(FAMILIES[family], seed, &settings).unwrap();
         // a start the filter refuses (no input keeps it in C once the delay
-        // and the lag have acted) is not run
+        // and the lag have acted, or the obstacles' motion before the first
+        // command takes it out) is not run
         let Some(m) = &r.metrics else {
             prop_assert!(r.refused.is_some());
             return Ok(());
@@ -71,8 +75,8 @@ proptest! {
         prop_assert!(r.h0 >= 0.0, "start outside C: {}", r.h0);
         // rover-hw draws a hardware timing: with an actuator lag the
         // guarantee makes no claim on h (docs/method.md), only on collisions
-        // and U; without one it does
-        if r.timing.is_none_or(|t| t[2] == 0.0) {
+        // and U; without one it does (r.covered)
+        if r.covered {
             prop_assert!(m.min_h >= -1e-6, "{:?} seed {seed}: min h = {}", FAMILIES[family], m.min_h);
         }
         prop_assert!(!m.collided, "{:?} seed {seed}: collision at {:?}", FAMILIES[family], m.collision_time);

@@ -295,10 +295,20 @@ const TABLES: &[Table] = &[
         name: "rover-hw-campaign",
         page: "experiments.md",
         kind: Kind::Campaign,
-        rows: &[row(
-            "rover-hw, 10,000 episodes",
-            "campaign --scenario rover-hw --episodes 10000",
-        )],
+        rows: &[
+            row(
+                "rover-hw, 10,000 episodes",
+                "campaign --scenario rover-hw --episodes 10000",
+            ),
+            row(
+                "worst corner (200 Hz, 40 ms, 100 ms), 100 episodes",
+                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100",
+            ),
+            row(
+                "worst corner, 100 episodes, told 0.1 m/s",
+                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100 --obstacle-speed 0.1",
+            ),
+        ],
     },
     Table {
         name: "rover-hw-told-wrong",
@@ -553,6 +563,7 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
             "min h",
             "collided",
             "fallbacks",
+            "input variation p50 / p90 [1/s]",
             "wall [s]",
         ],
         Kind::Navigate(cols) => cols.iter().map(|c| c.title()).collect(),
@@ -684,6 +695,10 @@ fn campaign_cells(v: &Value) -> Vec<String> {
         sci(v["min_h"]["min"].as_f64().unwrap_or(f64::NAN)),
         n("collisions"),
         n("fallbacks"),
+        {
+            let q = |k: &str| v["input_variation_per_s"][k].as_f64().unwrap_or(f64::NAN);
+            format!("{:.2} / {:.2}", q("p50"), q("p90"))
+        },
         format!("{:.0}", v["wall_seconds"].as_f64().unwrap_or(f64::NAN)),
     ]
 }

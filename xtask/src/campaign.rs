@@ -42,6 +42,28 @@ pub struct Args {
     /// Switching interval `delta_t` \[s\].
     #[arg(long, default_value_t = 0.0)]
     pub delta_t: f64,
+    /// rover-hw: every episode's timing `RATE_HZ,DELAY_MS,LAG_MS` instead of
+    /// the draw (e.g. the worst corner `200,40,100`).
+    #[arg(long)]
+    pub timing: Option<String>,
+    /// rover-hw: the obstacles' speed bound the filter is told \[m/s\]
+    /// (default 0: untold, the paper's static assumption; the obstacles move
+    /// at up to 0.1 m/s).
+    #[arg(long)]
+    pub obstacle_speed: Option<f64>,
+}
+
+/// `RATE_HZ,DELAY_MS,LAG_MS` as `[rate Hz, delay s, lag s]`.
+fn parse_timing(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("--timing {s}: {e}"))?;
+    match v[..] {
+        [r, d, l] => Ok([r, 1e-3 * d, 1e-3 * l]),
+        _ => Err(format!("--timing {s}: need RATE_HZ,DELAY_MS,LAG_MS")),
+    }
 }
 
 /// What `cargo xtask campaign` can do besides running episodes.
@@ -72,17 +94,15 @@ struct Row {
     p99_us: f64,
     fallbacks: usize,
     forced_steps: usize,
-    /// The guarantee covers `h >= 0` (no actuator lag: `docs/method.md`,
-    /// *Sampled data, delay and lag*); with a lag `h < 0` is reported, not
-    /// a failure.
+    /// Input variation per second (`Metrics::input_variation_per_s`).
+    input_variation: f64,
+    /// The guarantee covers `h >= 0` (`EpisodeResult::covered`: no actuator
+    /// lag, `docs/method.md`, *Sampled data, delay and lag*; obstacles
+    /// static or their speed bound told); elsewhere `h < 0` is reported,
+    /// not a failure.
     claims_h: bool,
     /// The filter refused the start (not run; the other fields are unset).
     refused: Option<String>,
-}
-
-/// Whether an episode's timing `[rate, delay, lag]` is one the guarantee covers.
-fn claims_h(timing: Option<[f64; 3]>) -> bool {
-    timing.is_none_or(|t| t[2] == 0.0)
 }
 
 impl Row {
@@ -99,7 +119,8 @@ impl Row {
             p99_us: m.filter_time_us.p99,
             fallbacks: m.fallbacks,
             forced_steps: m.forced_steps,
-            claims_h: claims_h(e.timing),
+            input_variation: m.input_variation_per_s,
+            claims_h: e.covered,
             refused: None,
         }
     }
@@ -115,6 +136,7 @@ impl Row {
             p99_us: f64::NAN,
             fallbacks: 0,
             forced_steps: 0,
+            input_variation: f64::NAN,
             claims_h: false,
             refused: Some(why),
         }
@@ -152,12 +174,8 @@ impl Row {
             p99_us: f(&m["filter_time_us"]["p99"], "metrics.filter_time_us.p99")?,
             fallbacks: u(&m["fallbacks"], "metrics.fallbacks")?,
             forced_steps: u(&m["forced_steps"], "metrics.forced_steps")?,
-            claims_h: claims_h(
-                v["timing"]
-                    .as_array()
-                    .filter(|a| a.len() == 3)
-                    .map(|a| core::array::from_fn(|i| a[i].as_f64().unwrap_or(f64::NAN))),
-            ),
+            input_variation: f(&m["input_variation_per_s"], "metrics.input_variation_per_s")?,
+            claims_h: v["covered"].as_bool().ok_or("field `covered` missing")?,
             refused: None,
         })
     }
@@ -189,10 +207,11 @@ fn summary(
         v.sort_by(f64::total_cmp);
         v
     };
-    let (min_h, times, p99) = (
+    let (min_h, times, p99, variation) = (
         sorted(|r| r.min_h),
         sorted(|r| r.median_us),
         sorted(|r| r.p99_us),
+        sorted(|r| r.input_variation),
     );
     let mut s = serde_json::json!({
         "scenario": scenario,
@@ -207,6 +226,7 @@ fn summary(
         "h_negative_fraction": rows.iter().filter(|r| r.min_h < 0.0).count() as f64 / rows.len().max(1) as f64,
         "min_h": { "min": quantile(&min_h, 0.0), "p01": quantile(&min_h, 0.01), "p50": quantile(&min_h, 0.5), "p99": quantile(&min_h, 0.99) },
         "filter_time_us": { "median_of_medians": quantile(&times, 0.5), "p99_of_p99": quantile(&p99, 0.99) },
+        "input_variation_per_s": { "p50": quantile(&variation, 0.5), "p90": quantile(&variation, 0.9), "max": quantile(&variation, 1.0) },
         "fallbacks": rows.iter().map(|r| r.fallbacks).sum::<usize>(),
         "forced_steps": rows.iter().map(|r| r.forced_steps).sum::<usize>(),
     });
@@ -334,11 +354,14 @@ pub fn run(args: &Args) -> Result<(), String> {
         Family::RoverHw => 60.0,
         _ => 3.0,
     });
+    let defaults = EpisodeSettings::default();
     let settings = EpisodeSettings {
         horizon,
         delta_t: args.delta_t,
         selection: Selection::MaxH,
-        ..Default::default()
+        timing: args.timing.as_deref().map(parse_timing).transpose()?,
+        obstacle_speed: args.obstacle_speed.unwrap_or(defaults.obstacle_speed),
+        ..defaults
     };
     let bar = ProgressBar::new(seeds.len() as u64);
     bar.set_style(
@@ -387,6 +410,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         serde_json::json!({
             "shard": args.shard, "seed": args.seed, "horizon": horizon,
             "delta_t": args.delta_t, "wall_seconds": wall,
+            "timing": settings.timing, "told_obstacle_speed": (family == Family::RoverHw).then_some(settings.obstacle_speed),
         }),
     );
     let text = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;

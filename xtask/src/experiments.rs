@@ -134,7 +134,9 @@ impl Args {
         if let Some(s) = self.slew {
             t.slew = s;
         }
-        t.obstacle_speed = self.obstacle_speed.unwrap_or(0.0);
+        if let Some(v) = self.obstacle_speed {
+            t.obstacle_speed = v;
+        }
         if self.untold && (self.told_delay_ms.is_some() || self.told_lag_ms.is_some()) {
             return Err("--untold excludes --told-delay-ms and --told-lag-ms".to_string());
         }

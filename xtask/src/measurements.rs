@@ -428,7 +428,65 @@ pub fn run(args: &Args) -> Result<(), String> {
     };
     fs::write(&out, s).map_err(|e| format!("{}: {e}", out.display()))?;
     println!("wrote {}", out.display());
+    let readme = root.join("README.md");
+    let summary = mujoco_summary(&[
+        read_campaign(&root, MUJOCO_CAMPAIGNS[0])?,
+        read_campaign(&root, MUJOCO_CAMPAIGNS[1])?,
+    ]);
+    crate::output::splice(&readme, "mujoco-summary", &command_line(args), &summary)?;
+    println!("wrote the MuJoCo summary into {}", readme.display());
     Ok(())
+}
+
+/// The MuJoCo campaigns' summaries (the Python filter's, the node's).
+const MUJOCO_CAMPAIGNS: [&str; 2] = [
+    "docs/generated/mujoco/campaign.json",
+    "docs/generated/mujoco-node/campaign.json",
+];
+
+/// A MuJoCo campaign's summary (Python's JSON: a non-finite number is a
+/// bare `NaN`, read as null).
+fn read_campaign(root: &Path, rel: &str) -> Result<serde_json::Value, String> {
+    let path = root.join(rel);
+    let text = fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text.replace("NaN", "null"))
+        .map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The README's table of the MuJoCo campaigns: every family with the
+/// filter told the identified timing and the model-error margin (and the
+/// walkers' speed where it has walkers), beside the same episodes
+/// unfiltered.
+fn mujoco_summary(campaigns: &[serde_json::Value]) -> String {
+    let mut s = String::from(
+        "| MuJoCo family | filter | episodes | contacts (robot moving; walker seen too late) | unfiltered: episodes with contact |\n|---|---|---|---|---|\n",
+    );
+    let n = |v: &serde_json::Value| v.as_u64().map_or("—".to_string(), thousands);
+    for campaign in campaigns {
+        let Some(families) = campaign["families"].as_object() else {
+            continue;
+        };
+        for (family, runs) in families {
+            let Some(runs) = runs.as_object() else {
+                continue;
+            };
+            let unfiltered = &runs.get("unfiltered");
+            let bare = unfiltered.map_or("—".to_string(), |u| {
+                format!("{} of {}", n(&u["contacts"]), n(&u["episodes"]))
+            });
+            for (filter, r) in runs.iter().filter(|(k, _)| k.starts_with("timing+margin")) {
+                let unseen = r.get("contacts_moving_unseen").map_or("—".to_string(), n);
+                let _ = writeln!(
+                    s,
+                    "| {family} | {filter} | {} | {} ({}; {unseen}) | {bare} |",
+                    n(&r["episodes"]),
+                    n(&r["contacts"]),
+                    n(&r["contacts_moving"]),
+                );
+            }
+        }
+    }
+    s
 }
 
 #[cfg(test)]
@@ -474,6 +532,41 @@ mod tests {
             t.contains("| scan_hull/scan_update | 3.0 µs | 1.0 ns | 3.00 |"),
             "{t}"
         );
+    }
+
+    #[test]
+    fn the_mujoco_summary_keeps_the_claimed_filters_beside_unfiltered() {
+        let campaign: serde_json::Value = serde_json::from_str(
+            r#"{"families": {
+                "rooms/astar+2 people": {
+                    "unfiltered": {"episodes": 200, "contacts": 140, "contacts_moving": 140},
+                    "timing": {"episodes": 20, "contacts": 3, "contacts_moving": 1},
+                    "timing+margin+walkers": {"episodes": 200, "contacts": 1, "contacts_moving": 1,
+                                              "contacts_moving_unseen": 1}
+                },
+                "rooms/straight, lbcbf-node over Zenoh": {
+                    "timing+margin": {"episodes": 30, "contacts": 0, "contacts_moving": 0,
+                                      "input_variation_median": null}
+                }
+            }}"#,
+        )
+        .unwrap();
+        let t = mujoco_summary(&[campaign]);
+        assert!(
+            t.contains(
+                "| rooms/astar+2 people | timing+margin+walkers | 200 | 1 (1; 1) | 140 of 200 |"
+            ),
+            "{t}"
+        );
+        assert!(
+            t.contains(
+                "| rooms/straight, lbcbf-node over Zenoh | timing+margin | 30 | 0 (0; —) | — |"
+            ),
+            "{t}"
+        );
+        // the unclaimed filters stay in docs/measurements.md
+        assert!(!t.contains("| timing |"), "{t}");
+        assert_eq!(t.lines().count(), 4, "{t}");
     }
 
     #[test]

@@ -4,7 +4,8 @@
 
 use lbcbf_dynamics::ControlAffine;
 use lbcbf_filter::{
-    Controller, FilterBuilder, FilterError, FilterSettings, LinearAlpha, Selection, TimingSettings,
+    Controller, FilterBuilder, FilterError, FilterSettings, LinearAlpha, Selection,
+    SwitchingFilter, TimingSettings,
 };
 use lbcbf_geometry::{RandomDiskWorld, RandomGridWorld, World};
 use lbcbf_grid::{ArgmaxIndex, MarginMap, MarginSettings};
@@ -14,7 +15,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, simulate};
+use crate::closed_loop::{Hook, LoopMode, LoopSettings, Mismatch, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
@@ -57,6 +58,14 @@ pub struct EpisodeSettings {
     pub selection: Selection,
     /// Integrator tolerances (tight). Default `rtol = 1e-9`, `atol = 1e-11`.
     pub integrator: Dopri5Settings,
+    /// rover-hw: the timing `[rate Hz, delay s, lag s]` of every episode
+    /// instead of the draw. Default `None` (drawn: [`EpisodeResult::timing`]).
+    pub timing: Option<[f64; 3]>,
+    /// rover-hw: the obstacles' speed bound the filter is told \[m/s\]
+    /// (its obstacles move as in the scenario,
+    /// [`crate::scenario::ObstacleMotion`]).
+    /// Default: [`HardwareTiming`]'s, `0` (untold).
+    pub obstacle_speed: f64,
 }
 
 impl Default for EpisodeSettings {
@@ -72,6 +81,8 @@ impl Default for EpisodeSettings {
                 h_floor: 1e-5,
                 ..Default::default()
             },
+            timing: None,
+            obstacle_speed: HardwareTiming::default().obstacle_speed,
         }
     }
 }
@@ -95,6 +106,10 @@ pub struct EpisodeResult {
     /// rover-hw: the drawn timing `[rate Hz, delay s, lag s]` (the filter
     /// is told it); `None` for the continuous-time families.
     pub timing: Option<[f64; 3]>,
+    /// Whether the guarantee covers `h >= 0` in this episode
+    /// (`docs/method.md`): no actuator lag, and obstacles that either stay
+    /// or move no faster than the speed bound the filter is told.
+    pub covered: bool,
 }
 
 /// The rover-hw episodes' timing: the rate from {50, 100, 200} Hz, the
@@ -174,6 +189,11 @@ impl Family {
     }
 }
 
+/// The obstacles' motion of an episode: the hook that moves them, its
+/// period and the obstacles' true speed bound.
+type Moving<'a, F> = Option<(&'a mut Hook<'a, F>, f64, f64)>;
+
+#[allow(clippy::too_many_arguments)]
 fn run<S, C, const N: usize, const M: usize>(
     family: Family,
     seed: u64,
@@ -181,6 +201,7 @@ fn run<S, C, const N: usize, const M: usize>(
     clf: C,
     world: World,
     settings: &EpisodeSettings,
+    moving: Moving<'_, SwitchingFilter<S, C, N, M, LinearAlpha>>,
 ) -> Result<EpisodeResult, SimError>
 where
     S: ControlAffine<N, M> + Clone,
@@ -188,15 +209,23 @@ where
 {
     let fam = family.settings();
     let d = fam.episode_grid;
-    // the episodes' worlds are static: the hull index
-    let margin = MarginSettings {
-        argmax_index: ArgmaxIndex::Hull,
-        ..fam.margin()
+    // static worlds: the hull index; moving obstacles: the family's (the
+    // branch and bound, cheap to update)
+    let margin = if moving.is_some() {
+        fam.margin()
+    } else {
+        MarginSettings {
+            argmax_index: ArgmaxIndex::Hull,
+            ..fam.margin()
+        }
     };
     let map = MarginMap::build(&world, &clf, d, margin)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
-    // rover-hw: a random hardware timing, told to the filter
-    let timing = (family == Family::RoverHw).then(|| draw_timing(&mut rng));
+    // rover-hw: a random hardware timing (or the one given), told to the filter
+    let timing = (family == Family::RoverHw).then(|| {
+        let drawn = draw_timing(&mut rng);
+        settings.timing.unwrap_or(drawn)
+    });
     let hardware = timing.map(|[rate_hz, d, l]| {
         let truth = Mismatch {
             command_delay: d,
@@ -206,6 +235,7 @@ where
             rate_hz,
             truth,
             told: Some(truth),
+            obstacle_speed: settings.obstacle_speed,
             ..Default::default()
         }
     });
@@ -227,13 +257,26 @@ where
         delta_t: settings.delta_t,
         selection: settings.selection,
         timing: filter_timing,
+        obstacle_speed: hardware.map_or(0.0, |h| h.obstacle_speed),
         ..Default::default()
     };
     let mut filter = FilterBuilder::new(model.clone(), clf)
         .settings(fs)
         .build_on_map(map)?;
     let mut w = world;
-    let ls = loop_settings(hardware, settings);
+    let lag_free = timing.is_none_or(|t| t[2] == 0.0);
+    let (hook, hook_period, covered) = match moving {
+        Some((hook, period, speed)) => (
+            Some(hook),
+            Some(period),
+            lag_free && fs.obstacle_speed >= speed,
+        ),
+        None => (None, None, lag_free),
+    };
+    let ls = LoopSettings {
+        hook_period,
+        ..loop_settings(hardware, settings)
+    };
     let (metrics, refused) = match simulate(
         &model,
         Some(&mut filter),
@@ -241,12 +284,15 @@ where
         &mut w,
         &x0,
         &ls,
-        None,
+        hook,
     ) {
         Ok(traj) => (Some(Metrics::of(&traj, 0.0)), None),
-        Err(SimError::Filter(e @ FilterError::StartNotViable { .. })) => {
-            (None, Some(e.to_string()))
-        }
+        // starts the filter refuses: none that no input keeps in C, none
+        // that the obstacles' motion before the first command acts takes
+        // out of C (a told speed bound)
+        Err(SimError::Filter(
+            e @ (FilterError::StartNotViable { .. } | FilterError::StartOutsideSafeSet { .. }),
+        )) => (None, Some(e.to_string())),
         Err(e) => return Err(e),
     };
     Ok(EpisodeResult {
@@ -256,6 +302,7 @@ where
         metrics,
         refused,
         timing,
+        covered,
     })
 }
 
@@ -345,21 +392,26 @@ pub fn random_episode(
         Family::Multirotor => {
             let (m, clf, _) = sc::multirotor_model()?;
             let world = RandomGridWorld::multirotor().generate(seed)?;
-            run(family, seed, m, clf, world, settings)
+            run(family, seed, m, clf, world, settings, None)
         }
         Family::CartPole => {
             let (m, clf, _) = sc::cartpole_model()?;
-            run(family, seed, m, clf, sc::cartpole_track()?, settings)
+            run(family, seed, m, clf, sc::cartpole_track()?, settings, None)
         }
         Family::Rover => {
             let (m, clf) = sc::rover_model()?;
             let world = RandomGridWorld::rover().generate(seed)?;
-            run(family, seed, m, clf, world, settings)
+            run(family, seed, m, clf, world, settings, None)
         }
         Family::RoverHw => {
             let (m, clf) = sc::rover_hw_model()?;
             let world = RandomDiskWorld::default().generate(seed)?;
-            run(family, seed, m, clf, world, settings)
+            // its obstacles move as in the scenario
+            let motion = sc::ObstacleMotion::default();
+            let mut hook = motion.hook(&world);
+            let moving: Moving<'_, sc::RoverHwFilter> =
+                Some((&mut hook, motion.update_period, motion.max_speed));
+            run(family, seed, m, clf, world, settings, moving)
         }
     }
 }

@@ -16,5 +16,5 @@ pub use families::{
 pub use multirotor::multirotor;
 pub use navigate::{Navigation, ScanFeed, Window, navigate_multirotor, navigate_rover};
 pub use rover::rover;
-pub use rover_hw::{HardwareTiming, ObstacleMotion, rover_hw, rover_hw_with};
+pub use rover_hw::{HardwareTiming, ObstacleMotion, RoverHwFilter, rover_hw, rover_hw_with};
 pub use run::{RunOutput, ScenarioOptions, Snapshot};

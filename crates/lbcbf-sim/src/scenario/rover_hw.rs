@@ -50,6 +50,71 @@ impl Default for ObstacleMotion {
     }
 }
 
+/// The rover hardware filter, whose map the obstacle motion updates.
+pub type RoverHwFilter = SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>;
+
+impl ObstacleMotion {
+    /// The loop hook that moves `world`'s obstacles (the disks of a
+    /// [`RandomDiskWorld`]) on their drifts, one mocap update per call
+    /// (`LoopSettings::hook_period = update_period`): each update moves an
+    /// obstacle towards its drift position by at most `max_speed *
+    /// update_period`, unless the robot is within `keep_away` of the new
+    /// position, and updates the filter's map (`W(q)` incrementally) and
+    /// its map time (the obstacles were observed, moved or not). The
+    /// rover-hw scenario's and its campaign's obstacles move this way.
+    pub fn hook(
+        self,
+        world: &World,
+    ) -> impl FnMut(
+        f64,
+        &Vector2<f64>,
+        &mut World,
+        Option<&mut RoverHwFilter>,
+    ) -> Result<Option<f64>, SimError>
+    + use<> {
+        let motion = self;
+        let base: Vec<[f64; 2]> = world.obstacles().iter().map(|o| o.center).collect();
+        let mut now: Vec<Vector2<f64>> = base.iter().map(|&c| Vector2::from(c)).collect();
+        let step_max = motion.max_speed * motion.update_period;
+        let radius = RandomDiskWorld::default().radius;
+        let (lo, hi) = world.bounds();
+        move |t: f64, p: &Vector2<f64>, w: &mut World, f: Option<&mut RoverHwFilter>| {
+            let Some(f) = f else { return Ok(None) };
+            // the obstacles are observed at this tick, moved or not
+            f.set_map_time(t)?;
+            let mut spent = 0.0;
+            let mut moved = false;
+            for (k, (c, cur)) in base.iter().zip(now.iter_mut()).enumerate() {
+                let phase =
+                    std::f64::consts::TAU * (t / motion.period + k as f64 / base.len() as f64);
+                let target = Vector2::new(
+                    (c[0] + motion.amplitude * phase.cos())
+                        .clamp(lo.x + radius + 1e-6, hi.x - radius - 1e-6),
+                    (c[1] + motion.amplitude * phase.sin())
+                        .clamp(lo.y + radius + 1e-6, hi.y - radius - 1e-6),
+                );
+                let to = target - *cur;
+                let nc = if to.norm() > step_max {
+                    *cur + to * (step_max / to.norm())
+                } else {
+                    target
+                };
+                if (nc - p).norm() < motion.keep_away || nc == *cur {
+                    continue;
+                }
+                *cur = nc;
+                let ob = Obstacle::ball([nc.x, nc.y], radius);
+                let t0 = Instant::now();
+                f.map_mut().set_obstacle(k, &ob)?;
+                spent += t0.elapsed().as_nanos() as f64;
+                *w = w.with_obstacle(k, ob)?;
+                moved = true;
+            }
+            Ok(moved.then_some(spent))
+        }
+    }
+}
+
 /// The timing of a rover hardware run: the true one of the simulated
 /// robot, and what the filter is told.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -178,48 +243,7 @@ pub fn rover_hw_with(
         "horizon": loop_settings.horizon, "world_seed": opts.seed * 1000 + 200,
         "mode": "sampled_data",
     }));
-    let base: Vec<[f64; 2]> = world.obstacles().iter().map(|o| o.center).collect();
-    let mut now: Vec<Vector2<f64>> = base.iter().map(|&c| Vector2::from(c)).collect();
-    let step_max = motion.max_speed * motion.update_period;
-    let radius = RandomDiskWorld::default().radius;
-    let (lo, hi) = world.bounds();
-    let mut hook = move |t: f64,
-                         p: &Vector2<f64>,
-                         w: &mut World,
-                         f: Option<&mut SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>>|
-          -> Result<Option<f64>, SimError> {
-        let Some(f) = f else { return Ok(None) };
-        // the obstacles are observed at this tick, moved or not
-        f.set_map_time(t)?;
-        let mut spent = 0.0;
-        let mut moved = false;
-        for (k, (c, cur)) in base.iter().zip(now.iter_mut()).enumerate() {
-            let phase = std::f64::consts::TAU * (t / motion.period + k as f64 / base.len() as f64);
-            let target = Vector2::new(
-                (c[0] + motion.amplitude * phase.cos())
-                    .clamp(lo.x + radius + 1e-6, hi.x - radius - 1e-6),
-                (c[1] + motion.amplitude * phase.sin())
-                    .clamp(lo.y + radius + 1e-6, hi.y - radius - 1e-6),
-            );
-            let to = target - *cur;
-            let nc = if to.norm() > step_max {
-                *cur + to * (step_max / to.norm())
-            } else {
-                target
-            };
-            if (nc - p).norm() < motion.keep_away || nc == *cur {
-                continue;
-            }
-            *cur = nc;
-            let ob = Obstacle::ball([nc.x, nc.y], radius);
-            let t0 = Instant::now();
-            f.map_mut().set_obstacle(k, &ob)?;
-            spent += t0.elapsed().as_nanos() as f64;
-            *w = w.with_obstacle(k, ob)?;
-            moved = true;
-        }
-        Ok(moved.then_some(spent))
-    };
+    let mut hook = motion.hook(&world);
     run_parts(
         Parts {
             name: "rover-hw".to_string(),
