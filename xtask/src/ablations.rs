@@ -615,7 +615,7 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
                 ]
             }
             Kind::Campaign => {
-                let dir = out.join(t.name);
+                let dir = out.join(format!("{}-{i}", t.name));
                 let line = format!("{} --out {}", r.command, dir.display());
                 let Command::Campaign(a) = parse(&line, None)? else {
                     return Err(format!("`{}`: not a campaign command", r.command));
@@ -625,11 +625,11 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
                 let verdict = crate::campaign::run(&a);
                 let scenario = a.scenario.clone().unwrap_or_default();
                 let summary = read_json(&dir.join(format!("{scenario}-summary.json")))?;
-                let _ = writeln!(
-                    notes,
-                    "{}",
-                    campaign_notes(&dir.join(format!("{scenario}-episodes.jsonl")), &verdict)?
-                );
+                notes.push_str(&campaign_notes(
+                    r.label,
+                    &dir.join(format!("{scenario}-episodes.jsonl")),
+                    &verdict,
+                )?);
                 campaign_cells(&summary)
             }
             Kind::Navigate(cols) => {
@@ -705,7 +705,11 @@ fn campaign_cells(v: &Value) -> Vec<String> {
 
 /// The collided episodes of a campaign, each with its timing, start and
 /// first contact, and the campaign's verdict.
-fn campaign_notes(episodes: &Path, verdict: &Result<(), String>) -> Result<String, String> {
+fn campaign_notes(
+    label: &str,
+    episodes: &Path,
+    verdict: &Result<(), String>,
+) -> Result<String, String> {
     let text = fs::read_to_string(episodes).map_err(|e| format!("{}: {e}", episodes.display()))?;
     let mut s = String::new();
     for line in text.lines() {
@@ -718,7 +722,7 @@ fn campaign_notes(episodes: &Path, verdict: &Result<(), String>) -> Result<Strin
         let t = |i: usize| v["timing"][i].as_f64().unwrap_or(f64::NAN);
         let _ = writeln!(
             s,
-            "- collided: seed {} ({:.0} Hz, {:.1} ms delay, {:.0} ms lag, h0 = {}): contact after {:.1} s, {} fallbacks, min h {}.",
+            "- {label}, collided: seed {} ({:.0} Hz, {:.1} ms delay, {:.0} ms lag, h0 = {}): contact after {:.1} s, {} fallbacks, min h {}.",
             v["seed"],
             t(0),
             t(1) * 1e3,
@@ -731,7 +735,7 @@ fn campaign_notes(episodes: &Path, verdict: &Result<(), String>) -> Result<Strin
     }
     let _ = writeln!(
         s,
-        "- the campaign's verdict: {}",
+        "- {label}, the campaign's verdict: {}",
         match verdict {
             Ok(()) => "every episode safe where the guarantee claims it".to_string(),
             Err(e) => e.clone(),
