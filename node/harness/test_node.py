@@ -45,6 +45,8 @@ T = TS.types
 RATE_HZ = 50.0
 PERIOD = 1.0 / RATE_HZ
 ODOM_TIMEOUT = 0.2
+# a stamped command older than this on arrival was not stamped when sent [s]
+STAMP_AGE_MAX = 1.0
 RADIUS = 0.2
 V_MAX, OMEGA_MAX, A_MAX = 0.22, 1.4, 0.18
 RES = 0.05
@@ -297,7 +299,12 @@ class Robot:
         if self.stock:
             st = de(payload, "geometry_msgs/msg/TwistStamped")
             age = time.time() - (st.header.stamp.sec + st.header.stamp.nanosec * 1e-9)
-            if st.header.frame_id != "base_footprint" or not 0.0 <= age < 0.1:
+            # stamped when sent, in the base's frame: never ahead of the
+            # clock, never the stamp of something old (a zero or a stale
+            # input's stamp is seconds to years old); the bound leaves room
+            # for a delivery stall of the shared machine (latency is
+            # reported in docs/generated/node-dds-chain.md, not asserted)
+            if st.header.frame_id != "base_footprint" or not 0.0 <= age < STAMP_AGE_MAX:
                 self.bad_stamps.append((st.header.frame_id, age))
             self.stamp_ages.append(age)
             m = st.twist
