@@ -301,6 +301,10 @@ const TABLES: &[Table] = &[
                 "campaign --scenario rover-hw --episodes 10000",
             ),
             row(
+                "rover-hw, 10,000 episodes, told 0.1 m/s",
+                "campaign --scenario rover-hw --episodes 10000 --obstacle-speed 0.1",
+            ),
+            row(
                 "worst corner (200 Hz, 40 ms, 100 ms), 100 episodes",
                 "campaign --scenario rover-hw --episodes 100 --timing 200,40,100",
             ),
