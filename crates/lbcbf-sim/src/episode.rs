@@ -19,7 +19,7 @@ use crate::closed_loop::{Hook, LoopMode, LoopSettings, Mismatch, simulate};
 use crate::error::SimError;
 use crate::integrator::Dopri5Settings;
 use crate::metrics::Metrics;
-use crate::scenario::{FamilySettings, HardwareTiming};
+use crate::scenario::{FamilySettings, HardwareTiming, ObstacleMotion};
 
 /// A scenario family of random episodes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -62,8 +62,7 @@ pub struct EpisodeSettings {
     /// instead of the draw. Default `None` (drawn: [`EpisodeResult::timing`]).
     pub timing: Option<[f64; 3]>,
     /// rover-hw: the obstacles' speed bound the filter is told \[m/s\]
-    /// (its obstacles move as in the scenario,
-    /// [`crate::scenario::ObstacleMotion`]).
+    /// (its obstacles move as in the scenario, [`ObstacleMotion`]).
     /// Default: [`HardwareTiming`]'s, `0` (untold).
     pub obstacle_speed: f64,
 }
@@ -189,9 +188,9 @@ impl Family {
     }
 }
 
-/// The obstacles' motion of an episode: the hook that moves them, its
-/// period and the obstacles' true speed bound.
-type Moving<'a, F> = Option<(&'a mut Hook<'a, F>, f64, f64)>;
+/// The obstacles' motion of an episode: the hook that moves them and the
+/// motion it plays (its update period, the obstacles' true speed bound).
+type Moving<'a, F> = Option<(&'a mut Hook<'a, F>, ObstacleMotion)>;
 
 #[allow(clippy::too_many_arguments)]
 fn run<S, C, const N: usize, const M: usize>(
@@ -223,6 +222,7 @@ where
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
     // rover-hw: a random hardware timing (or the one given), told to the filter
     let timing = (family == Family::RoverHw).then(|| {
+        // drawn even when given: the start that follows stays the same
         let drawn = draw_timing(&mut rng);
         settings.timing.unwrap_or(drawn)
     });
@@ -266,10 +266,10 @@ where
     let mut w = world;
     let lag_free = timing.is_none_or(|t| t[2] == 0.0);
     let (hook, hook_period, covered) = match moving {
-        Some((hook, period, speed)) => (
+        Some((hook, motion)) => (
             Some(hook),
-            Some(period),
-            lag_free && fs.obstacle_speed >= speed,
+            Some(motion.update_period),
+            lag_free && fs.obstacle_speed >= motion.max_speed,
         ),
         None => (None, None, lag_free),
     };
@@ -409,8 +409,7 @@ pub fn random_episode(
             // its obstacles move as in the scenario
             let motion = sc::ObstacleMotion::default();
             let mut hook = motion.hook(&world);
-            let moving: Moving<'_, sc::RoverHwFilter> =
-                Some((&mut hook, motion.update_period, motion.max_speed));
+            let moving: Moving<'_, sc::RoverHwFilter> = Some((&mut hook, motion));
             run(family, seed, m, clf, world, settings, moving)
         }
     }
