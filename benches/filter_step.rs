@@ -79,15 +79,21 @@ fn filter_step(c: &mut Criterion) {
 /// The rover hardware step at 100 Hz: the continuous-time filter (the
 /// baseline) against the one told the hardware timing (prediction over
 /// the 20 ms delay with the 50 ms lag, hold tightening, slew box), each
-/// without and with a model-error bound.
+/// without and with a model-error bound, and with the braking look-ahead
+/// of the scenario (`lookahead`, against `predicted`: the one-hold step).
 fn timed_step(c: &mut Criterion) {
     use lbcbf::filter::{ModelError, TimingSettings};
     use lbcbf::sim::scenario::{HARDWARE_RATE_HZ, HardwareTiming};
     let states = common::trajectory_states::<4>("rover-hw");
     let p = lbcbf::dynamics::RoverParams::HARDWARE;
     let u_ref = SVector::<f64, 2>::new(p.a_m, p.omega_m);
-    // the scenario's own timing (delay, lag, slew, bound reuse)
-    let told = HardwareTiming::default().filter_timing();
+    // the scenario's own timing (delay, lag, slew, bound reuse, braking
+    // look-ahead), and the same without the look-ahead (one hold)
+    let looked = HardwareTiming::default().filter_timing();
+    let told = TimingSettings {
+        lookahead: 0.0,
+        ..looked
+    };
     // a model-error bound as the MuJoCo base's (sim/mujoco/identified.json)
     let err = ModelError::new(&[0.004, 0.004, 0.29, 0.42]).expect("a valid bound");
     let mut g = c.benchmark_group("filter_step/rover_hw_100hz");
@@ -96,6 +102,7 @@ fn timed_step(c: &mut Criterion) {
         ("continuous_model_error", TimingSettings::CONTINUOUS, err),
         ("predicted", told, ModelError::NONE),
         ("predicted_model_error", told, err),
+        ("lookahead", looked, ModelError::NONE),
     ] {
         let mut f = common::rover_hw_filter_timed(timing);
         f.set_model_error(model_error);

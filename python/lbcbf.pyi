@@ -226,6 +226,7 @@ class SafetyFilter:
         delay: float = 0.0,
         lag: float = 0.0,
         slew: float = 0.0,
+        lookahead: float = 0.0,
         model_error: Optional[Sequence[float]] = None,
         fallback: Literal["ascent", "brake"] = "ascent",
     ) -> None: ...

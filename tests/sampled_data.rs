@@ -62,6 +62,7 @@ fn told_timing_keeps_h_nonnegative_between_samples() {
     // continuous-time filter under the same timing
     let before = run(HardwareTiming {
         told: None,
+        obstacle_speed: 0.0,
         ..Default::default()
     });
     assert!(
@@ -74,8 +75,10 @@ fn told_timing_keeps_h_nonnegative_between_samples() {
 
 #[test]
 fn the_continuous_time_filter_leaves_c_under_the_same_timing() {
+    // the paper's filter: continuous time, obstacles static between updates
     let m = run(HardwareTiming {
         told: None,
+        obstacle_speed: 0.0,
         ..Default::default()
     });
     println!(
@@ -113,24 +116,33 @@ fn a_delay_and_a_lag_told_50_percent_wrong_still_keep_h_nonnegative_here() {
 }
 
 #[test]
-fn an_obstacle_speed_bound_keeps_h_nonnegative_at_a_standing_margin() {
+fn an_obstacle_speed_bound_keeps_h_nonnegative_and_the_input_smooth() {
     // the scenario's obstacles move at up to 0.1 m/s between 10 Hz
-    // updates; told that bound, the filter keeps W(q) - L v_o (t - t_map)
-    // >= V: h >= 0 on every tolerance, every tick certified, and the robot
-    // keeps the standing margin L v_o / gamma (0.018, about 0.16 m here)
-    let bound = ObstacleMotion::default().max_speed;
-    let static_run = run_at(HardwareTiming::default(), 1.0);
+    // updates; told that bound (the default), the filter keeps W(q) - L v_o
+    // (t - t_map) >= V: h >= 0 on every tolerance, every tick certified,
+    // and, with the standing row, an input about as smooth as the untold
+    // run's, a little farther from the obstacles
+    let untold = run_at(
+        HardwareTiming {
+            obstacle_speed: 0.0,
+            ..Default::default()
+        },
+        1.0,
+    );
+    assert_eq!(
+        HardwareTiming::default().obstacle_speed,
+        ObstacleMotion::default().max_speed
+    );
     for scale in [1.0, 0.1] {
-        let m = run_at(
-            HardwareTiming {
-                obstacle_speed: bound,
-                ..Default::default()
-            },
-            scale,
-        );
+        let m = run_at(HardwareTiming::default(), scale);
         println!(
-            "obstacle speed told, tolerance x{scale}: min h {:.3e}, min clearance {:.3} m, variation {:.2}/s",
-            m.min_h, m.min_clearance, m.input_variation_per_s
+            "obstacle speed told, tolerance x{scale}: min h {:.3e}, min clearance {:.3} m, \
+             variation {:.2}/s (untold {:.2}/s, clearance {:.3} m)",
+            m.min_h,
+            m.min_clearance,
+            m.input_variation_per_s,
+            untold.input_variation_per_s,
+            untold.min_clearance
         );
         assert!(!m.collided && m.input_violations == 0);
         assert!(
@@ -139,9 +151,8 @@ fn an_obstacle_speed_bound_keeps_h_nonnegative_at_a_standing_margin() {
             m.min_h
         );
         assert_eq!(m.guaranteed_fraction, 1.0);
-        // h >= L v_o / gamma - (the drop since the last update): the margin
-        assert!(m.min_h >= 0.5 * 0.18 * bound, "{}", m.min_h);
-        assert!(m.min_clearance > 10.0 * static_run.min_clearance);
+        assert!(m.input_variation_per_s <= 1.5 * untold.input_variation_per_s);
+        assert!(m.min_clearance > untold.min_clearance);
     }
 }
 
@@ -176,34 +187,45 @@ fn the_paper_scenarios_sampled_at_50_hz_keep_h_nonnegative() {
 }
 
 #[test]
-fn the_rover_sampled_at_50_hz_without_the_slew_limit_keeps_h_nonnegative_braking() {
-    // without the slew limit the held rover creeps into a corner of C at a
-    // standstill under the ascent fallback (rover-3: h < 0 for seconds);
-    // braking on fallback keeps h >= 0
+fn the_rover_sampled_at_50_hz_without_the_slew_limit_keeps_h_nonnegative() {
+    // without the slew limit and without the braking look-ahead, the held
+    // rover creeps into a corner of C at a standstill under the ascent
+    // fallback (rover-3: h < 0 for seconds); the look-ahead (the default)
+    // keeps h >= 0, and so does braking on fallback
     use lbcbf::filter::Fallback;
     use lbcbf::sim::scenario::{HardwareTiming, rover};
-    let opts = |fallback| ScenarioOptions {
+    let opts = |fallback, lookahead| ScenarioOptions {
         sampled_rate_hz: Some(50.0),
         hardware: Some(HardwareTiming {
             slew: 0.0,
+            lookahead,
             ..Default::default()
         }),
         fallback,
         ..Default::default()
     };
-    let ascent = rover(3, &opts(Fallback::Ascent)).unwrap().metrics;
-    assert!(ascent.min_h < 0.0, "the check can fail: {}", ascent.min_h);
+    let one_hold = rover(3, &opts(Fallback::Ascent, false)).unwrap().metrics;
+    assert!(
+        one_hold.min_h < 0.0,
+        "the check can fail: {}",
+        one_hold.min_h
+    );
     for w in 1..=4 {
-        let m = rover(w, &opts(Fallback::Brake)).unwrap().metrics;
-        println!(
-            "rover-{w} at 50 Hz, no slew limit, braking: min h {:.3e}, fallbacks {}",
-            m.min_h, m.fallbacks
-        );
-        assert!(!m.collided && m.input_violations == 0, "rover-{w}");
-        assert!(
-            m.min_h >= 0.0 && m.time_h_negative == 0.0,
-            "rover-{w}: {}",
-            m.min_h
-        );
+        for (name, fallback, lookahead) in [
+            ("look-ahead", Fallback::Ascent, true),
+            ("braking", Fallback::Brake, false),
+        ] {
+            let m = rover(w, &opts(fallback, lookahead)).unwrap().metrics;
+            println!(
+                "rover-{w} at 50 Hz, no slew limit, {name}: min h {:.3e}, fallbacks {}",
+                m.min_h, m.fallbacks
+            );
+            assert!(!m.collided && m.input_violations == 0, "rover-{w} {name}");
+            assert!(
+                m.min_h >= 0.0 && m.time_h_negative == 0.0,
+                "rover-{w} {name}: {}",
+                m.min_h
+            );
+        }
     }
 }

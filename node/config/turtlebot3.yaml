@@ -40,6 +40,7 @@ barrier:
   spacing_cells: 1
   delta_t: 0.01
   slew: 0                  # command slew limit (0: none)
+  lookahead: 0             # braking look-ahead horizon [s] (0: none; 5 lags + a period see what a lag commits)
   model_error: [0, 0, 0, 0]  # |xdot - f - g u| bound per x, y, v, theta (docs/mujoco.md)
   fallback: ascent         # no input meets the condition: ascent (steer back) or brake (stop; with person_speed)
 map:

@@ -48,6 +48,7 @@ const CRATE_FIELDS: &[(&str, &str)] = &[
     ("epsilon", "barrier.epsilon"),
     ("spacing_cells", "barrier.spacing_cells"),
     ("timing.slew", "barrier.slew"),
+    ("timing.lookahead", "barrier.lookahead"),
     ("timing.delay", "delay"),
     ("timing.lag", "lag"),
 ];
@@ -151,6 +152,12 @@ pub struct Barrier {
     /// command crosses `U` in at least `1 / slew` seconds; `0`: none).
     /// Default `0`.
     pub slew: f64,
+    /// The braking look-ahead's horizon \[s\]
+    /// (`lbcbf_filter::TimingSettings::lookahead`: an input is kept only if
+    /// braking after its period keeps `h >= 0` that long on the model;
+    /// `0`: none). Five told lags and a period see what a lag commits.
+    /// Default `0`.
+    pub lookahead: f64,
     /// A bound on the base's model error per state component `[x, y, v,
     /// theta]` (\[m/s, m/s, m/s^2, rad/s\];
     /// `lbcbf_filter::ModelError`): what the base does beyond the model
@@ -196,6 +203,7 @@ impl Default for Barrier {
             spacing_cells: 1,
             delta_t: 0.01,
             slew: 0.0,
+            lookahead: 0.0,
             model_error: [0.0; 4],
             fallback: FallbackConfig::Ascent,
         }
@@ -500,10 +508,12 @@ impl NodeConfig {
         Ok(cfg)
     }
 
-    /// The filter's timing: the rate, the told delay and lag, the slew.
+    /// The filter's timing: the rate, the told delay and lag, the slew,
+    /// the braking look-ahead.
     pub fn timing(&self) -> lbcbf_filter::TimingSettings {
         lbcbf_filter::TimingSettings {
             slew: self.barrier.slew,
+            lookahead: self.barrier.lookahead,
             ..lbcbf_filter::TimingSettings::sampled(self.rate_hz, self.delay, self.lag)
         }
     }

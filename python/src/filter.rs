@@ -290,7 +290,10 @@ const MAX_M: usize = 3;
 /// `selection`: `"max_h"` (the paper's), `"hysteresis"` (keeps `j` while
 /// the best beats it by less than `eta`) or `"least_intervention"`
 /// (`window`). `period`, `delay`, `lag`, `slew` set the controller's
-/// timing (the sampled-data guarantee; built-in models only).
+/// timing (the sampled-data guarantee; built-in models only);
+/// `lookahead` the braking look-ahead's horizon in seconds (an input is
+/// kept only if braking after its period keeps `h >= 0` that long on the
+/// model; the rover only; `0`: none).
 /// `model_error`: a bound on `|xdot - f(x) - g(x) u|` per state component
 /// (one value per state; the rows are tightened so that `h` stays
 /// nonnegative for every plant within it). `fallback`: what is applied
@@ -309,7 +312,7 @@ pub struct SafetyFilter {
 #[pymethods]
 impl SafetyFilter {
     #[new]
-    #[pyo3(signature = (model, clf, margin_map, gamma = 1.0, delta_t = 0.0, selection = "max_h", *, eta = 0.0, window = 2, period = 0.0, delay = 0.0, lag = 0.0, slew = 0.0, model_error = None, fallback = "ascent"))]
+    #[pyo3(signature = (model, clf, margin_map, gamma = 1.0, delta_t = 0.0, selection = "max_h", *, eta = 0.0, window = 2, period = 0.0, delay = 0.0, lag = 0.0, slew = 0.0, lookahead = 0.0, model_error = None, fallback = "ascent"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         model: &Bound<'_, PyAny>,
@@ -324,6 +327,7 @@ impl SafetyFilter {
         delay: f64,
         lag: f64,
         slew: f64,
+        lookahead: f64,
         model_error: Option<Vec<f64>>,
         fallback: &str,
     ) -> PyResult<Self> {
@@ -338,6 +342,7 @@ impl SafetyFilter {
                 delay,
                 lag,
                 slew,
+                lookahead,
                 ..TimingSettings::CONTINUOUS
             },
             fallback: self::fallback(fallback)?,

@@ -297,20 +297,20 @@ const TABLES: &[Table] = &[
         kind: Kind::Campaign,
         rows: &[
             row(
-                "rover-hw, 10,000 episodes",
+                "rover-hw, 10,000 episodes, told 0.1 m/s (the default)",
                 "campaign --scenario rover-hw --episodes 10000",
             ),
             row(
-                "rover-hw, 10,000 episodes, told 0.1 m/s",
-                "campaign --scenario rover-hw --episodes 10000 --obstacle-speed 0.1",
+                "rover-hw, 10,000 episodes, untold",
+                "campaign --scenario rover-hw --episodes 10000 --obstacle-speed 0",
             ),
             row(
-                "worst corner (200 Hz, 40 ms, 100 ms), 100 episodes",
+                "worst corner (200 Hz, 40 ms, 100 ms), 100 episodes, told",
                 "campaign --scenario rover-hw --episodes 100 --timing 200,40,100",
             ),
             row(
-                "worst corner, 100 episodes, told 0.1 m/s",
-                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100 --obstacle-speed 0.1",
+                "worst corner, 100 episodes, untold",
+                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100 --obstacle-speed 0",
             ),
         ],
     },
@@ -366,26 +366,26 @@ const TABLES: &[Table] = &[
         page: "experiments.md",
         kind: Kind::Runs(TIMING),
         rows: &[
-            row("0 (the default), tolerance scale 1", HW),
+            row("0.1 m/s (the default), tolerance scale 1", HW),
             row(
-                "0, tolerance scale 2",
+                "0.1 m/s, tolerance scale 2",
                 "experiments --only rover-hw --tolerance-scale 2",
             ),
             row(
-                "0, tolerance scale 0.1",
+                "0.1 m/s, tolerance scale 0.1",
                 "experiments --only rover-hw --tolerance-scale 0.1",
             ),
             row(
-                "0, tolerance scale 0.001",
+                "0.1 m/s, tolerance scale 0.001",
                 "experiments --only rover-hw --tolerance-scale 0.001",
             ),
             row(
-                "0.1 m/s, tolerance scale 1",
-                "experiments --only rover-hw --obstacle-speed 0.1",
+                "0 (untold), tolerance scale 1",
+                "experiments --only rover-hw --obstacle-speed 0",
             ),
             row(
-                "0.1 m/s, tolerance scale 0.1",
-                "experiments --only rover-hw --obstacle-speed 0.1 --tolerance-scale 0.1",
+                "0 (untold), tolerance scale 0.1",
+                "experiments --only rover-hw --obstacle-speed 0 --tolerance-scale 0.1",
             ),
         ],
     },
@@ -407,8 +407,12 @@ const TABLES: &[Table] = &[
                 "experiments --only rover --sampled-hz 50 --slew 0",
             ),
             row(
-                "rover 1 / 2 / 3 / 4, no slew limit, braking fallback",
-                "experiments --only rover --sampled-hz 50 --slew 0 --fallback brake",
+                "rover 1 / 2 / 3 / 4, no slew limit, no look-ahead",
+                "experiments --only rover --sampled-hz 50 --slew 0 --no-lookahead",
+            ),
+            row(
+                "rover 1 / 2 / 3 / 4, no slew limit, no look-ahead, braking fallback",
+                "experiments --only rover --sampled-hz 50 --slew 0 --no-lookahead --fallback brake",
             ),
         ],
     },

@@ -47,8 +47,8 @@ pub struct Args {
     #[arg(long)]
     pub timing: Option<String>,
     /// rover-hw: the obstacles' speed bound the filter is told \[m/s\]
-    /// (default 0: untold, the paper's static assumption; the obstacles move
-    /// at up to 0.1 m/s).
+    /// (default: their true bound, 0.1 m/s; 0 is untold, the paper's static
+    /// assumption).
     #[arg(long)]
     pub obstacle_speed: Option<f64>,
 }

@@ -47,13 +47,15 @@ pub struct Args {
     /// rover-hw: standard deviation of the position noise in m (default 0).
     #[arg(long)]
     pub noise_std: Option<f64>,
-    /// rover-hw: the filter is not told the timing (the continuous-time
-    /// filter of the paper: no prediction, no hold tightening).
+    /// rover-hw: the filter is not told the timing, nor, unless
+    /// `--obstacle-speed`, the obstacles' speed bound (the continuous-time
+    /// filter of the paper: no prediction, no hold tightening, obstacles
+    /// static between updates).
     #[arg(long)]
     pub untold: bool,
     /// rover-hw: the obstacles' speed bound told to the filter in m/s
-    /// (default 0: static between the 10 Hz updates; the obstacles move at
-    /// up to 0.1 m/s).
+    /// (default: their true bound, 0.1 m/s; 0 is untold: static between the
+    /// 10 Hz updates).
     #[arg(long)]
     pub obstacle_speed: Option<f64>,
     /// rover-hw: the command delay the filter is told, in ms (default: the
@@ -68,6 +70,11 @@ pub struct Args {
     /// limit (`TimingSettings::slew`, default 0.5; 0: none).
     #[arg(long)]
     pub slew: Option<f64>,
+    /// rover-hw, and the rover sampled (`--sampled-hz`): without the
+    /// filter's braking look-ahead (`TimingSettings::lookahead`; by default
+    /// five told lags and a period).
+    #[arg(long)]
+    pub no_lookahead: bool,
     /// Scales the integrator's rtol and atol of every run (0.001: 1000x tighter).
     #[arg(long, default_value_t = 1.0)]
     pub tolerance_scale: f64,
@@ -131,11 +138,16 @@ impl Args {
             t.truth.actuator_lag = l * 1e-3;
         }
         t.noise_std = self.noise_std.unwrap_or(0.0);
+        t.lookahead = !self.no_lookahead;
         if let Some(s) = self.slew {
             t.slew = s;
         }
-        if let Some(v) = self.obstacle_speed {
-            t.obstacle_speed = v;
+        // the paper's filter: continuous time and static obstacles (unless
+        // the bound is given)
+        match self.obstacle_speed {
+            Some(v) => t.obstacle_speed = v,
+            None if self.untold => t.obstacle_speed = 0.0,
+            None => {}
         }
         if self.untold && (self.told_delay_ms.is_some() || self.told_lag_ms.is_some()) {
             return Err("--untold excludes --told-delay-ms and --told-lag-ms".to_string());
@@ -419,6 +431,9 @@ fn timing_flags(args: &Args) -> String {
     }
     if args.untold {
         s.push_str(" --untold");
+    }
+    if args.no_lookahead {
+        s.push_str(" --no-lookahead");
     }
     if args.tolerance_scale != 1.0 {
         let _ = write!(s, " --tolerance-scale {}", args.tolerance_scale);

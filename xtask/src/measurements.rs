@@ -374,7 +374,8 @@ pub fn run(args: &Args) -> Result<(), String> {
     let _ = writeln!(
         s,
         "\nrover-hw at 100 Hz, told its hardware timing (prediction over the delay, the \
-         lag-aware sampled-data bound, the slew box) and a model-error bound, against \
+         lag-aware sampled-data bound, the slew box; `lookahead`: with the braking \
+         look-ahead too, against `predicted` without it) and a model-error bound, against \
          the continuous-time step:\n"
     );
     s.push_str(&group_table(

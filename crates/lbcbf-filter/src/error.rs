@@ -89,7 +89,7 @@ pub enum FilterError {
     },
     /// [`crate::Fallback::Brake`] for a model without a braking input
     /// ([`lbcbf_dynamics::ControlAffine::braking_input`] is `None`).
-    #[error("fallback = brake, but the {model} model has no braking input")]
+    #[error("fallback = brake or timing.lookahead > 0, but the {model} model has no braking input")]
     NoBrakingInput {
         /// The model's name.
         model: &'static str,

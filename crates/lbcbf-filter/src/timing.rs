@@ -2,6 +2,7 @@
 //! actuator lag, as the filter is told them.
 
 use crate::error::FilterError;
+use crate::switching_filter::MAX_LOOKAHEAD_HOLDS;
 use lbcbf_validate::{Validate, require};
 
 /// The timing of a digital controller, as known to the filter
@@ -56,6 +57,19 @@ pub struct TimingSettings {
     /// 3.9e-4; at 50 Hz on the rover, `12` holds the rover far from
     /// the goals. Default `2`.
     pub bound_reuse: f64,
+    /// The horizon \[s\] of the braking look-ahead (`0`: none; only with
+    /// `period > 0` and a model with a braking input,
+    /// [`lbcbf_dynamics::ControlAffine::braking_input`]). With `lookahead > 0`
+    /// the filter keeps an input only if, after its hold, the model's
+    /// braking input (recomputed every hold, the lag acting) keeps `h_j >= 0`
+    /// for `lookahead` seconds; otherwise it moves the input towards
+    /// braking (the crate docs, *Braking look-ahead*). The one-hold condition
+    /// cannot see that the lag keeps the input it applies now in effect
+    /// after the next call. For the rover, braking at `a_m` keeps the
+    /// braking point of its CLF fixed once the lag has settled: five lag
+    /// time constants see the whole of what the lag
+    /// commits. At most 10,000 periods. Default `0`.
+    pub lookahead: f64,
     /// The longest integration step of the predictor \[s\] (classical
     /// Runge–Kutta 4 on `[t, t + delay]`), at least `delay / 100000`.
     /// Default `0.005`.
@@ -80,6 +94,7 @@ impl TimingSettings {
         lag: 0.0,
         slew: 0.0,
         bound_reuse: 2.0,
+        lookahead: 0.0,
         predictor_step: 0.005,
     };
 
@@ -122,6 +137,7 @@ impl Validate for TimingSettings {
             ("timing.lag", self.lag),
             ("timing.slew", self.slew),
             ("timing.bound_reuse", self.bound_reuse),
+            ("timing.lookahead", self.lookahead),
         ] {
             require(v >= 0.0 && v.is_finite(), name, v, ">= 0, finite [s]")?;
         }
@@ -136,6 +152,18 @@ impl Validate for TimingSettings {
             "timing.period",
             self.period,
             "> 0 when a delay or a lag is given",
+        )?;
+        require(
+            self.is_sampled() || self.lookahead == 0.0,
+            "timing.lookahead",
+            self.lookahead,
+            "0 in continuous time (the look-ahead brakes hold by hold)",
+        )?;
+        require(
+            !self.is_sampled() || self.lookahead / self.period <= MAX_LOOKAHEAD_HOLDS as f64,
+            "timing.lookahead",
+            self.lookahead,
+            "<= 10000 periods",
         )?;
         require(
             !self.is_sampled() || self.delay / self.period <= 1000.0,

@@ -113,19 +113,29 @@ fn brake_needs_a_model_that_can_stop() {
             .is_none()
     );
     let clf = lbcbf_testkit::multirotor_clf(10.0, 10.0);
-    let settings = FilterSettings {
+    // the braking fallback, and the braking look-ahead
+    let brake = FilterSettings {
         fallback: Fallback::Brake,
         ..Default::default()
     };
-    let built = FilterBuilder::new(model, clf)
-        .spacing(0.25)
-        .b(6.0)
-        .settings(settings)
-        .build::<6, 2>(&rover_hw_arena());
-    assert!(matches!(
-        built,
-        Err(FilterError::NoBrakingInput {
-            model: "multirotor"
-        })
-    ));
+    let looked = FilterSettings {
+        timing: lbcbf_filter::TimingSettings {
+            lookahead: 0.1,
+            ..lbcbf_filter::TimingSettings::sampled(50.0, 0.0, 0.0)
+        },
+        ..Default::default()
+    };
+    for settings in [brake, looked] {
+        let built = FilterBuilder::new(model.clone(), clf.clone())
+            .spacing(0.25)
+            .b(6.0)
+            .settings(settings)
+            .build::<6, 2>(&rover_hw_arena());
+        assert!(matches!(
+            built,
+            Err(FilterError::NoBrakingInput {
+                model: "multirotor"
+            })
+        ));
+    }
 }

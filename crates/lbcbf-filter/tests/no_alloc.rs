@@ -67,8 +67,12 @@ fn step_does_not_allocate() {
     // and a model-error bound, continuous and sampled
     let none = ModelError::NONE;
     let err = ModelError::new(&[0.0, 0.0, 0.05, 0.1]).unwrap();
-    // and the braking fallback
+    // and the braking fallback, and the braking look-ahead
     let (ascent, brake) = (Fallback::Ascent, Fallback::Brake);
+    let looked = TimingSettings {
+        lookahead: 0.27,
+        ..sampled
+    };
     for (selection, timing, obstacle_speed, model_error, fallback) in [
         (
             Selection::MaxH,
@@ -101,6 +105,7 @@ fn step_does_not_allocate() {
         (Selection::MaxH, sampled, 0.1, none, ascent),
         (Selection::MaxH, sampled, 0.1, err, ascent),
         (Selection::MaxH, sampled, 0.1, none, brake),
+        (Selection::MaxH, looked, 0.1, none, ascent),
     ] {
         let settings = FilterSettings {
             alpha: LinearAlpha { gamma: 1.0 },

@@ -165,6 +165,17 @@ struct Seen {
 /// (full speed at the obstacle in the middle): the plant runs with the true
 /// timing, the filter is told `told`.
 fn closed_loops(told: TimingSettings, rate: f64, delay: f64, lag: f64, seed: u64) -> Seen {
+    closed_loops_for(told, rate, delay, lag, seed, 400)
+}
+
+fn closed_loops_for(
+    told: TimingSettings,
+    rate: f64,
+    delay: f64,
+    lag: f64,
+    seed: u64,
+    steps: usize,
+) -> Seen {
     let (model, clf) = rover_hw_model();
     let mut filter = filter_with(told);
     let period = 1.0 / rate;
@@ -192,7 +203,7 @@ fn closed_loops(told: TimingSettings, rate: f64, delay: f64, lag: f64, seed: u64
         let target = Vector2::new(1.5, 1.5);
         // per command sent: (its index j, guaranteed)
         let mut sent: Vec<(usize, bool)> = Vec::new();
-        for k in 0..400 {
+        for k in 0..steps {
             let t = k as f64 * period;
             let map = filter.map();
             p.run(&model, t, period / 50.0, |_, x, tag| {
@@ -246,6 +257,39 @@ fn with_lag_h_stays_nonnegative_where_guaranteed() {
     }
 }
 
+/// The one-hold condition cannot see what the lag keeps in effect after the
+/// next call: under the longest lag the rover-hw campaign draws (100 ms,
+/// after a 40 ms delay), the one-hold filter loses its row and `h` goes
+/// negative; with the braking look-ahead over five lag time constants,
+/// `h` stays nonnegative at every fine point of the independent plant and
+/// at most one tick in a thousand finds no input for the row.
+#[test]
+fn the_braking_lookahead_keeps_h_nonnegative_under_the_longest_lag() {
+    let (rate, delay, lag) = (200.0, 0.04, 0.1);
+    let one_hold = TimingSettings::sampled(rate, delay, lag);
+    let looked = TimingSettings {
+        lookahead: 5.0 * lag,
+        ..one_hold
+    };
+    let mut lost = 0;
+    for seed in [3, 5, 7] {
+        let before = closed_loops_for(one_hold, rate, delay, lag, seed, 1600);
+        let after = closed_loops_for(looked, rate, delay, lag, seed, 1600);
+        println!("seed {seed}: one hold {before:?}, look-ahead {after:?}");
+        lost += usize::from(before.min_all < 0.0 && before.guaranteed < before.steps);
+        assert!(after.min_all >= 0.0, "seed {seed}: {after:?}");
+        assert!(after.min_guaranteed >= 0.0, "seed {seed}: {after:?}");
+        // the look-ahead runs on the model, not on the certified row: a
+        // tick can still find no input for the row (measured: 1 of 9,600)
+        assert!(
+            after.guaranteed * 1000 >= after.steps * 999,
+            "seed {seed}: {after:?}"
+        );
+        assert!(after.guaranteed >= before.guaranteed, "seed {seed}");
+    }
+    assert_eq!(lost, 3, "the one-hold filter kept h >= 0 on a seed");
+}
+
 /// The check can fail: the continuous-time filter under the same delay
 /// leaves `C` between (or at) samples.
 #[test]
@@ -281,6 +325,19 @@ fn bad_timing_settings_are_typed_errors() {
         TimingSettings {
             predictor_step: 1e-300,
             ..TimingSettings::sampled(100.0, 0.02, 0.0)
+        },
+        // a look-ahead in continuous time, negative, or beyond 1e4 periods
+        TimingSettings {
+            lookahead: 0.1,
+            ..TimingSettings::CONTINUOUS
+        },
+        TimingSettings {
+            lookahead: -0.1,
+            ..TimingSettings::sampled(100.0, 0.0, 0.0)
+        },
+        TimingSettings {
+            lookahead: 100.01,
+            ..TimingSettings::sampled(100.0, 0.0, 0.0)
         },
     ];
     for timing in bad {
@@ -426,6 +483,7 @@ fn a_slew_box_around_a_command_outside_a_tiny_u_is_well_formed() {
         lag: 0.0484,
         slew: 0.372,
         bound_reuse: 0.186,
+        lookahead: 0.0,
         predictor_step: 0.00186,
     };
     let settings = FilterSettings {
@@ -452,5 +510,91 @@ fn a_slew_box_around_a_command_outside_a_tiny_u_is_well_formed() {
         if let Ok(out) = f.step(t, &x, &Vector2::new(-1.256, -1.256)) {
             assert!(out.u.iter().all(|v| v.is_finite()), "{out:?}");
         }
+    }
+}
+
+/// Told obstacle motion (static obstacles here, a map time every 100 ms):
+/// the full-throttle reference at the middle disk, 200 Hz, from the seeded
+/// starts of [`closed_loops`]. Returns `min h` of the time-varying CBF in
+/// effect (fine points), the input variation `sum |u_k - u_(k-1)|_1 / time`,
+/// and the steps that found no input for the row.
+fn told_loops(speed: f64, seed: u64) -> (f64, f64, usize) {
+    let (model, clf) = rover_hw_model();
+    let rate = 200.0;
+    let settings = FilterSettings {
+        alpha: LinearAlpha { gamma: 1.0 },
+        timing: TimingSettings::sampled(rate, 0.0, 0.0),
+        obstacle_speed: speed,
+        ..Default::default()
+    };
+    let mut filter = rover_hw_filter_with(&rover_hw_arena(), settings).unwrap();
+    let period = 1.0 / rate;
+    let mut s = lbcbf_testkit::rng(seed);
+    let (mut min_h, mut variation, mut lost) = (f64::INFINITY, 0.0, 0);
+    let steps = 1200;
+    for _ in 0..6 {
+        filter.reset();
+        let x0 = loop {
+            let x = Vector4::new(
+                0.4 + 2.2 * uniform(&mut s),
+                0.4 + 2.2 * uniform(&mut s),
+                0.0,
+                std::f64::consts::TAU * uniform(&mut s),
+            );
+            if filter.h_max(&x).is_ok_and(|a| a.h > 0.03) {
+                break x;
+            }
+        };
+        let mut p = plant(x0, 0.0, 0.0, model.equilibrium_input());
+        let mut sent: Vec<(usize, f64)> = Vec::new();
+        let mut last: Option<Vector2<f64>> = None;
+        for k in 0..steps {
+            let t = k as f64 * period;
+            let map = filter.map();
+            // the time-varying margin of the command in effect, as sent
+            p.run(&model, t, period / 20.0, |_, x, tag| {
+                if let Some(&(j, drop)) = sent.get(tag) {
+                    min_h = min_h.min(map.w(j) - drop - clf.value_at(x, &map.q(j)));
+                }
+            });
+            if k % 20 == 0 {
+                filter.set_map_time(t).unwrap();
+            }
+            let x = p.x;
+            let bearing = (1.5 - x[1]).atan2(1.5 - x[0]);
+            let turn = (bearing - x[3]).sin() * 3.0;
+            let out = filter.step(t, &x, &Vector2::new(0.18, turn)).unwrap();
+            lost += usize::from(!out.guaranteed);
+            // h_active includes the drop at the effect instant
+            let drop = filter.map().w(out.index) - clf.value_at(&x, &out.q) - out.h_active;
+            sent.push((out.index, drop.max(0.0)));
+            if let Some(prev) = last {
+                variation += (out.u - prev).abs().sum();
+            }
+            last = Some(out.u);
+            p.send(t, out.u, sent.len() - 1);
+        }
+    }
+    (min_h, variation / (6.0 * steps as f64 * period), lost)
+}
+
+/// Told the obstacles' speed bound, the filter keeps the time-varying `h`
+/// nonnegative and its input about as smooth as untold: where it may stand
+/// still until the next map is due, the preferred row lets it (the standing
+/// row); the time-varying row alone rocks the rover at the map rate.
+#[test]
+fn told_obstacle_motion_is_as_smooth_as_untold() {
+    for seed in [1, 2] {
+        let (h_untold, v_untold, _) = told_loops(0.0, seed);
+        let (h_told, v_told, lost) = told_loops(0.1, seed);
+        println!(
+            "seed {seed}: untold min h {h_untold:.2e}, variation {v_untold:.2}; \
+             told min h {h_told:.2e}, variation {v_told:.2}, {lost} steps without the row"
+        );
+        assert!(h_told >= 0.0, "seed {seed}: min h {h_told}");
+        assert!(
+            v_told <= 1.5 * v_untold,
+            "seed {seed}: variation {v_told} told, {v_untold} untold"
+        );
     }
 }

@@ -39,7 +39,7 @@ where
             }
             None => SVector::from_element(Interval::entire()),
         };
-        if settings.fallback == Fallback::Brake
+        if (settings.fallback == Fallback::Brake || settings.timing.lookahead > 0.0)
             && model
                 .braking_input(&SVector::zeros(), settings.timing.period)
                 .is_none()
@@ -59,6 +59,7 @@ where
             w_rate,
             map_time: None,
             w_drop: 0.0,
+            map_interval: 0.0,
             hold: HoldMarginCache::default(),
             offered: None,
             swaps: 0,
@@ -178,6 +179,11 @@ where
     /// `t` is [`FilterError::NonFinite`].
     pub fn set_map_time(&mut self, t: f64) -> Result<(), FilterError> {
         finite_entries("map time", &[t])?;
+        if let Some(prev) = self.map_time
+            && t > prev
+        {
+            self.map_interval = self.map_interval.max(t - prev);
+        }
         self.map_time = Some(t);
         Ok(())
     }
@@ -197,6 +203,7 @@ where
     /// Forgets the active index and the clock (the next step is a first call).
     pub fn reset(&mut self) {
         self.map_time = None;
+        self.map_interval = 0.0;
         self.w_drop = 0.0;
         self.active = None;
         self.last_t = None;

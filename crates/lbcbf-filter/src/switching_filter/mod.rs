@@ -67,6 +67,9 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     map_time: Option<f64>,
     /// `L v_o (t_eff - t_map)` at the current step.
     w_drop: f64,
+    /// The longest interval between two map times seen (`0`: fewer than
+    /// two).
+    map_interval: f64,
     /// A map waiting to replace the current one ([`SwitchingFilter::offer_map`]).
     /// (with its `L v_o`, computed when offered).
     offered: Option<(Box<MarginMap>, f64)>,
@@ -95,6 +98,8 @@ fn w_rate_of(map: &MarginMap, speed: f64) -> Result<f64, FilterError> {
 
 mod construction;
 mod fallback;
+mod lookahead;
+pub(crate) use lookahead::MAX_LOOKAHEAD_HOLDS;
 mod rows;
 mod selection;
 mod step;

@@ -48,7 +48,9 @@ where
     /// and whether any input can carry the guarantee: the preferred row,
     /// `hdot >= -min(alpha(h), h / T) + nu` (the user's rate of approach),
     /// and the loosest one that still keeps `h_k >= 0` over the hold,
-    /// `hdot >= -h / T + nu`. With a lag the loosest row is
+    /// `hdot >= -h / T + nu`. With told obstacle motion the preferred row is
+    /// the looser of that one and the standing row
+    /// ([`SwitchingFilter::standing_offset`]), never looser than the loosest. With a lag the loosest row is
     /// `hdot >= A_star` ([`LagProfile`]: the input still applied, `u_applied`,
     /// acts first), and the preferred one is the stricter of the two; when
     /// no `A_star` exists (the old input empties the margin before the new
@@ -82,14 +84,23 @@ where
             row.h
         };
         let alpha = self.settings.alpha.alpha(row.h);
-        let alpha0 = self.settings.alpha.alpha(h0);
+        let class_k = |h: f64| self.settings.alpha.alpha(h);
         let cap = h0 / period;
-        let preferred = CbfRow {
-            d: row.d + alpha - alpha0.min(cap) + nu,
-            ..row
-        };
         let loosest = CbfRow {
             d: row.d + alpha - cap + nu,
+            ..row
+        };
+        // the user's rate of approach, the obstacles' drop included
+        let mut preferred = row.d + alpha - class_k(h0).min(cap) + nu;
+        // with told obstacle motion: the same rate of approach to the
+        // margin that lets the robot stand still until the next map is due,
+        // whichever asks less
+        if let Some(offset) = self.standing_offset() {
+            let standing = row.d + alpha - class_k(h0 - offset).min(cap) + nu - self.w_rate;
+            preferred = preferred.min(standing);
+        }
+        let preferred = CbfRow {
+            d: preferred.max(loosest.d),
             ..row
         };
         let Some(profile) = &self.lag else {
@@ -108,5 +119,29 @@ where
             }
             None => (preferred, loosest, nu, false),
         }
+    }
+}
+
+impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
+where
+    S: ControlAffine<N, M>,
+    C: Clf<N>,
+    A: ExtendedClassK,
+{
+    /// The standing offset `D_s - L v_o (t_eff - t_map)`, with
+    /// `D_s = L v_o (T_m + tau)`: `T_m` the longest interval between map
+    /// times seen ([`SwitchingFilter::set_map_time`]), `tau` the delay.
+    /// `h_s = h - offset = W(q) - D_s - V(x - E q)` is constant in time while
+    /// the maps come on time, so a robot that keeps `h_s >= 0` can stand
+    /// still until the next map, where the time-varying `h` falls at
+    /// `L v_o` and at `v = 0` no input can make up for it (the rover's `a`
+    /// does not enter `hdot` at rest: the told bound's 10 Hz limit cycle).
+    /// A preference only: the loosest row keeps the time-varying `h >= 0`.
+    /// `None` without told motion, before the second map time, or once the
+    /// map is older than `T_m + tau` (then `h_s = h`).
+    pub(super) fn standing_offset(&self) -> Option<f64> {
+        let full = self.w_rate * (self.map_interval + self.settings.timing.delay);
+        (self.w_rate > 0.0 && self.map_interval > 0.0 && self.w_drop < full)
+            .then_some(full - self.w_drop)
     }
 }

@@ -127,6 +127,10 @@ where
             if out.status == FilterStatus::Fallback && self.settings.fallback == Fallback::Ascent {
                 self.hold_fallback(&mut out, x, j, &u_applied);
             }
+            if self.settings.timing.lookahead > 0.0 {
+                let margin = nu * self.settings.timing.period;
+                out.guaranteed &= self.braking_lookahead(&mut out, x, j, &u_applied, &row, margin);
+            }
             out.nu = nu;
             out.guaranteed &= certifiable;
             out

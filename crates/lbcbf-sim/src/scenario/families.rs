@@ -42,6 +42,21 @@ pub const HARDWARE_SLEW: f64 = 0.5;
 /// (44).
 pub const HARDWARE_BOUND_REUSE: f64 = 12.0;
 
+/// The rovers' braking look-ahead in lag time constants
+/// ([`lookahead_horizon`]): after five of them the applied deceleration is
+/// within 1 % of the commanded one, and braking at `a_m` keeps the braking
+/// point of the rover's CLF where it is.
+pub const HARDWARE_LOOKAHEAD_LAGS: f64 = 5.0;
+
+/// The rovers' braking look-ahead ([`lbcbf_filter::TimingSettings::lookahead`])
+/// at hold period `period` and actuator lag `lag` \[s\]:
+/// [`HARDWARE_LOOKAHEAD_LAGS`] lags and one period (without a lag, one
+/// braking hold after the command's: what the one-hold condition misses at
+/// a standstill, where accelerating now leaves the next hold no input).
+pub fn lookahead_horizon(period: f64, lag: f64) -> f64 {
+    HARDWARE_LOOKAHEAD_LAGS * lag + period
+}
+
 /// The Table I values of one scenario family.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FamilySettings {

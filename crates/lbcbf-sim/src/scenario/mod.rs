@@ -10,8 +10,9 @@ mod run;
 
 pub use cartpole::cartpole;
 pub use families::{
-    FamilySettings, HARDWARE_BOUND_REUSE, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW,
-    cartpole_model, cartpole_track, multirotor_model, rover_hw_model, rover_model,
+    FamilySettings, HARDWARE_BOUND_REUSE, HARDWARE_LOOKAHEAD_LAGS, HARDWARE_MISMATCH,
+    HARDWARE_RATE_HZ, HARDWARE_SLEW, cartpole_model, cartpole_track, lookahead_horizon,
+    multirotor_model, rover_hw_model, rover_model,
 };
 pub use multirotor::multirotor;
 pub use navigate::{Navigation, ScanFeed, Window, navigate_multirotor, navigate_rover};

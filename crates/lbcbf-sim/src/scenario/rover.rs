@@ -3,7 +3,7 @@
 use lbcbf_geometry::RandomGridWorld;
 use nalgebra::Vector4;
 
-use super::families::{FamilySettings, HARDWARE_SLEW};
+use super::families::{FamilySettings, HARDWARE_SLEW, lookahead_horizon};
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::error::SimError;
 use crate::planner::{Connectivity, GridPlanner};
@@ -47,15 +47,22 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             d: family.grid,
             margin: family.margin(),
             filter: lbcbf_filter::FilterSettings {
-                // sampled (`--sampled-hz`): the hardware's slew limit too
-                // (`HardwareTiming::slew`); without it the held rover can
-                // creep into a corner of C at a standstill
-                // (docs/experiments.md, the 50 Hz sampled-data table)
+                // sampled (`--sampled-hz`): the hardware's slew limit and
+                // braking look-ahead too (`HardwareTiming::slew`); without
+                // either the held rover can creep into a corner of C at a
+                // standstill (docs/experiments.md, the 50 Hz sampled-data
+                // table)
                 timing: lbcbf_filter::TimingSettings {
                     slew: if opts.sampled_rate_hz.is_some() {
                         opts.hardware.map_or(HARDWARE_SLEW, |h| h.slew)
                     } else {
                         0.0
+                    },
+                    lookahead: match opts.sampled_rate_hz {
+                        Some(r) if opts.hardware.is_none_or(|h| h.lookahead) => {
+                            lookahead_horizon(1.0 / r, 0.0)
+                        }
+                        _ => 0.0,
                     },
                     ..opts.filter_timing()
                 },

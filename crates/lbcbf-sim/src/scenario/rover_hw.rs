@@ -10,6 +10,7 @@ use nalgebra::{Vector2, Vector4};
 
 use super::families::{
     FamilySettings, HARDWARE_BOUND_REUSE, HARDWARE_MISMATCH, HARDWARE_RATE_HZ, HARDWARE_SLEW,
+    lookahead_horizon,
 };
 use super::run::{Parts, RunOutput, ScenarioOptions, run_parts};
 use crate::closed_loop::{LoopMode, LoopSettings, Mismatch, PositionNoise};
@@ -137,10 +138,15 @@ pub struct HardwareTiming {
     pub slew: f64,
     /// The obstacles' speed bound the filter is told
     /// ([`FilterSettings::obstacle_speed`], m/s; the truth is
-    /// [`ObstacleMotion::max_speed`]). Default `0`: the paper's assumption
-    /// that obstacles do not move between updates (the run breaks it by at
+    /// [`ObstacleMotion::max_speed`]). Default: the truth, the default
+    /// [`ObstacleMotion::max_speed`] (`0` is the paper's assumption that
+    /// obstacles do not move between updates, which the run breaks by at
     /// most one update's motion).
     pub obstacle_speed: f64,
+    /// Whether the filter runs the braking look-ahead over
+    /// [`lookahead_horizon`] ([`TimingSettings::lookahead`]; only with
+    /// `told`, and for the rover sampled). Default `true`.
+    pub lookahead: bool,
 }
 
 impl Default for HardwareTiming {
@@ -151,7 +157,8 @@ impl Default for HardwareTiming {
             told: Some(HARDWARE_MISMATCH),
             noise_std: 0.0,
             slew: HARDWARE_SLEW,
-            obstacle_speed: 0.0,
+            obstacle_speed: ObstacleMotion::default().max_speed,
+            lookahead: true,
         }
     }
 }
@@ -163,6 +170,11 @@ impl HardwareTiming {
             Some(m) => TimingSettings {
                 slew: self.slew,
                 bound_reuse: HARDWARE_BOUND_REUSE,
+                lookahead: if self.lookahead {
+                    lookahead_horizon(1.0 / self.rate_hz, m.actuator_lag)
+                } else {
+                    0.0
+                },
                 ..TimingSettings::sampled(self.rate_hz, m.command_delay, m.actuator_lag)
             },
             None => TimingSettings::CONTINUOUS,
