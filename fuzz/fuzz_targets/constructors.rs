@@ -128,6 +128,7 @@ fn timing(u: &mut Unstructured) -> Result<TimingSettings> {
             lag: value(u, 0.0, 0.2)?,
             slew: value(u, 0.0, 2.0)?,
             bound_reuse: value(u, 0.0, 1.0)?,
+            lookahead: value(u, 0.0, 0.3)?,
             predictor_step: value(u, 0.0, 0.01)?,
             ..TimingSettings::default()
         }

@@ -58,10 +58,12 @@ pub enum FilterError {
     /// there: with a delay and a lag, the input already committed (applied
     /// until the first command acts, then lagging towards it) empties the
     /// margin before the new command can act, or no input in `U` meets
-    /// even the loosest hold condition. Refused rather than run with no
+    /// even the loosest hold condition, or (with
+    /// [`crate::TimingSettings::lookahead`]) braking after the hold does not
+    /// keep `h >= 0` over the look-ahead. Refused rather than run with no
     /// guarantee; nothing is committed.
     #[error(
-        "start not viable: h = {h} >= 0, but no input keeps h >= 0 over the hold once the delay and lag have acted"
+        "start not viable: h = {h} >= 0, but no input keeps h >= 0 over the hold (and the braking look-ahead, if on) once the delay and lag have acted"
     )]
     StartNotViable {
         /// `max_q h_q` at the effect instant.

@@ -74,12 +74,29 @@
 //! ([`FilterOutput::guaranteed`]); no row exists when the old input empties
 //! the margin before the new command acts.
 //!
+//! **Braking look-ahead** ([`TimingSettings::lookahead`] `= H > 0`): the
+//! rows look one hold ahead, but a lag keeps the input applied now in
+//! effect after the next call. The filter keeps the QP's input `u` only if,
+//! on the model (one RK4 step per simulated hold, the least value of the
+//! cubic through each hold's ends), holding `u` for `T` and then braking
+//! ([`lbcbf_dynamics::ControlAffine::braking_input`], the lag acting) keeps
+//! `h_j >= nu T` for `H` seconds; otherwise it bisects on the segment from
+//! the braking input to `u` for the farthest input that passes, never below
+//! the row the QP met. A check on the model, not an interval bound: it
+//! makes the next calls' rows feasible in practice, it proves nothing.
+//!
 //! **Moving obstacles** with a speed bound `v_o`
 //! ([`FilterSettings::obstacle_speed`]): every `W(q)` drops at most
 //! `L v_o` per second ([`lbcbf_grid::MarginMap::w_lipschitz`]), so the
 //! filter keeps `h_q(x, t) = W(q) - L v_o (t - t_map) - V(x - E q) >= 0`, a
 //! lower bound of the true margin between map updates
-//! ([`SwitchingFilter::set_map_time`]).
+//! ([`SwitchingFilter::set_map_time`]). In sampled data the preferred row
+//! is the looser of that one and the *standing row* of
+//! `h_s = W(q) - L v_o (T_m + tau) - V(x - E q)` (`T_m` the longest interval
+//! between map times seen, `tau` the delay), constant while the maps come
+//! on time: a robot at rest, where no input raises `h`, may stand still
+//! until the next map instead of rocking at the map rate. The loosest row,
+//! which carries the claim, is unchanged.
 //!
 //! **Model error** ([`ModelError`], [`SwitchingFilter::set_model_error`]):
 //! for a plant `xdot = f + g u_a + e` with `|e_k| <= err_k`, every row is

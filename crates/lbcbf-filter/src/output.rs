@@ -38,7 +38,9 @@ pub struct FilterOutput<const M: usize> {
     /// Whether this step's guarantee holds over the next hold interval: the
     /// QP was feasible and, with an actuator lag, the input already applied
     /// at the effect instant also meets the tightened condition (the lag
-    /// keeps it in effect for a while). `true` in continuous time when
-    /// the QP was feasible.
+    /// keeps it in effect for a while); with the braking look-ahead
+    /// ([`crate::TimingSettings::lookahead`]), braking after the hold also
+    /// keeps `h_j` up over the horizon, on the model. `true` in continuous
+    /// time when the QP was feasible.
     pub guaranteed: bool,
 }

@@ -52,9 +52,9 @@ pub struct TimingSettings {
     /// and reused while the state's reach stays in the box. Bigger reuses it
     /// longer (cheaper steps), smaller is tighter (less conservative `nu`).
     /// Measured on rover-hw at 100 Hz (bench
-    /// `filter_step/rover_hw_100hz/predicted`, the 60 s run): `2` costs
-    /// 2.4 µs a step, `12` costs 0.93 µs with `min h` 7.7e-4 instead of
-    /// 3.9e-4; at 50 Hz on the rover, `12` holds the rover far from
+    /// `filter_step/rover_hw_100hz/predicted`, the 60 s run with its
+    /// obstacles untold): `2` costs 2.4 µs a step, `12` costs 0.93 µs with
+    /// `min h` 7.7e-4 instead of 3.9e-4; at 50 Hz on the rover, `12` holds the rover far from
     /// the goals. Default `2`.
     pub bound_reuse: f64,
     /// The horizon \[s\] of the braking look-ahead (`0`: none; only with

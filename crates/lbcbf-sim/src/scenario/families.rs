@@ -38,8 +38,8 @@ pub const HARDWARE_SLEW: f64 = 0.5;
 /// The rover hardware filter's reuse of the hold bound
 /// ([`lbcbf_filter::TimingSettings::bound_reuse`]): the step falls from
 /// 2.4 µs (the default 2) to 0.93 µs (the 1 µs budget at 100 Hz), and
-/// rover-hw seed 0 keeps `min h = 7.7e-4` (3.9e-4 with 2), intervention 46
-/// (44).
+/// rover-hw seed 0, its obstacles untold, keeps `min h = 7.7e-4` (3.9e-4
+/// with 2), intervention 46 (44).
 pub const HARDWARE_BOUND_REUSE: f64 = 12.0;
 
 /// The rovers' braking look-ahead in lag time constants
