@@ -61,9 +61,10 @@ pub struct TimingSettings {
     /// `period > 0` and a model with a braking input,
     /// [`lbcbf_dynamics::ControlAffine::braking_input`]). With `lookahead > 0`
     /// the filter keeps an input only if, after its hold, the model's
-    /// braking input (recomputed every hold, the lag acting) keeps `h_j >= 0`
-    /// for `lookahead` seconds; otherwise it moves the input towards
-    /// braking (the crate docs, *Braking look-ahead*). The one-hold condition
+    /// braking input (recomputed every `0.2 lag`, rounded up to whole
+    /// periods, the lag acting) keeps `h_j >= nu T` for `lookahead`
+    /// seconds; otherwise it moves the input towards braking (the crate
+    /// docs, *Braking look-ahead*). The one-hold condition
     /// cannot see that the lag keeps the input it applies now in effect
     /// after the next call. For the rover, braking at `a_m` keeps the
     /// braking point of its CLF fixed once the lag has settled: five lag

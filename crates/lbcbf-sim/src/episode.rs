@@ -63,7 +63,7 @@ pub struct EpisodeSettings {
     pub timing: Option<[f64; 3]>,
     /// rover-hw: the obstacles' speed bound the filter is told \[m/s\]
     /// (its obstacles move as in the scenario, [`ObstacleMotion`]).
-    /// Default: [`HardwareTiming`]'s, `0` (untold).
+    /// Default: [`HardwareTiming`]'s, the obstacles' true bound (`0`: untold).
     pub obstacle_speed: f64,
 }
 

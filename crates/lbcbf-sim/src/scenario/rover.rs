@@ -48,7 +48,8 @@ pub fn rover(world_index: u64, opts: &ScenarioOptions) -> Result<RunOutput, SimE
             margin: family.margin(),
             filter: lbcbf_filter::FilterSettings {
                 // sampled (`--sampled-hz`): the hardware's slew limit and
-                // braking look-ahead too (`HardwareTiming::slew`); without
+                // braking look-ahead too (`HardwareTiming::slew`,
+                // `HardwareTiming::lookahead`); without
                 // either the held rover can creep into a corner of C at a
                 // standstill (docs/experiments.md, the 50 Hz sampled-data
                 // table)
