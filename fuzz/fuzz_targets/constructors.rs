@@ -203,6 +203,7 @@ fn rover(u: &mut Unstructured) -> Result<()> {
     };
     let mut settings = FilterSettings::default();
     settings.obstacle_speed = value(u, 0.0, 0.5)?;
+    settings.map_interval = value(u, 0.0, 1.0)?;
     settings.delta_t = value(u, 0.0, 0.1)?;
     if u.arbitrary()? {
         settings.backend = QpBackend::Clarabel;

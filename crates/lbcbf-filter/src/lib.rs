@@ -80,7 +80,8 @@
 //! on the model (one RK4 step per simulated hold, the least value of the
 //! cubic through each hold's ends), holding `u` for `T` and then braking
 //! ([`lbcbf_dynamics::ControlAffine::braking_input`], the lag acting) keeps
-//! `h_j >= nu T` for `H` seconds; otherwise it bisects on the segment from
+//! `h_j >= nu T` for `H` seconds, told obstacle motion lowering every
+//! margin at `L v_o` throughout; otherwise it bisects on the segment from
 //! the braking input to `u` for the farthest input that passes, never below
 //! the row the QP met. A check on the model, not an interval bound: it
 //! makes the next calls' rows feasible in practice, it proves nothing.
@@ -92,8 +93,9 @@
 //! lower bound of the true margin between map updates
 //! ([`SwitchingFilter::set_map_time`]). In sampled data the preferred row
 //! is the looser of that one and the *standing row* of
-//! `h_s = W(q) - L v_o (T_m + tau) - V(x - E q)` (`T_m` the longest interval
-//! between map times seen, `tau` the delay), constant while the maps come
+//! `h_s = W(q) - L v_o (T_m + tau + H) - V(x - E q)` (`T_m` the longest
+//! interval between map times, promised in [`FilterSettings::map_interval`]
+//! or seen, `tau` the delay, `H` the look-ahead), constant while the maps come
 //! on time: a robot at rest, where no input raises `h`, may stand still
 //! until the next map instead of rocking at the map rate. The loosest row,
 //! which carries the claim, is unchanged.

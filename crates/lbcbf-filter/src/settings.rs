@@ -100,6 +100,16 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     /// the true margin, so the true `h_q` stays `>= 0` between updates and a
     /// new map never lowers `h` below them. Default `0`.
     pub obstacle_speed: f64,
+    /// The longest interval `T_m` \[s\] the caller promises between two map
+    /// times ([`crate::SwitchingFilter::set_map_time`]; `0`: none promised).
+    /// With [`FilterSettings::obstacle_speed`] `> 0` the filter uses the
+    /// larger of it and the longest interval seen: the standing row
+    /// (`h_s = W(q) - L v_o (T_m + tau + H) - V(x - E q)`) and the braking
+    /// look-ahead (the margins keep falling until the next map is due)
+    /// need it, and before the second map time only a promise gives it.
+    /// A preference and a look-ahead horizon only: the certified row does
+    /// not rely on it. Default `0`.
+    pub map_interval: f64,
     /// What the filter applies when no input meets the condition. Default
     /// [`Fallback::Ascent`] (the paper's).
     pub fallback: Fallback,
@@ -115,6 +125,7 @@ impl Default for FilterSettings<LinearAlpha> {
             qp: ExactQpSettings::default(),
             timing: TimingSettings::CONTINUOUS,
             obstacle_speed: 0.0,
+            map_interval: 0.0,
             fallback: Fallback::Ascent,
         }
     }
@@ -130,6 +141,7 @@ impl<A: ExtendedClassK> Validate for FilterSettings<A> {
         self.timing.validate()?;
         non_negative("delta_t", self.delta_t)?;
         non_negative("obstacle_speed", self.obstacle_speed)?;
+        non_negative("map_interval", self.map_interval)?;
         if let Selection::Hysteresis { eta } = self.selection {
             non_negative("eta", eta)?;
         }

@@ -63,13 +63,15 @@ pub struct TimingSettings {
     /// the filter keeps an input only if, after its hold, the model's
     /// braking input (recomputed every `0.2 lag`, rounded up to whole
     /// periods, the lag acting) keeps `h_j >= nu T` for `lookahead`
-    /// seconds; otherwise it moves the input towards braking (the crate
-    /// docs, *Braking look-ahead*). The one-hold condition
-    /// cannot see that the lag keeps the input it applies now in effect
-    /// after the next call. For the rover, braking at `a_m` keeps the
-    /// braking point of its CLF fixed once the lag has settled: five lag
-    /// time constants see the whole of what the lag
-    /// commits. At most 10,000 periods. Default `0`.
+    /// seconds (told obstacle motion,
+    /// [`crate::FilterSettings::obstacle_speed`], lowering every margin at
+    /// `L v_o` over the whole horizon); otherwise it moves the input
+    /// towards braking (the crate docs, *Braking look-ahead*). The one-hold
+    /// condition cannot see that the lag keeps the input it applies now in
+    /// effect after the next call. A few lag time constants see most of
+    /// what the lag commits (two: all but `e^-2`); for the rover, braking at
+    /// `a_m` keeps the braking point of its CLF fixed once the lag has
+    /// settled. At most 10,000 periods. Default `0`.
     pub lookahead: f64,
     /// The longest integration step of the predictor \[s\] (classical
     /// Runge–Kutta 4 on `[t, t + delay]`), at least `delay / 100000`.

@@ -196,6 +196,7 @@ fn the_builder_setters_compose_in_any_order() {
         qp: d.qp,
         timing: d.timing,
         obstacle_speed: d.obstacle_speed,
+        map_interval: d.map_interval,
         fallback: d.fallback,
     };
     let lost = base()

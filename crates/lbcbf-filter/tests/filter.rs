@@ -151,10 +151,6 @@ fn bad_input_is_typed_and_leaves_the_state_unchanged() {
     assert_eq!(f.active(), active);
     // the clock still reads 1.0: 1.0 itself is accepted
     f.step(1.0, &x, &Vector2::zeros()).unwrap();
-    let bad = FilterSettings {
-        delta_t: -1.0,
-        ..Default::default()
-    };
     let clf = RoverClf::new(Default::default()).unwrap();
     let world = RandomGridWorld::rover().generate(0).unwrap();
     let map = MarginMap::build(
@@ -167,15 +163,34 @@ fn bad_input_is_typed_and_leaves_the_state_unchanged() {
         },
     )
     .unwrap();
-    let e = SwitchingFilter::new(Rover::new(RoverParams::SIMULATION).unwrap(), clf, map, bad)
-        .unwrap_err();
-    assert!(matches!(
-        e,
-        FilterError::InvalidSetting(lbcbf_validate::InvalidSetting {
-            name: "delta_t",
-            ..
-        })
-    ));
+    let d = FilterSettings::default();
+    for (bad, field) in [
+        (FilterSettings { delta_t: -1.0, ..d }, "delta_t"),
+        (
+            FilterSettings {
+                obstacle_speed: -0.1,
+                ..d
+            },
+            "obstacle_speed",
+        ),
+        (
+            FilterSettings {
+                map_interval: f64::NAN,
+                ..d
+            },
+            "map_interval",
+        ),
+    ] {
+        let model = Rover::new(RoverParams::SIMULATION).unwrap();
+        let e = SwitchingFilter::new(model, clf.clone(), map.clone(), bad).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                FilterError::InvalidSetting(lbcbf_validate::InvalidSetting { name, .. }) if name == field
+            ),
+            "{field}: {e:?}"
+        );
+    }
 }
 
 #[test]

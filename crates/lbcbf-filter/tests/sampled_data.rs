@@ -444,6 +444,75 @@ fn starts_the_lag_cannot_save_are_refused() {
     );
 }
 
+/// Told obstacle motion, the braking look-ahead lets every margin fall at
+/// `L v_o` over its whole horizon (a new map's `W(q)` is no higher than the
+/// bound's): a rover at rest, whose braking plan leaves `h_j` where it is,
+/// is accepted where `h >= L v_o H` (plus the hold's tightening) and
+/// refused below it, where an obstacle approaching at the told speed would
+/// close the margin within the horizon. Untold, every place at rest is
+/// accepted.
+#[test]
+fn the_lookahead_spends_the_told_obstacle_drop_over_its_horizon() {
+    use lbcbf_filter::FilterError;
+    let horizon = 0.5;
+    let timing = TimingSettings {
+        lookahead: horizon,
+        ..TimingSettings::sampled(200.0, 0.0, 0.1)
+    };
+    let filter = |speed: f64| {
+        let settings = FilterSettings {
+            alpha: LinearAlpha { gamma: 1.0 },
+            timing,
+            obstacle_speed: speed,
+            map_interval: 0.1,
+            ..Default::default()
+        };
+        rover_hw_filter_with(&rover_hw_arena(), settings).unwrap()
+    };
+    let spent = filter(0.1).w_rate() * horizon;
+    assert!(spent > 0.0);
+    let (mut refused, mut accepted, mut untold) = (0, 0, 0);
+    // at rest, facing away from the disk at (1.5, 1.5)
+    for k in 0..200 {
+        let rest = Vector4::new(1.0 - 0.0005 * k as f64, 1.5, 0.0, std::f64::consts::PI);
+        let mut told = filter(0.1);
+        let Ok(h) = told.h_max(&rest).map(|a| a.h) else {
+            continue;
+        };
+        if h <= 0.0 {
+            continue;
+        }
+        match told.step(0.0, &rest, &Vector2::zeros()) {
+            Ok(out) => {
+                assert!(
+                    h >= spent,
+                    "accepted at rest with h = {h:.3e} below the horizon's drop {spent:.3e}"
+                );
+                assert!(out.guaranteed);
+                accepted += 1;
+            }
+            Err(FilterError::StartNotViable { .. }) => {
+                assert!(
+                    h < 1.1 * spent,
+                    "refused at rest with h = {h:.3e}, the horizon's drop is {spent:.3e}"
+                );
+                refused += 1;
+            }
+            Err(e) => panic!("h = {h}: {e}"),
+        }
+        untold += usize::from(filter(0.0).step(0.0, &rest, &Vector2::zeros()).is_ok());
+    }
+    assert!(
+        refused > 0 && accepted > 0,
+        "{refused} refused, {accepted} accepted"
+    );
+    assert_eq!(
+        untold,
+        refused + accepted,
+        "untold, a place at rest was refused"
+    );
+}
+
 /// Found by the `constructors` fuzz target: a turn-rate bound of
 /// `f64::MIN_POSITIVE` makes `U` a box narrower than clarabel's tolerance,
 /// the last command falls outside it by more than a slew step, and the

@@ -258,6 +258,10 @@ where
         selection: settings.selection,
         timing: filter_timing,
         obstacle_speed: hardware.map_or(0.0, |h| h.obstacle_speed),
+        // the obstacles are observed at every mocap update
+        map_interval: moving
+            .as_ref()
+            .map_or(0.0, |(_, motion)| motion.update_period),
         ..Default::default()
     };
     let mut filter = FilterBuilder::new(model.clone(), clf)

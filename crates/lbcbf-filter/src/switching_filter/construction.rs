@@ -59,7 +59,7 @@ where
             w_rate,
             map_time: None,
             w_drop: 0.0,
-            map_interval: 0.0,
+            map_interval_seen: 0.0,
             hold: HoldMarginCache::default(),
             offered: None,
             swaps: 0,
@@ -182,10 +182,18 @@ where
         if let Some(prev) = self.map_time
             && t > prev
         {
-            self.map_interval = self.map_interval.max(t - prev);
+            self.map_interval_seen = self.map_interval_seen.max(t - prev);
         }
         self.map_time = Some(t);
         Ok(())
+    }
+
+    /// `T_m`: the longest interval between two map times, the larger of the
+    /// promised one ([`FilterSettings::map_interval`]) and the longest seen
+    /// between [`SwitchingFilter::set_map_time`] calls (`0`: none promised,
+    /// fewer than two calls).
+    pub fn map_interval(&self) -> f64 {
+        self.settings.map_interval.max(self.map_interval_seen)
     }
 
     /// `L v_o`: the rate at which the filter lets `W(q)` drop between map
@@ -203,7 +211,7 @@ where
     /// Forgets the active index and the clock (the next step is a first call).
     pub fn reset(&mut self) {
         self.map_time = None;
-        self.map_interval = 0.0;
+        self.map_interval_seen = 0.0;
         self.w_drop = 0.0;
         self.active = None;
         self.last_t = None;

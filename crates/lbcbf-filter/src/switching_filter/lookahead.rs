@@ -55,19 +55,24 @@ where
         let later = (decay(0.5 * brake_hold), decay(brake_hold));
         let q = self.pair.map().q(j);
         let w = self.pair.map().w(j) - self.w_drop;
-        // h_j and its rate at a state and its applied input
-        let h_and_rate = |y: &SVector<f64, N>, ydot: &SVector<f64, N>| {
+        // h_j and its rate at a state, its applied input and the time `s`
+        // since the effect instant: told obstacle motion lowers `W(q)` at
+        // `w_rate` over the whole horizon (a new map's `W(q)` is no less
+        // than the old one's lowered by as much, so this bounds every map
+        // the horizon may bring from below)
+        let h_and_rate = |y: &SVector<f64, N>, ydot: &SVector<f64, N>, s: f64| {
             let (v, dv) = self
                 .pair
                 .clf()
                 .value_and_gradient(&self.pair.clf().embedding().translate(y, &q));
-            (w - v, -dv.dot(ydot))
+            (w - self.w_rate * s - v, -self.w_rate - dv.dot(ydot))
         };
         let mut y = *x;
         let mut ua = *u_applied;
         let mut command = *u;
+        let mut elapsed = 0.0;
         let mut k1 = self.model.dynamics(&y, &ua);
-        let (mut h0, mut d0) = h_and_rate(&y, &k1);
+        let (mut h0, mut d0) = h_and_rate(&y, &k1, elapsed);
         let mut worst = h0;
         for k in 0..=brakes.min(MAX_LOOKAHEAD_HOLDS) {
             let (h, (e_half, e_full)) = if k == 0 {
@@ -88,8 +93,9 @@ where
             let k4 = self.model.dynamics(&(y + k3 * h), &end);
             y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
             ua = end;
+            elapsed += h;
             k1 = self.model.dynamics(&y, &ua);
-            let (h1, d1) = h_and_rate(&y, &k1);
+            let (h1, d1) = h_and_rate(&y, &k1, elapsed);
             // the least value over the hold of the cubic through both ends'
             // values and rates (h between the ends, not only at them)
             let least = hermite_min(h, h0, d0, h1, d1);

@@ -68,8 +68,8 @@ pub struct SwitchingFilter<S, C, const N: usize, const M: usize, A: ExtendedClas
     /// `L v_o (t_eff - t_map)` at the current step.
     w_drop: f64,
     /// The longest interval between two map times seen (`0`: fewer than
-    /// two).
-    map_interval: f64,
+    /// two); [`SwitchingFilter::map_interval`] adds the promised one.
+    map_interval_seen: f64,
     /// A map waiting to replace the current one ([`SwitchingFilter::offer_map`]).
     /// (with its `L v_o`, computed when offered).
     offered: Option<(Box<MarginMap>, f64)>,

@@ -129,19 +129,23 @@ where
     A: ExtendedClassK,
 {
     /// The standing offset `D_s - L v_o (t_eff - t_map)`, with
-    /// `D_s = L v_o (T_m + tau)`: `T_m` the longest interval between map
-    /// times seen ([`SwitchingFilter::set_map_time`]), `tau` the delay.
+    /// `D_s = L v_o (T_m + tau + H)`: `T_m` =
+    /// [`SwitchingFilter::map_interval`], `tau` the delay, `H` the braking
+    /// look-ahead (a robot standing at `h_s = 0` keeps the look-ahead's
+    /// `h_j` nonnegative, whose margins fall over `H` past the effect
+    /// instant).
     /// `h_s = h - offset = W(q) - D_s - V(x - E q)` is constant in time while
     /// the maps come on time, so a robot that keeps `h_s >= 0` can stand
     /// still until the next map, where the time-varying `h` falls at
     /// `L v_o` and at `v = 0` no input can make up for it (the rover's `a`
     /// does not enter `hdot` at rest: the told bound's 10 Hz limit cycle).
     /// A preference only: the loosest row keeps the time-varying `h >= 0`.
-    /// `None` without told motion, before the second map time, or once the
-    /// map is older than `T_m + tau` (then `h_s = h`).
+    /// `None` without told motion, while no `T_m` is known, or once the
+    /// map is older than `T_m + tau + H` (then `h_s = h`).
     pub(super) fn standing_offset(&self) -> Option<f64> {
-        let full = self.w_rate * (self.map_interval + self.settings.timing.delay);
-        (self.w_rate > 0.0 && self.map_interval > 0.0 && self.w_drop < full)
-            .then_some(full - self.w_drop)
+        let interval = self.map_interval();
+        let timing = &self.settings.timing;
+        let full = self.w_rate * (interval + timing.delay + timing.lookahead);
+        (self.w_rate > 0.0 && interval > 0.0 && self.w_drop < full).then_some(full - self.w_drop)
     }
 }

@@ -43,10 +43,15 @@ pub const HARDWARE_SLEW: f64 = 0.5;
 pub const HARDWARE_BOUND_REUSE: f64 = 12.0;
 
 /// The rovers' braking look-ahead in lag time constants
-/// ([`lookahead_horizon`]): after five of them the applied deceleration is
-/// within 1 % of the commanded one, and braking at `a_m` keeps the braking
-/// point of the rover's CLF where it is.
-pub const HARDWARE_LOOKAHEAD_LAGS: f64 = 5.0;
+/// ([`lookahead_horizon`]): after two of them the applied deceleration is
+/// within `e^-2` (14 %) of the commanded one. Longer sees more of the lag
+/// (after five, within 1 %: braking at `a_m` then keeps the braking point
+/// of the rover's CLF where it is), but told obstacle motion lowers every
+/// margin at `L v_o` over the whole horizon, so a longer one refuses more
+/// starts and binds more often (bursts in the input) for margin the
+/// obstacles rarely take; two is the shortest that keeps the rover-hw
+/// campaign's accepted starts at `h >= 0` (docs/experiments.md).
+pub const HARDWARE_LOOKAHEAD_LAGS: f64 = 2.0;
 
 /// The rovers' braking look-ahead ([`lbcbf_filter::TimingSettings::lookahead`])
 /// at hold period `period` and actuator lag `lag` \[s\]:

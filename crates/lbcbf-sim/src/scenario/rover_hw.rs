@@ -268,6 +268,7 @@ pub fn rover_hw_with(
             filter: FilterSettings {
                 timing: timing.filter_timing(),
                 obstacle_speed: timing.obstacle_speed,
+                map_interval: motion.update_period,
                 fallback: opts.fallback,
                 ..family.filter()
             },
