@@ -76,3 +76,78 @@ fn swaps_only_where_the_state_is_in_the_new_c() {
     let c = MarginMap::build(&window(2.0), &other, 0.05, margin).unwrap();
     assert!(f.offer_map(c).is_err());
 }
+
+/// With the braking look-ahead a swap also waits until braking from the
+/// effect state keeps the new map's `h_j >= 0` over the look-ahead (the
+/// delay and the lag acting): driving at the new window's wall at 0.2 m/s
+/// under a 40 ms delay and a 100 ms lag, some places inside the new `C`
+/// are not viable yet, and the offer is kept; without the look-ahead the
+/// same places swap, and at rest every one of them swaps.
+#[test]
+fn with_the_lookahead_a_swap_waits_until_braking_can_keep_the_new_c() {
+    use lbcbf_filter::TimingSettings;
+    let clf = RoverClf::new(RoverClfParams {
+        a_m: 0.18,
+        ..Default::default()
+    })
+    .unwrap();
+    let margin = MarginSettings {
+        b: 0.1,
+        ..Default::default()
+    };
+    let a = MarginMap::build(&window(0.0), &clf, 0.05, margin).unwrap();
+    let b = MarginMap::build(&window(2.0), &clf, 0.05, margin).unwrap();
+    let one_hold = TimingSettings::sampled(200.0, 0.04, 0.1);
+    let swapped = |timing: TimingSettings, x: Vector4<f64>| {
+        let model = Rover::new(RoverParams::HARDWARE).unwrap();
+        let settings = FilterSettings {
+            alpha: LinearAlpha { gamma: 1.0 },
+            timing,
+            ..Default::default()
+        };
+        let mut f = SwitchingFilter::new(model, clf.clone(), a.clone(), settings).unwrap();
+        let Ok(first) = f.step(0.0, &x, &Vector2::zeros()) else {
+            return None;
+        };
+        assert!(first.h_active >= 0.0);
+        f.offer_map(b.clone()).unwrap();
+        let out = f.step(0.005, &x, &Vector2::zeros()).unwrap();
+        assert!(out.h_active >= 0.0, "{out:?}");
+        assert_eq!(
+            f.map_offered(),
+            f.map_swaps() == 0,
+            "the offer is kept until a swap"
+        );
+        Some(f.map_swaps() == 1)
+    };
+    let looked = TimingSettings {
+        lookahead: 0.3,
+        ..one_hold
+    };
+    let (mut waited, mut compared) = (0, 0);
+    for k in 0..60 {
+        // facing the new window's wall at x = 2
+        let px = 2.05 + 0.01 * k as f64;
+        let moving = Vector4::new(px, 1.5, 0.2, std::f64::consts::PI);
+        let (Some(with), Some(without)) = (swapped(looked, moving), swapped(one_hold, moving))
+        else {
+            continue;
+        };
+        compared += 1;
+        if without && !with {
+            waited += 1;
+            let rest = Vector4::new(px, 1.5, 0.0, std::f64::consts::PI);
+            assert_eq!(swapped(looked, rest), Some(true), "at rest at x = {px}");
+        }
+        // the look-ahead only ever delays a swap
+        assert!(
+            without || !with,
+            "x = {px}: swapped with the look-ahead only"
+        );
+    }
+    assert!(compared > 0);
+    assert!(
+        waited > 0,
+        "no swap waited for the look-ahead ({compared} places)"
+    );
+}

@@ -104,7 +104,9 @@ where
     /// [`SwitchingFilter::step`] whose state lies in the new map's `C`:
     /// that step selects `j` in the new map with `h_j(x) = max_q h_q(x) >=
     /// 0`, so a swap never moves to a CBF whose set does not contain the
-    /// state; until then the filter keeps the current map (and the offer).
+    /// state; with [`crate::TimingSettings::lookahead`] `> 0`, braking from
+    /// the state must also keep the new map's `h_j >= 0` over the
+    /// look-ahead. Until then the filter keeps the current map (and the offer).
     /// A later offer replaces an earlier one. Errors: a map built for
     /// another CLF; with [`FilterSettings::obstacle_speed`] `> 0`, a map whose
     /// `W(q)` has no finite Lipschitz constant.
@@ -125,19 +127,45 @@ where
         self.swaps
     }
 
-    /// Swaps the offered map in when `x` is in its `C` (see
-    /// [`SwitchingFilter::offer_map`]); returns whether it did.
-    pub(super) fn try_swap(&mut self, x: &SVector<f64, N>) -> Result<bool, FilterError> {
-        let Some((map, _)) = self.offered.as_ref() else {
+    /// Swaps the offered map in when the effect state `x` is in its `C`
+    /// (see [`SwitchingFilter::offer_map`]) and, with the braking
+    /// look-ahead, when braking from `x` (the applied input `u_applied`
+    /// lagging) keeps the new map's `h_j` nonnegative over the look-ahead;
+    /// `age` is `t_eff - t_map`. Returns whether it swapped.
+    pub(super) fn try_swap(
+        &mut self,
+        x: &SVector<f64, N>,
+        u_applied: &SVector<f64, M>,
+        age: f64,
+    ) -> Result<bool, FilterError> {
+        let Some((map, rate)) = self.offered.as_ref() else {
             return Ok(false);
         };
         let best = map.argmax(self.pair.clf(), x, None)?;
-        if !(best.h >= 0.0) {
+        let drop = rate * age;
+        if !(best.h - drop >= 0.0) {
             return Ok(false);
+        }
+        let timing = &self.settings.timing;
+        if timing.lookahead > 0.0 {
+            // checked at construction: the model has a braking input
+            let Some(u_b) = self.model.braking_input(x, timing.period) else {
+                return Ok(false);
+            };
+            let cbf = PlanCbf {
+                map,
+                j: best.index,
+                rate: *rate,
+                drop,
+            };
+            if !(self.lookahead_min(cbf, x, u_applied, &u_b, 0.0, Some(0.0)) >= 0.0) {
+                return Ok(false);
+            }
         }
         if let Some((map, rate)) = self.offered.take() {
             self.pair.replace_map(*map)?;
             self.w_rate = rate;
+            self.w_drop = rate * age;
         }
         self.active = Some(best.index);
         // re-select at this very step (the index is re-chosen in the new map)

@@ -19,6 +19,17 @@ const BISECTIONS: usize = 6;
 /// the settings: `lookahead / period`).
 pub(crate) const MAX_LOOKAHEAD_HOLDS: usize = 10_000;
 
+/// The CBF a braking plan is checked against: `h_j` of `map`, its margin
+/// `W(q_j)` lowered by `drop` at the effect instant and falling at `rate`
+/// (`L v_o`) from there (the current map's, or an offered one's at a swap).
+#[derive(Clone, Copy)]
+pub(super) struct PlanCbf<'a> {
+    pub(super) map: &'a MarginMap,
+    pub(super) j: usize,
+    pub(super) rate: f64,
+    pub(super) drop: f64,
+}
+
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
     S: ControlAffine<N, M>,
@@ -37,8 +48,8 @@ where
     /// no braking input at a simulated state.
     pub(super) fn lookahead_min(
         &self,
+        cbf: PlanCbf<'_>,
         x: &SVector<f64, N>,
-        j: usize,
         u_applied: &SVector<f64, M>,
         u: &SVector<f64, M>,
         margin: f64,
@@ -53,8 +64,8 @@ where
         let decay = |s: f64| if lag > 0.0 { (-s / lag).exp() } else { 0.0 };
         let first = (decay(0.5 * period), decay(period));
         let later = (decay(0.5 * brake_hold), decay(brake_hold));
-        let q = self.pair.map().q(j);
-        let w = self.pair.map().w(j) - self.w_drop;
+        let q = cbf.map.q(cbf.j);
+        let w = cbf.map.w(cbf.j) - cbf.drop;
         // h_j and its rate at a state, its applied input and the time `s`
         // since the effect instant: told obstacle motion lowers `W(q)` at
         // `w_rate` over the whole horizon (a new map's `W(q)` is no less
@@ -65,7 +76,7 @@ where
                 .pair
                 .clf()
                 .value_and_gradient(&self.pair.clf().embedding().translate(y, &q));
-            (w - self.w_rate * s - v, -self.w_rate - dv.dot(ydot))
+            (w - cbf.rate * s - v, -cbf.rate - dv.dot(ydot))
         };
         let mut y = *x;
         let mut ua = *u_applied;
@@ -126,15 +137,21 @@ where
         row: &CbfRow<M>,
         margin: f64,
     ) -> bool {
-        if self.lookahead_min(x, j, u_applied, &out.u, margin, Some(0.0)) >= 0.0 {
+        let cbf = PlanCbf {
+            map: self.pair.map(),
+            j,
+            rate: self.w_rate,
+            drop: self.w_drop,
+        };
+        if self.lookahead_min(cbf, x, u_applied, &out.u, margin, Some(0.0)) >= 0.0 {
             return true;
         }
         let Some(u_b) = self.model.braking_input(x, self.settings.timing.period) else {
             return false;
         };
-        let brake = self.lookahead_min(x, j, u_applied, &u_b, margin, None);
+        let brake = self.lookahead_min(cbf, x, u_applied, &u_b, margin, None);
         if brake < 0.0 {
-            let mine = self.lookahead_min(x, j, u_applied, &out.u, margin, None);
+            let mine = self.lookahead_min(cbf, x, u_applied, &out.u, margin, None);
             if brake > mine {
                 out.u = u_b;
                 mark_modified(out);
@@ -147,7 +164,7 @@ where
         let (mut lo, mut hi) = (0.0, 1.0);
         for _ in 0..BISECTIONS {
             let mid = 0.5 * (lo + hi);
-            if self.lookahead_min(x, j, u_applied, &at(mid), margin, Some(0.0)) >= 0.0 {
+            if self.lookahead_min(cbf, x, u_applied, &at(mid), margin, Some(0.0)) >= 0.0 {
                 lo = mid;
             } else {
                 hi = mid;
@@ -161,7 +178,8 @@ where
             let least = ((row.d - cb) / (cu - cb)).clamp(0.0, 1.0);
             if least > theta {
                 theta = least;
-                passes = self.lookahead_min(x, j, u_applied, &at(theta), margin, Some(0.0)) >= 0.0;
+                passes =
+                    self.lookahead_min(cbf, x, u_applied, &at(theta), margin, Some(0.0)) >= 0.0;
             }
         }
         out.u = at(theta);

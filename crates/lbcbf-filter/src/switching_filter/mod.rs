@@ -100,6 +100,7 @@ mod construction;
 mod fallback;
 mod lookahead;
 pub(crate) use lookahead::MAX_LOOKAHEAD_HOLDS;
+use lookahead::PlanCbf;
 mod rows;
 mod selection;
 mod step;

@@ -89,7 +89,8 @@ where
         } else {
             t
         };
-        self.w_drop = self.w_rate * (t_eff - t_map).max(0.0);
+        let age = (t_eff - t_map).max(0.0);
+        self.w_drop = self.w_rate * age;
         // with a delay, the condition is imposed where the command takes
         // effect: the predicted state at t + delay (the actuator model
         // moves to t whatever the outcome of this call: time has passed)
@@ -103,7 +104,7 @@ where
         };
         let x = &x_eff;
         if self.offered.is_some() {
-            self.try_swap(x)?;
+            self.try_swap(x, &u_applied, age)?;
         }
         // the clock: t = k delta_t up to rounding of k delta_t
         let reselect = self.active.is_none()
