@@ -22,8 +22,9 @@ fn window(x0: f64) -> World {
     .unwrap()
 }
 
-#[test]
-fn swaps_only_where_the_state_is_in_the_new_c() {
+/// The rover's CLF, the margin settings, and the maps of the windows at
+/// `x = 0` and `x = 2`.
+fn windows() -> (RoverClf, MarginSettings, MarginMap, MarginMap) {
     let clf = RoverClf::new(RoverClfParams {
         a_m: 0.18,
         ..Default::default()
@@ -35,6 +36,12 @@ fn swaps_only_where_the_state_is_in_the_new_c() {
     };
     let a = MarginMap::build(&window(0.0), &clf, 0.05, margin).unwrap();
     let b = MarginMap::build(&window(2.0), &clf, 0.05, margin).unwrap();
+    (clf, margin, a, b)
+}
+
+#[test]
+fn swaps_only_where_the_state_is_in_the_new_c() {
+    let (clf, margin, a, b) = windows();
     let model = Rover::new(RoverParams::HARDWARE).unwrap();
     let settings = FilterSettings {
         alpha: LinearAlpha { gamma: 1.0 },
@@ -86,17 +93,7 @@ fn swaps_only_where_the_state_is_in_the_new_c() {
 #[test]
 fn with_the_lookahead_a_swap_waits_until_braking_can_keep_the_new_c() {
     use lbcbf_filter::TimingSettings;
-    let clf = RoverClf::new(RoverClfParams {
-        a_m: 0.18,
-        ..Default::default()
-    })
-    .unwrap();
-    let margin = MarginSettings {
-        b: 0.1,
-        ..Default::default()
-    };
-    let a = MarginMap::build(&window(0.0), &clf, 0.05, margin).unwrap();
-    let b = MarginMap::build(&window(2.0), &clf, 0.05, margin).unwrap();
+    let (clf, _, a, b) = windows();
     let one_hold = TimingSettings::sampled(200.0, 0.04, 0.1);
     let swapped = |timing: TimingSettings, x: Vector4<f64>| {
         let model = Rover::new(RoverParams::HARDWARE).unwrap();
