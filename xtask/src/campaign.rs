@@ -195,13 +195,14 @@ fn summary(
     // refused starts are counted apart; the statistics are of the runs
     let (refused, rows): (Vec<&Row>, Vec<&Row>) =
         all_rows.iter().partition(|r| r.refused.is_some());
-    let mut reasons: Vec<&str> = refused
-        .iter()
-        .filter_map(|r| r.refused.as_deref())
-        .map(|why| why.split(':').next().unwrap_or(why))
-        .collect();
-    reasons.sort_unstable();
-    reasons.dedup();
+    // each reason (the error's kind, before its values) and how many
+    let mut counts = std::collections::BTreeMap::<&str, usize>::new();
+    for why in refused.iter().filter_map(|r| r.refused.as_deref()) {
+        *counts
+            .entry(why.split(':').next().unwrap_or(why))
+            .or_default() += 1;
+    }
+    let reasons: Vec<&str> = counts.keys().copied().collect();
     let sorted = |f: fn(&Row) -> f64| {
         let mut v: Vec<f64> = rows.iter().map(|r| f(r)).collect();
         v.sort_by(f64::total_cmp);
@@ -218,6 +219,7 @@ fn summary(
         "episodes": rows.len(),
         "refused_starts": refused.len(),
         "refused_because": reasons,
+        "refused_counts": counts,
         "errors": errors,
         "collisions": rows.iter().filter(|r| r.collided).count(),
         "input_violations": rows.iter().map(|r| r.input_violations).sum::<usize>(),

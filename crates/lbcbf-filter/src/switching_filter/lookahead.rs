@@ -36,13 +36,14 @@ where
     C: Clf<N>,
     A: ExtendedClassK,
 {
-    /// `min h_j` over the look-ahead (the model, one RK4 step per hold;
+    /// `min h_j` of `cbf` over the look-ahead (the model, one RK4 step per hold;
     /// within a hold, the least value of the cubic through the ends' `h_j`
     /// and `hdot_j`) from the effect state `x` with the applied input
     /// `u_applied`: the command `u` held for one period, then the model's
     /// braking input, recomputed from the simulated state every
     /// [`BRAKE_HOLD_LAGS`] lag time constants (a whole number of periods,
-    /// at least one), for `lookahead` seconds, the lag acting throughout. With `stop_below`
+    /// at least one), for `lookahead` seconds, the lag acting throughout
+    /// and the margin falling at `cbf.rate`. With `stop_below`
     /// the simulation stops as soon as `h_j` falls below it (the value
     /// returned is then only known to be below it). `-inf` when the model has
     /// no braking input at a simulated state.
