@@ -304,13 +304,15 @@ const TABLES: &[Table] = &[
                 "rover-hw, 10,000 episodes, untold",
                 "campaign --scenario rover-hw --episodes 10000 --obstacle-speed 0",
             ),
+            // 120 drawn so that at least 100 run: the told filter refuses
+            // about one start in eight at this corner
             row(
-                "worst corner (200 Hz, 40 ms, 100 ms), 100 episodes, told",
-                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100",
+                "worst corner (200 Hz, 40 ms, 100 ms), 120 episodes, told",
+                "campaign --scenario rover-hw --episodes 120 --timing 200,40,100",
             ),
             row(
-                "worst corner, 100 episodes, untold",
-                "campaign --scenario rover-hw --episodes 100 --timing 200,40,100 --obstacle-speed 0",
+                "worst corner, 120 episodes, untold",
+                "campaign --scenario rover-hw --episodes 120 --timing 200,40,100 --obstacle-speed 0",
             ),
         ],
     },
