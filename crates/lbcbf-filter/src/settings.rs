@@ -103,12 +103,11 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     /// The longest interval `T_m` \[s\] the caller promises between two map
     /// times ([`crate::SwitchingFilter::set_map_time`]; `0`: none promised).
     /// With [`FilterSettings::obstacle_speed`] `> 0` the filter uses the
-    /// larger of it and the longest interval seen: the standing row
-    /// (`h_s = W(q) - L v_o (T_m + tau + H) - V(x - E q)`) and the braking
-    /// look-ahead (the margins keep falling until the next map is due)
-    /// need it, and before the second map time only a promise gives it.
-    /// A preference and a look-ahead horizon only: the certified row does
-    /// not rely on it. Default `0`.
+    /// larger of it and the longest interval seen for the standing row
+    /// (`h_s = W(q) - L v_o (T_m + tau + H) - V(x - E q)`); before the
+    /// second map time only a promise gives it. A preference only: neither
+    /// the certified row nor the braking look-ahead (whose margins fall at
+    /// `L v_o` over its whole horizon) relies on it. Default `0`.
     pub map_interval: f64,
     /// What the filter applies when no input meets the condition. Default
     /// [`Fallback::Ascent`] (the paper's).

@@ -165,7 +165,7 @@ where
         if let Some((map, rate)) = self.offered.take() {
             self.pair.replace_map(*map)?;
             self.w_rate = rate;
-            self.w_drop = rate * age;
+            self.w_drop = drop;
         }
         self.active = Some(best.index);
         // re-select at this very step (the index is re-chosen in the new map)

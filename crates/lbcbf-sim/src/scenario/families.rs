@@ -49,8 +49,9 @@ pub const HARDWARE_BOUND_REUSE: f64 = 12.0;
 /// of the rover's CLF where it is), but told obstacle motion lowers every
 /// margin at `L v_o` over the whole horizon, so a longer one refuses more
 /// starts and binds more often (bursts in the input) for margin the
-/// obstacles rarely take; two is the shortest that keeps the rover-hw
-/// campaign's accepted starts at `h >= 0` (docs/experiments.md).
+/// obstacles rarely take. With two, the rover-hw campaign's accepted
+/// starts keep `h >= 0` and its worst corner's input stays as smooth as
+/// the untold run's (docs/experiments.md).
 pub const HARDWARE_LOOKAHEAD_LAGS: f64 = 2.0;
 
 /// The rovers' braking look-ahead ([`lbcbf_filter::TimingSettings::lookahead`])
