@@ -148,3 +148,81 @@ fn with_the_lookahead_a_swap_waits_until_braking_can_keep_the_new_c() {
         "no swap waited for the look-ahead ({compared} places)"
     );
 }
+
+/// The scan layer goes with a map swap: a box that only the range sensor
+/// sees (its hits set on the current map, the offered window built without
+/// them) is in the new map's `C` from the swap on, and the rover driven at
+/// it by full acceleration stops short of it after the swap although no
+/// scan is set again.
+#[test]
+fn the_scan_layer_survives_a_map_swap() {
+    let (clf, _, a, b) = windows();
+    let model = Rover::new(RoverParams::HARDWARE).unwrap();
+    let settings = FilterSettings {
+        alpha: LinearAlpha { gamma: 1.0 },
+        ..Default::default()
+    };
+    let mut f = SwitchingFilter::new(model.clone(), clf.clone(), a, settings).unwrap();
+    // the box's face at x = 2.9, only in the scan
+    let hits: Vec<Vector2<f64>> = (0..13)
+        .map(|k| Vector2::new(2.9, 1.2 + 0.05 * k as f64))
+        .collect();
+    let rho = 0.02;
+    f.map_mut().set_scan(&hits, rho).unwrap();
+    assert!(f.map().scan_points() > 0);
+    let mut x = Vector4::new(2.3, 1.5, 0.05, 0.0);
+    let u_ref = Vector2::new(0.18, 0.0);
+    let out = f.step(0.0, &x, &u_ref).unwrap();
+    assert!(out.h_active >= 0.0);
+    assert_eq!(
+        b.scan_points(),
+        0,
+        "the offered window has no scan of its own"
+    );
+    let mut scanned = b.clone();
+    scanned.set_scan(&hits, rho).unwrap();
+    let (h_bare, h_scanned) = (
+        b.argmax(&clf, &x, None).unwrap().h,
+        scanned.argmax(&clf, &x, None).unwrap().h,
+    );
+    assert!(
+        h_scanned >= 0.0,
+        "the test needs x in the new C with the scan"
+    );
+    assert!(
+        h_scanned < h_bare - 1e-3,
+        "the test needs the scan to lower h at x: {h_scanned} vs {h_bare}"
+    );
+    f.offer_map(b).unwrap();
+    let dt = 0.01;
+    let mut t = 0.0;
+    let mut clearance = f64::INFINITY;
+    for k in 0..600 {
+        t += dt;
+        let out = f.step(t, &x, &u_ref).unwrap();
+        if k == 0 {
+            assert_eq!(f.map_swaps(), 1, "x is in the new C: the first step swaps");
+            assert_eq!(f.map().scan_hits(), hits.as_slice());
+            assert!(f.map().scan_points() > 0, "the swap kept the scan layer");
+            let now = f.h_max(&x).unwrap().h;
+            assert!(
+                (now - h_scanned).abs() < 1e-9,
+                "h after the swap counts the scan: {now} vs {h_scanned}"
+            );
+        }
+        assert!(out.h_active >= -1e-9, "step {k}: {out:?}");
+        // the plant: the model itself, RK4 over the step
+        let u = out.u;
+        x = lbcbf_testkit::rk4_held(&model, &x, &u, dt);
+        let d = hits
+            .iter()
+            .map(|p| (p - x.fixed_rows::<2>(0)).norm())
+            .fold(f64::INFINITY, f64::min);
+        clearance = clearance.min(d - 0.2 - rho);
+    }
+    assert!(
+        clearance >= 0.0,
+        "the rover's disk reached the scanned box: clearance {clearance}"
+    );
+    assert!(x[0] > 2.4, "the rover moved toward the box: x = {x}");
+}

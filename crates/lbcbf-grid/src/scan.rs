@@ -30,13 +30,20 @@ pub(crate) struct ScanLayer {
     /// Points to recompute in this scan, and a mark against duplicates.
     dirty: Vec<u32>,
     mark: Vec<bool>,
+    /// The hits and their radius as given (what another map of the same
+    /// place takes over: [`MarginMap::scan_hits`]).
+    hits: Vec<Vector2<f64>>,
+    rho: f64,
+    /// Whether a scan was ever set (an empty scan included).
+    set: bool,
 }
 
 impl MarginMap {
     /// Replaces the previous scan's hits by `hits`, each a disk of radius
     /// `rho >= 0` (the range noise's bound); returns the number of grid
     /// points recomputed. Allocation-free after the first call (given no
-    /// more stamped points than before). Errors: a non-finite hit or `rho`.
+    /// more stamped points and hits than before). Errors: a non-finite hit
+    /// or `rho`. The hits are kept as given ([`MarginMap::scan_hits`]).
     pub fn set_scan(&mut self, hits: &[Vector2<f64>], rho: f64) -> Result<usize, GridError> {
         lbcbf_validate::require(
             rho >= 0.0 && rho.is_finite(),
@@ -71,6 +78,10 @@ impl MarginMap {
             }
         }
         layer.stamped.clear();
+        layer.hits.clear();
+        layer.hits.extend_from_slice(hits);
+        layer.rho = rho;
+        layer.set = true;
         let smin = self.metric.sigma_min();
         let grow = rho + self.robot_radius;
         // beyond this Euclidean distance a hit cannot give phi < b
@@ -127,5 +138,31 @@ impl MarginMap {
     /// The number of scan hits' stamped grid points (diagnostics).
     pub fn scan_points(&self) -> usize {
         self.scan.stamped.len()
+    }
+
+    /// The last scan's hits, as given to [`MarginMap::set_scan`] (empty
+    /// before any scan).
+    pub fn scan_hits(&self) -> &[Vector2<f64>] {
+        &self.scan.hits
+    }
+
+    /// The last scan's hit radius `rho` (`0` before any scan).
+    pub fn scan_rho(&self) -> f64 {
+        self.scan.rho
+    }
+
+    /// Gives this map the scan of `other` (a map of the same place, such as
+    /// the window it replaces), unless it has it already or `other` was
+    /// never given a scan; returns the number of grid points recomputed
+    /// ([`MarginMap::set_scan`]).
+    pub fn take_scan_of(&mut self, other: &MarginMap) -> Result<usize, GridError> {
+        if !other.scan.set
+            || (self.scan.set
+                && self.scan.hits == other.scan.hits
+                && self.scan.rho == other.scan.rho)
+        {
+            return Ok(0);
+        }
+        self.set_scan(&other.scan.hits, other.scan.rho)
     }
 }

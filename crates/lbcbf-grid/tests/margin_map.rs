@@ -380,6 +380,20 @@ fn incremental_updates_equal_rebuilds() {
             map.remove_obstacle(0),
             Err(GridError::NoSuchObstacle { index: 0, .. })
         ));
+        // indices whose slot would wrap past usize::MAX onto a wall's are
+        // out of range too, and the walls stay (in debug and release)
+        let before = map.w_values().to_vec();
+        for index in [usize::MAX, usize::MAX - 1, usize::MAX - 3] {
+            assert!(matches!(
+                map.remove_obstacle(index),
+                Err(GridError::NoSuchObstacle { index: i, .. }) if i == index
+            ));
+            assert!(matches!(
+                map.set_obstacle(index, &Obstacle::ball([0.8, 2.3], 0.2)),
+                Err(GridError::NoSuchObstacle { index: i, .. }) if i == index
+            ));
+        }
+        assert_eq!(map.w_values(), before.as_slice());
     }
 }
 

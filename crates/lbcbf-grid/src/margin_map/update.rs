@@ -56,14 +56,17 @@ impl MarginMap {
     /// obstacles, in order) and updates only the affected points. Returns the
     /// number of points recomputed.
     pub fn set_obstacle(&mut self, index: usize, obstacle: &Obstacle) -> Result<usize, GridError> {
-        // a removed index may be set again (its slot stays reserved)
-        let k = index + self.n_walls;
-        if k >= self.slots.len() {
+        // a removed index may be set again (its slot stays reserved); an
+        // index past usize::MAX - walls is out of range, never a wall's slot
+        let Some(k) = index
+            .checked_add(self.n_walls)
+            .filter(|&k| k < self.slots.len())
+        else {
             return Err(GridError::NoSuchObstacle {
                 index,
                 len: self.slots.len() - self.n_walls,
             });
-        }
+        };
         let s = self.inflate_validated(obstacle)?;
         Ok(self.replace_slot(k, Some(s)))
     }
@@ -85,8 +88,8 @@ impl MarginMap {
     }
 
     pub(super) fn slot_index(&self, index: usize) -> Result<usize, GridError> {
-        let k = index + self.n_walls;
-        if k < self.slots.len() && self.slots[k].is_some() {
+        let k = index.checked_add(self.n_walls);
+        if let Some(k) = k.filter(|&k| k < self.slots.len() && self.slots[k].is_some()) {
             Ok(k)
         } else {
             Err(GridError::NoSuchObstacle {
