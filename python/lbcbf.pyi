@@ -138,7 +138,7 @@ class World:
     def paper_multirotor(index: int, seed: int = 0) -> "World":
         """The paper's Section V-A world ``index`` (1..=4) for ``seed`` (``seed = 0``: the experiments' worlds)."""
     @staticmethod
-    def from_map(yaml_path: Union[str, "os.PathLike[str]"], robot_radius: float, unknown_is_obstacle: bool = True) -> World:
+    def from_map(yaml_path: Union[str, "os.PathLike[str]"], robot_radius: float, unknown_is_obstacle: bool = True, *, max_cells: int = 64_000_000) -> World:
         """A ROS map_server map (YAML + PGM/PNG); MarginMap spacing: whole map cells."""
     @property
     def map_shape(self) -> Optional[Tuple[int, int, float]]:

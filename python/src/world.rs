@@ -70,15 +70,18 @@ impl World {
     /// unknown cells obstacles unless `unknown_is_obstacle=False`) for a
     /// robot of radius `robot_radius`. The world is the free cells'
     /// bounding box, walled; a `MarginMap` over it uses the map's cells
-    /// (its spacing must be a whole number of map cells).
+    /// (its spacing must be a whole number of map cells). An image of more
+    /// than `max_cells` pixels (default 64 M) is refused from its header,
+    /// before its pixels are decoded.
     #[staticmethod]
-    #[pyo3(signature = (yaml_path, robot_radius, unknown_is_obstacle = true))]
+    #[pyo3(signature = (yaml_path, robot_radius, unknown_is_obstacle = true, *, max_cells = OccupancyGrid::MAX_CELLS))]
     fn from_map(
         yaml_path: std::path::PathBuf,
         robot_radius: f64,
         unknown_is_obstacle: bool,
+        max_cells: u64,
     ) -> PyResult<Self> {
-        let grid = OccupancyGrid::load(&yaml_path).map_err(py_err)?;
+        let grid = OccupancyGrid::load_capped(&yaml_path, max_cells).map_err(py_err)?;
         let inner = free_world(&grid, robot_radius, unknown_is_obstacle).map_err(py_err)?;
         Ok(Self {
             inner,

@@ -57,6 +57,15 @@ def test_map_errors(tmp_path):
     with pytest.raises(lbcbf.GeometryError):
         lbcbf.World.from_map(y, -0.1)
     assert issubclass(lbcbf.MapError, ValueError)
+    # the cell cap, read from the image header: a 40-byte file that says
+    # 100,000 x 100,000 pixels, and the room under a cap below its 1,200
+    (tmp_path / "huge.pgm").write_bytes(b"P5\n100000 100000\n255\n")
+    (tmp_path / "huge.yaml").write_text("image: huge.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\n")
+    with pytest.raises(lbcbf.MapError, match="exceeds the limit of 64000000"):
+        lbcbf.World.from_map(tmp_path / "huge.yaml", 0.1)
+    with pytest.raises(lbcbf.MapError, match="1200 cells exceeds the limit of 1199"):
+        lbcbf.World.from_map(y, 0.1, max_cells=1199)
+    assert lbcbf.World.from_map(y, 0.1, max_cells=1200).map_shape == (40, 30, 0.05)
 
 
 def test_set_scan_brakes_for_a_return_and_clears(tmp_path):

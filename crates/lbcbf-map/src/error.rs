@@ -12,6 +12,22 @@ use lbcbf_grid::GridError;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum MapError {
+    /// A map image larger than the cell cap
+    /// ([`crate::OccupancyGrid::load_capped`]), refused before its pixels
+    /// are decoded.
+    #[error("{path}: {width} x {height} = {cells} cells exceeds the limit of {limit}")]
+    TooManyCells {
+        /// The image file.
+        path: PathBuf,
+        /// Its width and height in pixels.
+        width: u64,
+        /// Its height in pixels.
+        height: u64,
+        /// `width * height`.
+        cells: u64,
+        /// The cap.
+        limit: u64,
+    },
     /// A file could not be read.
     #[error("{path}: cannot read: {message}")]
     Io {

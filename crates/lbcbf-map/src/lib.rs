@@ -206,16 +206,11 @@ pub fn margin_map<C: Clf<N>, const N: usize>(
     // the free cells' box, once: the world's bounds and the field's extent
     let free = grid.free_box(settings.unknown_is_obstacle);
     let reach = field_reach(clf, &margin, robot_radius, grid.resolution())?;
+    // the grid's size is checked against `margin.max_cells` before the
+    // field of the map's cells is allocated
+    let planned = plan_on(Frame::of(grid), free, clf, robot_radius, settings, margin)?;
     let field = DistanceField::around(grid, settings.unknown_is_obstacle, reach, free)?;
-    build_on(
-        Frame::of(grid),
-        free,
-        &field,
-        clf,
-        robot_radius,
-        settings,
-        margin,
-    )
+    finish_on(planned, &field, clf, margin)
 }
 
 impl Validate for MapSettings {
@@ -247,6 +242,45 @@ fn field_reach<C: Clf<N>, const N: usize>(
     Ok(bound.phi.inverse(margin.b) / sigma_min + robot_radius + resolution)
 }
 
+/// The walled world of the free box `free` (cells of `frame`), its grid
+/// of points (checked against `margin.max_cells`) and their spacing: what
+/// [`finish_on`] builds `W(q)` over, known before any field is allocated.
+pub(crate) struct Planned {
+    world: World,
+    points: Grid,
+    d: f64,
+}
+
+/// The first half of [`build_on`]: the world and the grid, no field yet.
+fn plan_on<C: Clf<N>, const N: usize>(
+    frame: Frame,
+    free: Option<(usize, usize, usize, usize)>,
+    clf: &C,
+    robot_radius: f64,
+    settings: &MapSettings,
+    margin: MarginSettings,
+) -> Result<Planned, MapError> {
+    let world = walled_world(frame, robot_radius, free)?;
+    let d = settings.spacing_cells as f64 * frame.resolution;
+    let n_q = clf.embedding().n_q();
+    let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
+    Ok(Planned { world, points, d })
+}
+
+/// The second half of [`build_on`]: `W(q)` over the planned grid, the
+/// obstacle distances read from `field`.
+fn finish_on<C: Clf<N>, const N: usize>(
+    planned: Planned,
+    field: &DistanceField,
+    clf: &C,
+    margin: MarginSettings,
+) -> Result<(World, MarginMap), MapError> {
+    let Planned { world, points, d } = planned;
+    let e = distances_on(field, &points)?;
+    let map = MarginMap::build_with_static_owned(&world, clf, d, margin, e)?;
+    Ok((world, map))
+}
+
 /// The walled world of the free box `free` (cells of `frame`) and `W(q)`
 /// over it, with the obstacle distances read from `field` (a field of the
 /// frame's cells, or of a larger map that contains them, exact up to
@@ -260,11 +294,6 @@ fn build_on<C: Clf<N>, const N: usize>(
     settings: &MapSettings,
     margin: MarginSettings,
 ) -> Result<(World, MarginMap), MapError> {
-    let world = walled_world(frame, robot_radius, free)?;
-    let d = settings.spacing_cells as f64 * frame.resolution;
-    let n_q = clf.embedding().n_q();
-    let points = Grid::for_world(&world, d, n_q, margin.max_cells, margin.alignment)?;
-    let e = distances_on(field, &points)?;
-    let map = MarginMap::build_with_static_owned(&world, clf, d, margin, e)?;
-    Ok((world, map))
+    let planned = plan_on(frame, free, clf, robot_radius, settings, margin)?;
+    finish_on(planned, field, clf, margin)
 }

@@ -63,8 +63,21 @@ impl OccupancyGrid {
     }
 
     /// Loads a map_server map: the YAML at `yaml` and its image (PGM P5 or
-    /// P2, PNG), classified by [`OccupancyGrid::classify`].
+    /// P2, PNG), classified by [`OccupancyGrid::classify`]; an image of
+    /// more than [`OccupancyGrid::MAX_CELLS`] pixels is
+    /// [`MapError::TooManyCells`] ([`OccupancyGrid::load_capped`]).
     pub fn load(yaml: &Path) -> Result<Self, MapError> {
+        Self::load_capped(yaml, Self::MAX_CELLS)
+    }
+
+    /// The default cap on a map file's cells: 64 M (a 400 m x 400 m floor
+    /// at 0.05 m; Nav2's largest example map, warehouse, has 1.7 M).
+    pub const MAX_CELLS: u64 = 64_000_000;
+
+    /// [`OccupancyGrid::load`] with a cap of `max_cells` on the image's
+    /// pixels, checked from its header before any pixel is decoded (a
+    /// small file can declare a huge image).
+    pub fn load_capped(yaml: &Path, max_cells: u64) -> Result<Self, MapError> {
         let meta = MapMeta::load(yaml)?;
         let image_error = |message: String| MapError::Image {
             path: meta.image.clone(),
@@ -74,6 +87,21 @@ impl OccupancyGrid {
             path: meta.image.clone(),
             message: e.to_string(),
         })?;
+        let (width, height) = image::ImageReader::new(std::io::Cursor::new(&bytes))
+            .with_guessed_format()
+            .map_err(|e| image_error(e.to_string()))?
+            .into_dimensions()
+            .map_err(|e| image_error(e.to_string()))?;
+        let cells = u64::from(width) * u64::from(height);
+        if cells > max_cells {
+            return Err(MapError::TooManyCells {
+                path: meta.image.clone(),
+                width: u64::from(width),
+                height: u64::from(height),
+                cells,
+                limit: max_cells,
+            });
+        }
         let img = image::ImageReader::new(std::io::Cursor::new(bytes))
             .with_guessed_format()
             .map_err(|e| image_error(e.to_string()))?

@@ -310,3 +310,37 @@ fn empty_images_are_typed_errors() {
         }
     }
 }
+
+/// A map image is capped by its header, before any pixel is decoded: a
+/// 40-byte file that declares 100,000 x 100,000 pixels (10^10 cells, 10 GB
+/// of cells) is `TooManyCells` under the default cap, and a real image is
+/// refused by a cap one below its pixel count and loaded at its count.
+#[test]
+fn the_cell_cap_is_checked_from_the_image_header() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("huge.pgm"), b"P5\n100000 100000\n255\n").unwrap();
+    let y = write(dir.path(), "huge", &format!("image: huge.pgm\n{META}"));
+    match OccupancyGrid::load(&y) {
+        Err(MapError::TooManyCells {
+            path,
+            width,
+            height,
+            cells,
+            limit,
+        }) => {
+            assert!(path.ends_with("huge.pgm"));
+            assert_eq!((width, height, cells), (100_000, 100_000, 10_000_000_000));
+            assert_eq!(limit, OccupancyGrid::MAX_CELLS);
+        }
+        other => panic!("{other:?}"),
+    }
+    let (w, h, px) = pixels();
+    std::fs::write(dir.path().join("m.pgm"), pgm_p5(w, h, &px)).unwrap();
+    let y = write(dir.path(), "small", &format!("image: m.pgm\n{META}"));
+    let n = (w * h) as u64;
+    assert!(matches!(
+        OccupancyGrid::load_capped(&y, n - 1),
+        Err(MapError::TooManyCells { cells, limit, .. }) if cells == n && limit == n - 1
+    ));
+    assert_eq!(OccupancyGrid::load_capped(&y, n).unwrap().width(), w);
+}
