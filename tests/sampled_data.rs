@@ -189,9 +189,11 @@ fn the_paper_scenarios_sampled_at_50_hz_keep_h_nonnegative() {
 #[test]
 fn the_rover_sampled_at_50_hz_without_the_slew_limit_keeps_h_nonnegative() {
     // without the slew limit and without the braking look-ahead, the held
-    // rover creeps into a corner of C at a standstill under the ascent
-    // fallback (rover-3: h < 0 for seconds); the look-ahead (the default)
-    // keeps h >= 0, and so does braking on fallback
+    // rover drives into a corner of C and comes to a standstill at its
+    // edge (rover-3), where no input of U is certifiable: the ascent
+    // fallback once crept out of C there (h < 0 for seconds); the braking
+    // box certifies an input, and the look-ahead (the default) and braking
+    // on fallback keep h >= 0 as well
     use lbcbf::filter::Fallback;
     use lbcbf::sim::scenario::{HardwareTiming, rover};
     let opts = |fallback, lookahead| ScenarioOptions {
@@ -205,13 +207,18 @@ fn the_rover_sampled_at_50_hz_without_the_slew_limit_keeps_h_nonnegative() {
         ..Default::default()
     };
     let one_hold = rover(3, &opts(Fallback::Ascent, false)).unwrap().metrics;
+    println!(
+        "rover-3 at 50 Hz, no slew limit, one hold: min h {:.3e}, fallbacks {}",
+        one_hold.min_h, one_hold.fallbacks
+    );
     assert!(
-        one_hold.min_h < 0.0,
-        "the check can fail: {}",
+        one_hold.min_h < 1e-3,
+        "the run reaches the edge of C: {}",
         one_hold.min_h
     );
     for w in 1..=4 {
         for (name, fallback, lookahead) in [
+            ("one hold", Fallback::Ascent, false),
             ("look-ahead", Fallback::Ascent, true),
             ("braking", Fallback::Brake, false),
         ] {

@@ -29,6 +29,12 @@ impl RoverParams {
         a_m: 0.18,
         omega_m: 1.4,
     };
+    /// A Clearpath Jackal as the BARN benchmark drives it (2 m/s top
+    /// speed): `a_m = 2`, `omega_m = 2`.
+    pub const JACKAL: Self = Self {
+        a_m: 2.0,
+        omega_m: 2.0,
+    };
 }
 
 impl Default for RoverParams {

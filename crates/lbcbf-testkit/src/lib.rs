@@ -139,3 +139,22 @@ pub fn cartpole_clf() -> QuadraticClf<4> {
     .expect("the cart-pole is stabilisable")
     .0
 }
+
+/// One classical Runge–Kutta 4 step of `dt` of the model itself under the
+/// held input `u` (the plant of the closed-loop tests).
+pub fn rk4_held<S, const N: usize, const M: usize>(
+    model: &S,
+    x: &nalgebra::SVector<f64, N>,
+    u: &nalgebra::SVector<f64, M>,
+    dt: f64,
+) -> nalgebra::SVector<f64, N>
+where
+    S: lbcbf_dynamics::ControlAffine<N, M>,
+{
+    let rhs = |y: &nalgebra::SVector<f64, N>| model.dynamics(y, u);
+    let k1 = rhs(x);
+    let k2 = rhs(&(x + k1 * (dt / 2.0)));
+    let k3 = rhs(&(x + k2 * (dt / 2.0)));
+    let k4 = rhs(&(x + k3 * dt));
+    x + (k1 + 2.0 * k2 + 2.0 * k3 + k4) * (dt / 6.0)
+}

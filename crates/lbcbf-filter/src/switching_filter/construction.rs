@@ -110,9 +110,17 @@ where
     /// A later offer replaces an earlier one. Errors: a map built for
     /// another CLF; with [`FilterSettings::obstacle_speed`] `> 0`, a map whose
     /// `W(q)` has no finite Lipschitz constant.
-    pub fn offer_map(&mut self, map: MarginMap) -> Result<(), FilterError> {
+    ///
+    /// The current map's scan layer ([`MarginMap::set_scan`]) goes with the
+    /// offer: the offered map takes the current scan now and again at every
+    /// step until the swap (a scan set on the current map in between
+    /// included), so obstacles that only the range sensor sees stay in `C`
+    /// across the swap. A map that comes with a scan of its own keeps it
+    /// while the current map was never given one.
+    pub fn offer_map(&mut self, mut map: MarginMap) -> Result<(), FilterError> {
         map.check_clf(self.pair.clf())?;
         let rate = w_rate_of(&map, self.settings.obstacle_speed)?;
+        map.take_scan_of(self.pair.map())?;
         self.offered = Some((Box::new(map), rate));
         Ok(())
     }
@@ -138,6 +146,11 @@ where
         u_applied: &SVector<f64, M>,
         age: f64,
     ) -> Result<bool, FilterError> {
+        let Some((map, _)) = self.offered.as_mut() else {
+            return Ok(false);
+        };
+        // the scan set on the current map since the offer
+        map.take_scan_of(self.pair.map())?;
         let Some((map, rate)) = self.offered.as_ref() else {
             return Ok(false);
         };

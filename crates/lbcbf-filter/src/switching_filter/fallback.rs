@@ -50,7 +50,8 @@ where
     /// which at a standstill (the rover at `v = 0`, where `a` does not
     /// enter `hdot`) flips with the rounding of `v` and drives a bang-bang
     /// cycle that creeps into the obstacle. Instead, among the QP's
-    /// fallback and the vertices of `U`, keep the input whose held
+    /// fallback, the vertices of `U` and the model's braking input (if it
+    /// has one), keep the input whose held
     /// trajectory (RK4, four steps over the period, from `x`) keeps
     /// `min h_j` over the hold largest; ties keep the QP's fallback. With a
     /// lag the held trajectory applies `u_applied` lagging towards each
@@ -82,7 +83,11 @@ where
             worst
         };
         let mut best = (score(&out.u), out.u);
-        for v in self.qp.vertices() {
+        let braking = self
+            .model
+            .braking_input(x, self.settings.timing.period)
+            .filter(|u| self.model.input_set().contains(u, 0.0));
+        for v in self.qp.vertices().iter().chain(braking.iter()) {
             let s = score(v);
             if s > best.0 + 1e-15 {
                 best = (s, *v);

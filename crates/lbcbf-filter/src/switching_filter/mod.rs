@@ -96,6 +96,7 @@ fn w_rate_of(map: &MarginMap, speed: f64) -> Result<f64, FilterError> {
     Ok(rate)
 }
 
+mod braking_box;
 mod construction;
 mod fallback;
 mod lookahead;

@@ -74,22 +74,15 @@ where
             period,
             timing.bound_reuse,
         );
-        let row = self.row_at(x, &y, k, Some(lowered));
-        let nu = 0.5 * m * period;
-        // the predicted state errs by up to err * delay (to first order):
-        // the margin certified at the effect instant is lowered by as much
-        let h0 = if self.model_error.is_some() {
-            row.h - lowered * timing.delay
-        } else {
-            row.h
-        };
-        let alpha = self.settings.alpha.alpha(row.h);
+        let Held {
+            row,
+            h0,
+            nu,
+            alpha,
+            loosest,
+        } = self.held(x, &y, k, m, lowered);
         let class_k = |h: f64| self.settings.alpha.alpha(h);
         let cap = h0 / period;
-        let loosest = CbfRow {
-            d: row.d + alpha - cap + nu,
-            ..row
-        };
         // the user's rate of approach, the obstacles' drop included
         let mut preferred = row.d + alpha - class_k(h0).min(cap) + nu;
         // with told obstacle motion: the same rate of approach to the
@@ -122,12 +115,63 @@ where
     }
 }
 
+/// The row of `h_k` held over one period with the bound `M` (and the
+/// model error's lowering) over some input set ([`SwitchingFilter::held`]).
+pub(super) struct Held<const M: usize> {
+    /// The row at the effect state (the lowering counted in `d`).
+    pub(super) row: CbfRow<M>,
+    /// The margin certified at the effect instant: `h_k`, less the model
+    /// error's drift over the delay.
+    pub(super) h0: f64,
+    /// `nu = M T / 2`.
+    pub(super) nu: f64,
+    /// `alpha(h_k)`.
+    pub(super) alpha: f64,
+    /// `hdot_k >= -h0 / T + nu`: what keeps `h_k >= 0` over the hold.
+    pub(super) loosest: CbfRow<M>,
+}
+
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
     S: ControlAffine<N, M>,
     C: Clf<N>,
     A: ExtendedClassK,
 {
+    /// The held row of `h_k` at `x` (`y = x - E q_k`) for a bound `m` of
+    /// `|d/dt hdot_k|` and a model-error lowering `lowered`, both over the
+    /// reach box of the inputs the row is solved in.
+    pub(super) fn held(
+        &self,
+        x: &SVector<f64, N>,
+        y: &SVector<f64, N>,
+        k: usize,
+        m: f64,
+        lowered: f64,
+    ) -> Held<M> {
+        let timing = &self.settings.timing;
+        let row = self.row_at(x, y, k, Some(lowered));
+        let nu = 0.5 * m * timing.period;
+        // the predicted state errs by up to err * delay (to first order):
+        // the margin certified at the effect instant is lowered by as much
+        let h0 = if self.model_error.is_some() {
+            row.h - lowered * timing.delay
+        } else {
+            row.h
+        };
+        let alpha = self.settings.alpha.alpha(row.h);
+        let loosest = CbfRow {
+            d: row.d + alpha - h0 / timing.period + nu,
+            ..row
+        };
+        Held {
+            row,
+            h0,
+            nu,
+            alpha,
+            loosest,
+        }
+    }
+
     /// The standing offset `D_s - L v_o (t_eff - t_map)`, with
     /// `D_s = L v_o (T_m + tau + H)`: `T_m` =
     /// [`SwitchingFilter::map_interval`], `tau` the delay, `H` the braking

@@ -69,7 +69,17 @@ where
         j: usize,
         row: &CbfRow<M>,
     ) -> FilterOutput<M> {
-        let sol = self.solve(u_ref, row);
+        self.output_with(u_ref, j, row, self.solve(u_ref, row))
+    }
+
+    /// The output of `row`'s solution `sol` for `u_ref` at index `j`.
+    pub(super) fn output_with(
+        &self,
+        u_ref: &SVector<f64, M>,
+        j: usize,
+        row: &CbfRow<M>,
+        sol: QpSolution<M>,
+    ) -> FilterOutput<M> {
         let status = if !sol.feasible {
             FilterStatus::Fallback
         } else if sol.u == *u_ref {

@@ -125,6 +125,11 @@ where
                 row = loosest;
             }
             self.slew_limit(&mut out, u_ref, &row);
+            if out.status == FilterStatus::Fallback
+                && let Some(braked) = self.braking_box(x, j, u_ref)
+            {
+                out = braked;
+            }
             if out.status == FilterStatus::Fallback && self.settings.fallback == Fallback::Ascent {
                 self.hold_fallback(&mut out, x, j, &u_applied);
             }
