@@ -10,6 +10,7 @@
 //! - `ablations`: the experiments' tables beyond the results table.
 
 mod ablations;
+mod barn;
 mod bench_report;
 mod campaign;
 mod certify;
@@ -40,6 +41,9 @@ enum Command {
     Experiments(experiments::Args),
     /// Certify the region of attraction `{V <= b}` of a CLF (branch and bound).
     Certify(certify::Args),
+    /// The BARN benchmark's worlds with a kinematic Jackal: per-world CSV,
+    /// a summary JSON and the challenge's score in --out.
+    Barn(barn::Args),
     /// Run a seeded Monte Carlo campaign of closed-loop episodes.
     Campaign(campaign::Args),
     /// Drive the rover on a ROS map_server map (A* path, the filter on the
@@ -68,6 +72,7 @@ fn main() -> ExitCode {
         Command::Experiments(args) => experiments::run(&args),
         Command::Certify(args) => certify::run(&args),
         Command::Campaign(args) => campaign::run(&args),
+        Command::Barn(args) => barn::run(&args),
         Command::BenchReport(args) => bench_report::run(&args),
         Command::Navigate(args) => navigate::run(&args),
         Command::Measurements(args) => measurements::run(&args),
