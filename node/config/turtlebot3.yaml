@@ -1,7 +1,7 @@
 # lbcbf-node beside a TurtleBot 3 (burger) on Nav2, every field at its
 # default unless noted; see docs/ros2.md. Flags override these values.
 topics:
-  cmd_in: cmd_vel_nav      # Nav2's controller output
+  cmd_in: cmd_vel_smoothed # after Nav2's velocity_smoother (docs/ros2.md, step 3; cmd_vel_cm behind the Collision Monitor)
   cmd_out: cmd_vel         # the base driver's input
   odom: odom               # in `odom`, placed in the map by map -> odom (tf)
   map: map
@@ -16,8 +16,8 @@ rmw_zenoh:
   domain_id: 0             # ROS_DOMAIN_ID
   node_name: lbcbf_safety_filter
 rate_hz: 50
-delay: 0.02               # measured command delay of the base [s] (here: 20 ms)
-lag: 0
+delay: 0.034              # command delay [s]: what sim/mujoco/identify.py gives for the MuJoCo Burger (measure your base's)
+lag: 0.012                # actuator lag [s], likewise
 odom_timeout: 0.2
 scan_timeout: 0.5
 cmd_timeout: 0.5
@@ -39,9 +39,9 @@ barrier:
   epsilon: 0.000001
   spacing_cells: 1
   delta_t: 0.01
-  slew: 0                  # command slew limit (0: none)
+  slew: 0.5                # command slew limit, as identification used it (0: none)
   lookahead: 0             # braking look-ahead horizon [s] (0: none; 5 lags + a period see what a lag commits)
-  model_error: [0, 0, 0, 0]  # |xdot - f - g u| bound per x, y, v, theta (docs/mujoco.md)
+  model_error: [0.0041, 0.0044, 0.2894, 0.4170]  # |xdot - f - g u| bound per x, y, v, theta: the MuJoCo Burger's identified one, rounded up (docs/mujoco.md)
   fallback: ascent         # no input meets the condition: ascent (steer back) or brake (stop; with person_speed)
 map:
   unknown_is_obstacle: true
@@ -60,10 +60,12 @@ tf:
   base_frame: base_footprint
   timeout: 0.5             # map -> odom older than this stops
   jump: 0.05               # a larger step of map -> odom is a relocalisation
+  max_frames: 256          # child frames kept; more are refused (status tf_refused_full)
 zenoh:
   listen: []
   connect: ["tcp/127.0.0.1:7447"]   # zenoh-bridge-ros2dds on the robot
   multicast_scouting: false
+  gossip_scouting: false
   plain_tcp: loopback      # plain tcp/ only to 127.0.0.1 (any, off); else tls/
   access_control: true     # peers put only on the inputs, subscribe only to the outputs
   allowed_peers: []        # with mutual TLS: the certificate common names allowed

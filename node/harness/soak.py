@@ -263,6 +263,9 @@ def flood(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
         "node_ticks": node_ticks(during),
         "stop_reasons": sorted({m.split(":")[1].strip().split(" (")[0] if ":" in m else m for m in statuses
                                 if m.startswith("stop")})[:12],
+        # a latched input (the map) that goes bad after a good one is
+        # rejected and said, never a stop: the largest count seen
+        "rejected_map": max((int(tn.values(s).get("rejected_map", 0)) for s in during), default=0),
         "resumed": tn.values(last).get("state") == "filtering",
         "last_status": last.message,
         "alive": proc.poll() is None,

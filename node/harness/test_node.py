@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import socket
 import subprocess
 import threading
@@ -542,12 +543,28 @@ def scenario_stale_odometry(robot: Robot, occ: np.ndarray) -> float:
 def scenario_malformed(proc, robot: Robot, occ: np.ndarray, good: dict, bad: dict, inject) -> None:
     """Each payload of `bad[topic]`, put by `inject(topic, payload)`, stops
     the robot within one period and says `malformed`; the node lives, and
-    `good[topic]` clears the fault. Filtering resumes at the end."""
+    `good[topic]` clears the fault. On a latched topic (the map, published
+    once) after a good message, a bad one is rejected and said in the
+    status (`rejected_map`), the good one kept: no stop. Filtering resumes
+    at the end."""
     for topic, payload in good.items():
-        for b in bad[topic]:
+        for k, b in enumerate(bad[topic]):
             drive(robot, occ, 0.3, (0.1, 0.0))  # filtering again
             t_bad = time.monotonic()
             inject(topic, b)
+            if topic == "map":
+                drive(robot, occ, 0.15, (0.1, 0.0))
+                assert proc.poll() is None, "the node died"
+                with robot.lock:
+                    recent = [s for t, s in robot.statuses if t > t_bad]
+                    after = [(t, v, w) for t, v, w in robot.cmds if t > t_bad + PERIOD + 0.03]
+                rejected = [int(values(s).get("rejected_map", 0)) for s in recent]
+                assert max(rejected, default=0) >= k + 1, (topic, [s.message for s in recent[-3:]])
+                # (no stop says so; the robot may be at rest for another
+                # reason, such as a restart the filter refused)
+                assert not any("malformed" in s.message for s in recent), (topic, [s.message for s in recent])
+                assert after, topic
+                continue
             # the other topics stay fresh; the faulted one says nothing more
             drive(robot, occ, 0.15, (0.1, 0.0), skip=topic)
             assert proc.poll() is None, "the node died"
@@ -559,7 +576,16 @@ def scenario_malformed(proc, robot: Robot, occ: np.ndarray, good: dict, bad: dic
             assert after and all(v == 0.0 and w == 0.0 for _, v, w in after), (topic, after[:3])
             robot.put(topic, payload)
         robot.put(topic, payload)
-    # a valid map clears the map fault; everything fresh: filtering resumes
+    # everything fresh: filtering resumes. The planner drove the robot at
+    # the wall through every stop above, and a stop at the edge of C can
+    # leave it a hair outside (h about -3e-4), where the node refuses to
+    # restart (`start outside the safe set`) until the robot is moved: the
+    # base is put back where it started, as an operator would, with the
+    # map once more
+    with robot.lock:
+        robot.x, robot.y, robot.th, robot.v, robot.w = 0.8, 1.5, 0.0, 0.0, 0.0
+        robot.ramp = (0.0, 0.0, time.monotonic())
+        robot.cmd = (0.0, 0.0)
     robot.put("map", map_msg(occ))
     drive(robot, occ, 0.5, (0.1, 0.0))
     s = latest_status(robot)
@@ -706,3 +732,34 @@ def test_the_node_in_rmw_zenohs_format_drives_stops_and_is_in_the_graph(rmw_node
     ages = [time.time_ns() - a[2] for a in cmds]
     assert all(0 <= a < 60e9 for a in ages)
     assert result["min_clearance_m"] > 0.0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_ends_the_run_with_a_zero_command_and_a_stop(sig):
+    """Driving at 0.1 m/s, SIGINT or SIGTERM: the node's last command is a
+    zero, its last status a stop that says it is ending, and it exits 0."""
+    proc, robot = launch()
+    try:
+        occ = room()
+        send_map(robot, occ)
+        drive(robot, occ, 2.0, (0.1, 0.0))
+        with robot.lock:
+            assert any(v > 0.0 for _, v, _ in robot.cmds[-20:]), "the robot was not driving"
+        t_sig = time.monotonic()
+        proc.send_signal(sig)
+        # the base keeps its inputs coming while the node ends
+        deadline = time.monotonic() + 10.0
+        while proc.poll() is None and time.monotonic() < deadline:
+            drive(robot, occ, 0.1, (0.1, 0.0))
+        assert proc.wait(timeout=10) == 0, proc.stderr.read().decode()
+        time.sleep(0.3)  # the last samples' delivery
+        with robot.lock:
+            after = [(v, w) for t, v, w in robot.cmds if t > t_sig]
+            ends = [s for t, s in robot.statuses if t > t_sig and "ending" in s.message]
+        assert after and after[-1] == (0.0, 0.0), after[-3:]
+        assert ends and ends[-1].level == 2, [s.message for s in ends]
+    finally:
+        robot.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)

@@ -22,10 +22,14 @@ def test_the_node_keeps_its_rate_and_memory_and_survives_a_flood():
     # ours for the steal-time attribution, are the same ticks
     assert s["steal"]["late"] == s["node_ticks"]["late"], s
     assert 0 <= s["steal"]["late_under_steal"] <= s["steal"]["late"], s
-    # the flood: oversized maps and scans refused and said so, malformed
-    # payloads said so, the rate kept, memory bounded, filtering again after
+    # the flood: oversized scans refused and said so, malformed payloads
+    # said so, oversized and malformed maps rejected (the good map kept:
+    # the map is latched) and said so, the rate kept, memory bounded,
+    # filtering again after
     said = " ".join(f["stop_reasons"])
-    assert "malformed message on `map`" in said and "malformed message on `scan`" in said, said
+    assert "malformed message on `scan`" in said, said
+    assert "malformed message on `map`" not in said, said
+    assert f["rejected_map"] > 0, f
     assert f["node_ticks"]["max_ms"] < 5 * 20.0, f["node_ticks"]
     assert f["rss_kib_max"] < 400 * 1024, f
     assert f["resumed"], f["last_status"]

@@ -307,6 +307,10 @@ pub struct TfConfig {
     /// restarts from the new pose, which must lie in `C` \[m | rad\].
     /// Default `0.05`.
     pub jump: f64,
+    /// The most child frames kept (`/tf` and `/tf_static` together): a
+    /// transform for a new frame beyond them is refused and counted in the
+    /// status (`tf_refused_full`). Default `256`.
+    pub max_frames: usize,
 }
 
 impl Default for TfConfig {
@@ -317,6 +321,7 @@ impl Default for TfConfig {
             base_frame: "base_footprint".into(),
             timeout: 0.5,
             jump: 0.05,
+            max_frames: crate::tf::TfBuffer::DEFAULT_MAX_FRAMES,
         }
     }
 }
@@ -333,6 +338,9 @@ pub struct ZenohConfig {
     /// Multicast scouting (finding peers on the LAN). Default `false`: only
     /// the endpoints above.
     pub multicast_scouting: bool,
+    /// Gossip scouting (learning peers from the peers connected). Default
+    /// `false`: a peer the node reaches cannot point it at others.
+    pub gossip_scouting: bool,
     /// TLS certificates for `tls/` endpoints (mutual TLS by default).
     /// Default none: no `tls/` endpoint.
     pub tls: Option<TlsConfig>,
@@ -355,6 +363,7 @@ impl Default for ZenohConfig {
             listen: Vec::new(),
             connect: Vec::new(),
             multicast_scouting: false,
+            gossip_scouting: false,
             tls: None,
             plain_tcp: PlainTcp::Loopback,
             access_control: true,
@@ -748,6 +757,7 @@ impl NodeConfig {
         for (field, v) in [
             ("map.max_cells", self.map.max_cells),
             ("scan.max_beams", self.scan.max_beams),
+            ("tf.max_frames", self.tf.max_frames),
         ] {
             check(v >= 1, field, v as f64, ">= 1")?;
         }

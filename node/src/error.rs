@@ -75,6 +75,14 @@ pub enum NodeError {
     /// subscriber, publishing).
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// A thread of the node (the map builder) could not be started.
+    #[error("cannot start the {what} thread: {message}")]
+    Thread {
+        /// Which thread.
+        what: &'static str,
+        /// The system's answer.
+        message: String,
+    },
     /// The map could not be turned into `W(q)`.
     #[error(transparent)]
     Map(#[from] MapError),

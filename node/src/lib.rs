@@ -66,6 +66,7 @@
 pub mod cdr;
 mod config;
 mod error;
+mod map_builder;
 mod map_input;
 pub mod msgs;
 pub mod rmw_zenoh;
@@ -83,6 +84,7 @@ pub use config::{
     Topics, ZenohConfig,
 };
 pub use error::NodeError;
+pub use map_builder::MapBuilder;
 pub use map_input::{build_map, grid_of, grid_with_frame};
 pub use rmw_zenoh::KeyFormat;
 pub use safety::{Message, SafetyNode, StopReason, Tick, Topic, decode, decode_for};

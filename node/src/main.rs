@@ -150,7 +150,15 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let result = config(&args).and_then(|c| run(c, args.seconds, Arc::new(AtomicBool::new(false))));
+    // SIGINT and SIGTERM end the run after its last zero command
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(signal, Arc::clone(&stop)) {
+            eprintln!("lbcbf-node: cannot handle signal {signal}: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    let result = config(&args).and_then(|c| run(c, args.seconds, stop));
     match result {
         Ok(s) => {
             eprintln!(

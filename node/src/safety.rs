@@ -39,6 +39,13 @@ pub enum Topic {
 }
 
 impl Topic {
+    /// Whether the topic is latched (published once, transient local: the
+    /// map and the static transforms), so that a bad message after a good
+    /// one must not stop the robot for good.
+    pub fn is_latched(self) -> bool {
+        matches!(self, Topic::Map | Topic::TfStatic)
+    }
+
     /// Every input topic.
     pub const ALL: [Topic; 6] = [
         Topic::Cmd,
@@ -172,6 +179,9 @@ pub enum StopReason {
     },
     /// The filter could not run (e.g. the state is outside `C`).
     Filter(String),
+    /// The node is ending (a signal, a transport error, a panic): its last
+    /// command, a stop.
+    Exit(String),
 }
 
 impl StopReason {
@@ -208,6 +218,7 @@ impl StopReason {
                 ),
             },
             StopReason::Filter(e) => format!("filter: {e}"),
+            StopReason::Exit(why) => format!("the node is ending: {why}"),
         }
     }
 }
@@ -237,6 +248,28 @@ struct Slot {
     at: Option<f64>,
     /// The latest payload's error, until a valid one comes.
     fault: Option<String>,
+    /// On a latched topic (`map`, `tf_static`: published once), a bad
+    /// message after a good one: its error and how many came. The last
+    /// good one is kept.
+    rejected: Option<(String, u64)>,
+}
+
+impl Slot {
+    /// A bad message: on a latched topic that had a good one, rejected
+    /// (the good one is kept); otherwise the topic is faulted.
+    fn bad(&mut self, topic: Topic, error: String) {
+        if topic.is_latched() && self.at.is_some() {
+            self.reject(error);
+        } else {
+            self.fault = Some(error);
+        }
+    }
+
+    /// Counts a rejected message and keeps its error (the latest).
+    fn reject(&mut self, error: String) {
+        let count = self.rejected.as_ref().map_or(0, |r| r.1) + 1;
+        self.rejected = Some((error, count));
+    }
 }
 
 type Filter = SwitchingFilter<Rover, RoverClf, 4, 2, LinearAlpha>;
@@ -268,6 +301,8 @@ pub struct SafetyNode {
     scan_new: bool,
     map_request: Option<(u64, OccupancyGrid, String)>,
     map_generation: u64,
+    /// The generation of the installed map (none yet).
+    installed_generation: Option<u64>,
     /// The installed map's cells, kept when `scan.person_speed` is told:
     /// the returns they explain are not people.
     cells: Option<OccupancyGrid>,
@@ -293,6 +328,7 @@ impl SafetyNode {
         };
         Ok(Self {
             map_frame: cfg.map.frame.clone(),
+            tf: TfBuffer::with_max_frames(cfg.tf.max_frames),
             cfg,
             mapping,
             model,
@@ -302,7 +338,6 @@ impl SafetyNode {
             cmd: Twist::default(),
             cmd_stamp: None,
             ros_epoch: None,
-            tf: TfBuffer::default(),
             map_odom: None,
             relocalisations: 0,
             odom: None,
@@ -310,6 +345,7 @@ impl SafetyNode {
             scan_new: false,
             map_request: None,
             map_generation: 0,
+            installed_generation: None,
             cells: None,
             hits: Vec::with_capacity(4096),
             v_c: 0.0,
@@ -378,7 +414,7 @@ impl SafetyNode {
     fn receive_decoded(&mut self, topic: Topic, msg: Result<Option<Message>, NodeError>, now: f64) {
         let slot = &mut self.slots[topic.slot()];
         match msg {
-            Err(e) => slot.fault = Some(e.to_string()),
+            Err(e) => slot.bad(topic, e.to_string()),
             Ok(m) => {
                 slot.fault = None;
                 slot.at = Some(now);
@@ -415,8 +451,9 @@ impl SafetyNode {
     }
 
     /// Installs `W(q)` built for the map of `generation` in `frame` from
-    /// `cells` (an older generation than one already requested is
-    /// dropped). The first map creates the filter; a later one is offered
+    /// `cells` (a generation no newer than the installed map's is dropped;
+    /// one older than the newest requested is installed, so that maps
+    /// arriving faster than a build finishes still replace each other). The first map creates the filter; a later one is offered
     /// to it and swapped in only at a step whose state lies in the new
     /// map's `C` (`SwitchingFilter::offer_map`). A failed build (or a
     /// filter that rejects the map) faults the map topic: the node stops.
@@ -429,7 +466,7 @@ impl SafetyNode {
         map: Result<MarginMap, NodeError>,
         cells: OccupancyGrid,
     ) {
-        if generation < self.map_generation {
+        if self.installed_generation.is_some_and(|g| generation <= g) {
             return;
         }
         let installed = map.and_then(|map| -> Result<(), NodeError> {
@@ -448,11 +485,17 @@ impl SafetyNode {
         let slot = &mut self.slots[Topic::Map.slot()];
         match installed {
             Ok(()) => {
+                self.installed_generation = Some(generation);
                 self.map_frame = frame;
                 slot.fault = None;
                 self.cells = (self.cfg.scan.person_speed > 0.0).then_some(cells);
             }
-            // the map is faulted: the node stops until a good map comes
+            // a map the filter cannot take: rejected while the filter has
+            // an installed map to keep, else the node stops until a good
+            // map comes
+            Err(e) if self.installed_generation.is_some() => {
+                slot.reject(e.to_string());
+            }
             Err(e) => slot.fault = Some(e.to_string()),
         }
     }
@@ -578,6 +621,12 @@ impl SafetyNode {
             return p;
         }
         Pose2 { x, y, theta }
+    }
+
+    /// The last tick of a run that ends for `why` (a zero command and a
+    /// stop, whatever the inputs).
+    pub fn exit_tick(&mut self, why: String) -> Tick {
+        self.stop(StopReason::Exit(why))
     }
 
     fn stop(&mut self, reason: StopReason) -> Tick {
@@ -740,6 +789,22 @@ impl SafetyNode {
             values.push(("map_swaps".to_string(), f.map_swaps().to_string()));
         }
         values.push(("scan_points".to_string(), self.hits.len().to_string()));
+        // the latched topics, named by their role whatever their names
+        for (topic, key) in [
+            (Topic::Map, "rejected_map"),
+            (Topic::TfStatic, "rejected_tf_static"),
+        ] {
+            if let Some((error, count)) = &self.slots[topic.slot()].rejected {
+                values.push((key.to_string(), count.to_string()));
+                values.push((format!("{key}_reason"), error.clone()));
+            }
+        }
+        let refused = self.tf.refused();
+        values.push(("tf_refused_full".to_string(), refused.full.to_string()));
+        values.push((
+            "tf_refused_wrong_topic".to_string(),
+            refused.wrong_topic.to_string(),
+        ));
         values.push((
             "relocalisations".to_string(),
             self.relocalisations.to_string(),

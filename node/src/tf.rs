@@ -73,10 +73,32 @@ struct Link {
     at: Option<f64>,
 }
 
-/// The transforms received so far.
-#[derive(Debug, Clone, Default)]
+/// The transforms received so far: at most `max_frames` child frames, each
+/// either dynamic (`/tf`) or static (`/tf_static`) for good, as the first
+/// transform that named it said.
+#[derive(Debug, Clone)]
 pub struct TfBuffer {
     links: HashMap<String, Link>,
+    max_frames: usize,
+    refused: TfRefused,
+}
+
+/// Transforms a [`TfBuffer`] refused, by reason (counts since it was made).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct TfRefused {
+    /// A new child frame past the buffer's `max_frames`.
+    pub full: u64,
+    /// A child frame's transform on the other topic than its first one (a
+    /// dynamic edge such as `map -> odom` sent on `/tf_static`, which would
+    /// never age, or a static one overridden from `/tf`).
+    pub wrong_topic: u64,
+}
+
+impl Default for TfBuffer {
+    /// A buffer of at most [`TfBuffer::DEFAULT_MAX_FRAMES`] frames.
+    fn default() -> Self {
+        Self::with_max_frames(Self::DEFAULT_MAX_FRAMES)
+    }
 }
 
 /// The longest parent chain followed (a cycle in the received transforms
@@ -88,9 +110,34 @@ fn frame(name: &str) -> &str {
 }
 
 impl TfBuffer {
+    /// The default cap on child frames: 256 (a mobile robot's URDF has a
+    /// few dozen).
+    pub const DEFAULT_MAX_FRAMES: usize = 256;
+
+    /// An empty buffer that keeps at most `max_frames` child frames.
+    pub fn with_max_frames(max_frames: usize) -> Self {
+        Self {
+            links: HashMap::new(),
+            max_frames,
+            refused: TfRefused::default(),
+        }
+    }
+
+    /// The transforms refused so far ([`TfRefused`]).
+    pub fn refused(&self) -> TfRefused {
+        self.refused
+    }
+
+    /// Child frames held.
+    pub fn frames(&self) -> usize {
+        self.links.len()
+    }
+
     /// Takes the transforms of a `/tf` (`is_static` false) or `/tf_static`
     /// message received at `now` \[s\]. A transform whose child is its own
-    /// parent is skipped.
+    /// parent is skipped; one for a new child past `max_frames`, or for a
+    /// child first seen on the other topic, is refused and counted
+    /// ([`TfBuffer::refused`]).
     pub fn insert(&mut self, msg: &TfMessage, is_static: bool, now: f64) {
         for t in &msg.transforms {
             let (parent, child) = (frame(&t.header.frame_id), frame(&t.child_frame_id));
@@ -103,7 +150,9 @@ impl TfBuffer {
                 theta: yaw_of(&t.rotation),
             };
             let at = (!is_static).then_some(now);
+            let full = self.links.len() >= self.max_frames;
             match self.links.get_mut(child) {
+                Some(l) if l.at.is_none() != is_static => self.refused.wrong_topic += 1,
                 Some(l) => {
                     if l.parent != parent {
                         l.parent = parent.to_string();
@@ -111,6 +160,7 @@ impl TfBuffer {
                     l.pose = pose;
                     l.at = at;
                 }
+                None if full => self.refused.full += 1,
                 None => {
                     self.links.insert(
                         child.to_string(),
@@ -256,5 +306,46 @@ mod tests {
             0.0,
         );
         assert_eq!(b.lookup("map", "a", 0.0, 1.0), Err(TfError::Missing));
+    }
+
+    #[test]
+    fn a_dynamic_edge_on_tf_static_is_refused_and_the_reverse() {
+        let one = |parent, child| TfMessage {
+            transforms: vec![tf(parent, child, [0.0, 0.0], 0.0)],
+        };
+        let mut b = TfBuffer::default();
+        b.insert(&one("map", "odom"), false, 0.0);
+        // `map -> odom` once on /tf_static would never age: refused
+        b.insert(&one("map", "odom"), true, 0.1);
+        assert_eq!(b.refused().wrong_topic, 1);
+        assert!(
+            matches!(
+                b.lookup("map", "odom", 2.0, 0.5),
+                Err(TfError::Stale { .. })
+            ),
+            "the dynamic edge still ages"
+        );
+        // and a static edge is not overridden from /tf
+        b.insert(&one("base_footprint", "base_scan"), true, 0.0);
+        b.insert(&one("elsewhere", "base_scan"), false, 0.0);
+        assert_eq!(b.refused().wrong_topic, 2);
+        assert!(b.lookup("base_footprint", "base_scan", 1e6, 0.5).is_ok());
+    }
+
+    #[test]
+    fn the_buffer_holds_at_most_its_frames_and_counts_the_rest() {
+        let mut b = TfBuffer::with_max_frames(3);
+        let many = TfMessage {
+            transforms: (0..10)
+                .map(|k| tf("map", &format!("f{k}"), [0.0, 0.0], 0.0))
+                .collect(),
+        };
+        b.insert(&many, false, 0.0);
+        assert_eq!((b.frames(), b.refused().full), (3, 7));
+        // frames held still update
+        b.insert(&many, false, 1.0);
+        assert_eq!((b.frames(), b.refused().full), (3, 14));
+        assert!(b.lookup("map", "f2", 1.2, 0.5).is_ok());
+        assert_eq!(b.lookup("map", "f3", 1.2, 0.5), Err(TfError::Missing));
     }
 }

@@ -10,6 +10,7 @@ use zenoh::Wait;
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
+use crate::map_builder::MapBuilder;
 use crate::map_input::{build_map, grid_with_frame};
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
 use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
@@ -37,15 +38,13 @@ pub fn zenoh_config(cfg: &NodeConfig) -> Result<zenoh::Config, NodeError> {
         .map_err(zerr)?;
     z.insert_json5("connect/endpoints", &json(&cfg.zenoh.connect))
         .map_err(zerr)?;
-    z.insert_json5(
-        "scouting/multicast/enabled",
-        if cfg.zenoh.multicast_scouting {
-            "true"
-        } else {
-            "false"
-        },
-    )
-    .map_err(zerr)?;
+    for (key, on) in [
+        ("scouting/multicast/enabled", cfg.zenoh.multicast_scouting),
+        ("scouting/gossip/enabled", cfg.zenoh.gossip_scouting),
+    ] {
+        z.insert_json5(key, if on { "true" } else { "false" })
+            .map_err(zerr)?;
+    }
     for (key, value) in tls_entries(cfg) {
         z.insert_json5(key, &value).map_err(zerr)?;
     }
@@ -227,6 +226,29 @@ pub fn run(
         let token = session.liveliness().declare_token(key.as_str());
         tokens.push(token.wait().map_err(zerr)?);
     }
+    // W(q) of a large map takes longer than a period: built aside by one
+    // worker, newest request first, installed when done (the filter keeps
+    // the map it has, or stops while it has none)
+    let builder = {
+        let cfg = cfg.clone();
+        let clf = node.clf().clone();
+        let inbox = inbox.clone();
+        MapBuilder::spawn(
+            move |(generation, grid, frame): (u64, OccupancyGrid, String)| {
+                // a thread inherits the tick thread's real-time policy: the
+                // build, which takes many periods, must not preempt the ticks
+                if cfg.tick_priority.is_some() {
+                    let _ = set_normal_priority();
+                }
+                let map = build_map(&grid, &clf, &cfg);
+                let _ = inbox.send(Inbox::Built(generation, frame, map.map(Box::new), grid));
+            },
+        )
+        .map_err(|e| NodeError::Thread {
+            what: "map build",
+            message: e.to_string(),
+        })?
+    };
     if cfg.lock_memory {
         lock_memory()?;
     }
@@ -234,8 +256,64 @@ pub fn run(
         set_tick_priority(priority)?;
     }
     let period = Duration::from_secs_f64(cfg.period());
-    let mut deadline = Instant::now();
     let mut summary = RunSummary::default();
+    // the ticks; whatever ends them (the stop flag, a transport error, a
+    // panic), one last stop follows: the base must not keep the last command
+    let ticking = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        tick_loop(
+            &cfg,
+            seconds,
+            &stop,
+            start,
+            epoch,
+            period,
+            &mut node,
+            &mail,
+            &builder,
+            &mut cmd_out,
+            &mut status_out,
+            &mut summary,
+        )
+    }));
+    let why = match &ticking {
+        Ok(Ok(())) if stop.load(Ordering::Relaxed) => {
+            "stop requested (SIGINT, SIGTERM)".to_string()
+        }
+        Ok(Ok(())) => "the run's time is over".to_string(),
+        Ok(Err(e)) => format!("error: {e}"),
+        Err(_) => "a panic".to_string(),
+    };
+    let t = start.elapsed().as_secs_f64();
+    let last = node.exit_tick(why);
+    let _ = cmd_out.put(command(&cfg, last.twist, epoch + t), epoch + t);
+    let _ = status_out.put(node.status(&last, t).to_cdr(), epoch + t);
+    match ticking {
+        Ok(result) => result?,
+        Err(panic) => std::panic::resume_unwind(panic),
+    }
+    drop(subscribers);
+    drop(tokens);
+    session.close().wait().map_err(zerr)?;
+    Ok(summary)
+}
+
+/// The ticks of [`run`] until `stop` is set or `seconds` have passed.
+#[allow(clippy::too_many_arguments)]
+fn tick_loop(
+    cfg: &NodeConfig,
+    seconds: Option<f64>,
+    stop: &AtomicBool,
+    start: Instant,
+    epoch: f64,
+    period: Duration,
+    node: &mut SafetyNode,
+    mail: &mpsc::Receiver<Inbox>,
+    builder: &MapBuilder<(u64, OccupancyGrid, String)>,
+    cmd_out: &mut Output,
+    status_out: &mut Output,
+    summary: &mut RunSummary,
+) -> Result<(), NodeError> {
+    let mut deadline = Instant::now();
     while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
     {
         deadline += period;
@@ -260,33 +338,13 @@ pub fn run(
         let tick = node.tick(t);
         let status = node.status(&tick, t);
         let request = node.take_map_request();
-        cmd_out.put(command(&cfg, tick.twist, epoch + t), epoch + t)?;
+        cmd_out.put(command(cfg, tick.twist, epoch + t), epoch + t)?;
         status_out.put(status.to_cdr(), epoch + t)?;
         summary.ticks += 1;
         summary.stops += u64::from(tick.stop.is_some());
-        if let Some((generation, grid, frame)) = request {
-            // W(q) of a large map takes longer than a period: built aside,
-            // installed when done (the filter keeps the map it has, or
-            // stops while it has none)
-            let cfg = cfg.clone();
-            let clf = node.clf().clone();
-            let inbox = inbox.clone();
-            std::thread::spawn(move || {
-                // a thread inherits the tick thread's real-time policy: the
-                // build, which takes many periods, must not preempt the ticks
-                if cfg.tick_priority.is_some() {
-                    let _ = set_normal_priority();
-                }
-                let map = build_map(&grid, &clf, &cfg);
-                let _ = inbox.send(Inbox::Built(generation, frame, map.map(Box::new), grid));
-            });
+        if let Some(request) = request {
+            builder.submit(request);
         }
     }
-    // one last stop: the base must not keep the last command
-    let t = start.elapsed().as_secs_f64();
-    let _ = cmd_out.put(command(&cfg, Twist::default(), epoch + t), epoch + t);
-    drop(subscribers);
-    drop(tokens);
-    session.close().wait().map_err(zerr)?;
-    Ok(summary)
+    Ok(())
 }

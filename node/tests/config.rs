@@ -8,15 +8,73 @@ use lbcbf_node::{NodeConfig, NodeError};
 
 #[test]
 fn the_shipped_example_parses_and_differs_from_the_defaults_where_it_says() {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/turtlebot3.yaml");
-    let c = NodeConfig::load(&p).unwrap();
-    assert_eq!(c.delay, 0.02);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let c = NodeConfig::load(&root.join("config/turtlebot3.yaml")).unwrap();
     assert_eq!(c.robot.radius, 0.12);
     assert_eq!(c.scan.offset, [-0.032, 0.0, 0.0]);
     assert_eq!(c.zenoh.connect, vec!["tcp/127.0.0.1:7447".to_string()]);
+    // the command in after Nav2's velocity_smoother (docs/ros2.md, step 3)
+    assert_eq!(c.topics.cmd_in, "cmd_vel_smoothed");
     let d = NodeConfig::default();
-    assert_eq!(c.topics, d.topics);
-    assert_eq!(c.barrier, d.barrier);
+    assert_eq!(c.topics.cmd_out, d.topics.cmd_out);
+    // the told timing and model error: identification's on the MuJoCo
+    // Burger (sim/mujoco/identified.json), the bound rounded up
+    let text = std::fs::read_to_string(root.join("../sim/mujoco/identified.json")).unwrap();
+    let id: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rover = &id["rover"];
+    assert_eq!(c.delay, rover["told"]["delay"].as_f64().unwrap());
+    assert_eq!(c.lag, rover["told"]["lag"].as_f64().unwrap());
+    assert_eq!(c.barrier.slew, rover["slew"].as_f64().unwrap());
+    for (k, b) in rover["residual"]["bound"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+    {
+        let b = b.as_f64().unwrap();
+        let told = c.barrier.model_error[k];
+        assert!(
+            b <= told && told <= b + 1e-4,
+            "model_error[{k}] {told} for {b}"
+        );
+    }
+}
+
+/// Every file in `node/config` and every YAML block of `docs/ros2.md`
+/// loads (the docs' blocks name files beside them: a missing file is the
+/// only error allowed, and it must name the file).
+#[test]
+fn every_shipped_file_and_every_yaml_block_of_the_docs_loads() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = 0;
+    for entry in std::fs::read_dir(root.join("config")).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "yaml") {
+            NodeConfig::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            files += 1;
+        }
+    }
+    assert!(files >= 1);
+    let doc = std::fs::read_to_string(root.join("../docs/ros2.md")).unwrap();
+    let mut blocks = 0;
+    let mut rest = doc.as_str();
+    while let Some(start) = rest.find("```yaml\n") {
+        let body = &rest[start + 8..];
+        let end = body.find("```").unwrap();
+        blocks += 1;
+        match load(&body[..end]) {
+            Ok(_) => {}
+            // the production block's certificates are the user's files
+            Err(NodeError::ConfigFile { message, .. })
+            | Err(NodeError::InvalidConfig { value: message, .. })
+                if message.contains(".pem")
+                    || message.contains(".crt")
+                    || message.contains(".key") => {}
+            Err(e) => panic!("docs/ros2.md YAML block {blocks}: {e}\n{}", &body[..end]),
+        }
+        rest = &body[end + 3..];
+    }
+    assert!(blocks >= 1, "no YAML block found in docs/ros2.md");
 }
 
 fn load(text: &str) -> Result<NodeConfig, NodeError> {
@@ -143,4 +201,25 @@ fn keys_follow_the_bridge_mapping() {
     assert_eq!(c.key("/cmd_vel"), "cmd_vel");
     c.key_prefix = "/robot1/".into();
     assert_eq!(c.key("cmd_vel"), "robot1/cmd_vel");
+}
+
+#[test]
+fn scouting_is_off_unless_configured() {
+    let scouting = |c: &NodeConfig| {
+        let z = lbcbf_node::zenoh_config(c).unwrap();
+        (
+            z.get_json("scouting/multicast/enabled").unwrap(),
+            z.get_json("scouting/gossip/enabled").unwrap(),
+        )
+    };
+    // Zenoh's own default leaves gossip to the mode (on for a peer); the
+    // node's turns both off
+    let d = zenoh::Config::default();
+    assert_ne!(d.get_json("scouting/gossip/enabled").unwrap(), "false");
+    assert_eq!(
+        scouting(&NodeConfig::default()),
+        ("false".to_string(), "false".to_string())
+    );
+    let c = load("zenoh:\n  gossip_scouting: true\n  multicast_scouting: true\n").unwrap();
+    assert_eq!(scouting(&c), ("true".to_string(), "true".to_string()));
 }

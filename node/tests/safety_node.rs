@@ -208,6 +208,14 @@ fn a_malformed_payload_stops_until_a_valid_message_comes() {
                 node.receive(topic, decode(topic, &bytes), 0.025);
             }
             let tick = node.tick(0.03);
+            if topic == Topic::Map {
+                // latched, and a good map came first: kept, the bad one
+                // rejected and said (`a_bad_latched_input_after_a_good_one_is_rejected_and_said`)
+                assert_eq!(tick.stop, None, "{what}");
+                let status = node.status(&tick, 0.03);
+                assert_eq!(status.value("rejected_map"), Some("1"), "{what}");
+                continue;
+            }
             match &tick.stop {
                 Some(StopReason::Malformed { topic: t, .. }) => assert_eq!(*t, topic, "{what}"),
                 other => panic!("{topic:?} {what}: {other:?}"),
@@ -560,4 +568,110 @@ fn told_the_peoples_speed_the_scan_keeps_only_what_the_map_does_not_explain() {
     assert!((c.walk_margin(0.22, 0.1) - 0.4 * (0.22 / 0.18 + 0.02 + 0.1)).abs() < 1e-12);
     // at rest, the latency's share only
     assert!((c.walk_margin(0.0, 0.1) - 0.4 * 0.12).abs() < 1e-12);
+}
+
+/// A map swap keeps the scan: a second map installed between two scans
+/// replaces the filter's margin map at the next tick, and that tick's map
+/// still holds the last scan's hits (a person only the scanner sees).
+#[test]
+fn a_map_swap_between_scans_keeps_the_scan_layer() {
+    let map = room(80, 60, None);
+    let g = grid(&map);
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let person = [Disk {
+        centre: Vector2::new(2.0, 1.5),
+        radius: 0.2,
+    }];
+    let mut node = node_with_map(cfg(true), &map);
+    feed(&mut node, &base, Twist::planar(0.0, 0.0), 0.0);
+    let s = scan(&mut lidar(), &g, &base, &person);
+    node.receive(Topic::Scan, decode(Topic::Scan, &s.to_cdr()), 0.0);
+    assert!(node.tick(0.01).stop.is_none());
+    let scanned = node.filter().unwrap().map().scan_points();
+    assert!(scanned > 0);
+    // the same map again (a map_server restart): built off the loop and
+    // installed, no new scan
+    node.receive(Topic::Map, decode(Topic::Map, &map.to_cdr()), 0.02);
+    let (generation, cells, frame) = node.take_map_request().unwrap();
+    let built = lbcbf_node::build_map(&cells, node.clf(), node.config());
+    node.install_map(generation, frame, built, cells);
+    feed(&mut node, &base, Twist::planar(0.0, 0.0), 0.03);
+    let t = node.tick(0.03);
+    assert!(t.stop.is_none(), "{:?}", t.stop);
+    let f = node.filter().unwrap();
+    assert_eq!(f.map_swaps(), 1, "the robot at rest is in the new C");
+    assert_eq!(
+        f.map().scan_points(),
+        scanned,
+        "the swapped-in map holds the scan"
+    );
+}
+
+/// The latched topics (published once): a bad `/tf_static` or map after a
+/// good one keeps the good one and says so in the status; a bad first one
+/// stops with its reason.
+#[test]
+fn a_bad_latched_input_after_a_good_one_is_rejected_and_said() {
+    let base = Base::new([1.0, 1.5], 0.0, 0);
+    let scanner = TfMessage {
+        transforms: vec![TransformStamped::planar(
+            "base_footprint",
+            "base_scan",
+            Time::default(),
+            [-0.032, 0.0],
+            0.0,
+        )],
+    };
+    let bad = bad_payloads(Topic::TfStatic);
+    // a bad first one: stop, with its reason
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    feed(&mut node, &base, Twist::planar(0.1, 0.0), 0.0);
+    node.receive(Topic::TfStatic, decode(Topic::TfStatic, &bad[0].1), 0.0);
+    let tick = node.tick(0.01);
+    assert!(
+        matches!(
+            &tick.stop,
+            Some(StopReason::Malformed {
+                topic: Topic::TfStatic,
+                ..
+            })
+        ),
+        "{:?}",
+        tick.stop
+    );
+    // a good one, then every bad one: kept, counted, said
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    node.receive(
+        Topic::TfStatic,
+        decode(Topic::TfStatic, &scanner.to_cdr()),
+        0.0,
+    );
+    for (k, (what, bytes)) in bad.iter().enumerate() {
+        let now = 0.02 * (k + 1) as f64;
+        node.receive(Topic::TfStatic, decode(Topic::TfStatic, bytes), now);
+        feed(&mut node, &base, Twist::planar(0.1, 0.0), now);
+        let tick = node.tick(now);
+        assert_eq!(tick.stop, None, "{what}");
+        let status = node.status(&tick, now);
+        let count = (k + 1).to_string();
+        assert_eq!(status.value("rejected_tf_static"), Some(count.as_str()));
+        assert!(
+            status
+                .value("rejected_tf_static_reason")
+                .is_some_and(|r| !r.is_empty())
+        );
+    }
+    // a map the filter cannot take after a good one: the good one stays
+    let mut node = node_with_map(cfg(false), &room(80, 60, None));
+    let mut walled = room(80, 60, None);
+    walled.data.iter_mut().for_each(|v| *v = 100);
+    node.receive(Topic::Map, decode(Topic::Map, &walled.to_cdr()), 0.02);
+    let (g, grid, frame) = node.take_map_request().unwrap();
+    let built = lbcbf_node::build_map(&grid, node.clf(), node.config());
+    assert!(built.is_err(), "a map without free space cannot be built");
+    node.install_map(g, frame, built, grid);
+    feed(&mut node, &base, Twist::planar(0.1, 0.0), 0.03);
+    let tick = node.tick(0.03);
+    assert_eq!(tick.stop, None);
+    assert_eq!(node.status(&tick, 0.03).value("rejected_map"), Some("1"));
 }
