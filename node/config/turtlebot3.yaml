@@ -20,7 +20,8 @@ delay: 0.034              # command delay [s]: what sim/mujoco/identify.py gives
 lag: 0.012                # actuator lag [s], likewise
 odom_timeout: 0.2
 scan_timeout: 0.5
-cmd_timeout: 0.5
+cmd_timeout: 0.5           # no planner command for this long: idle
+stop_pub_timeout: 2.0      # idle: zeros for this long, then nothing (teleop, docking may drive)
 check_stamps: true         # false under use_sim_time
 check_frames: true
 resync_speed: 0.05

@@ -172,6 +172,42 @@ def test_damaged_and_nan_payloads_over_dds_stop_the_robot(dds_node):
         damaged.close()
 
 
+def test_a_map_and_tf_static_written_once_before_the_node_starts_over_dds():
+    """map_server and robot_state_publisher as on a robot: `/map` and
+    `/tf_static` written once, transient local, before the bridge's Zenoh
+    side has a subscriber and before the node starts; never again. The
+    odometry is in `odom`, placed only by a static `map -> odom` (no
+    `/tf`), so the node drives only if both latched messages reached it."""
+    port = tn.free_port()
+    domain = 1 + port % 200
+    bridge = start_bridge(port, domain)
+    link = DdsLink(domain, stamped=True)
+    occ = tn.room()
+    link.put("map", tn.map_msg(occ))
+    link.put("tf_static", tn.tf_msg(tn.transform("map", "odom", 0.0, 0.0, 0.0),
+                                    tn.transform("base_footprint", "base_link", 0.0, 0.0, 0.0),
+                                    tn.transform("base_link", "base_scan", tn.MOUNT_X, 0.0, 0.0)))
+    time.sleep(1.0)
+    node = tn.node_process("--connect", f"tcp/127.0.0.1:{port}", "--stamped")
+    robot = tn.Robot(link, stock=True)
+    robot.repeat_latched = False
+    try:
+        wall0 = time.monotonic()
+        worst = tn.drive(robot, occ, 6.0, (0.3, 0.0), skip="tf")
+        with robot.lock:
+            statuses = [s for t, s in robot.statuses if t >= wall0]
+        assert statuses, "no lbcbf/status over DDS: the bridge made no route"
+        filtering = [s for s in statuses if tn.values(s).get("state") == "filtering"]
+        assert len(filtering) > 0.5 * len(statuses), sorted({s.message for s in statuses})
+        assert worst > 0.0 and robot.x > 1.2, (worst, robot.x)
+        assert node.poll() is None
+    finally:
+        robot.close()
+        for p in (node, bridge):
+            p.kill()
+            p.wait(timeout=10)
+
+
 def test_the_same_drive_over_zenoh_alone_for_the_latency_baseline(zenoh_node):
     proc, robot = zenoh_node
     occ = tn.room()

@@ -283,6 +283,9 @@ class Robot:
         # a stock ROS 2 base: odometry in `odom`, `map -> odom` on /tf, the
         # scanner's mount on /tf_static, TwistStamped in and out
         self.stock = stock
+        # /map and /tf_static again now and then, for the tests about
+        # something else (a late subscriber on plain Zenoh gets no history)
+        self.repeat_latched = True
         self.map_odom = (0.0, 0.0, 0.0)
         self.bad_stamps: list[tuple[str, float]] = []
         self.stamp_ages: list[float] = []  # a TwistStamped's age on arrival [s]
@@ -446,7 +449,7 @@ def drive(robot: Robot, occ: np.ndarray, seconds: float, cmd: tuple[float, float
             with robot.lock:
                 mo = robot.map_odom
             robot.put("tf", tf_msg(transform("map", "odom", *mo)))
-        if robot.stock and k % 200 == 0:  # no transient local on plain Zenoh: repeat
+        if robot.stock and robot.repeat_latched and k % 200 == 0:  # no history on plain Zenoh: repeat
             robot.put("tf_static", tf_msg(transform("base_footprint", "base_link", 0.0, 0.0, 0.0),
                                           transform("base_link", "base_scan", MOUNT_X, 0.0, 0.0)))
         if k % 20 == 0 and skip != "scan":  # 10 Hz

@@ -420,8 +420,14 @@ pub struct NodeConfig {
     pub odom_timeout: f64,
     /// Scans older than this stop the robot \[s\]. Default `0.5`.
     pub scan_timeout: f64,
-    /// A planner command older than this stops the robot \[s\]. Default `0.5`.
+    /// A planner command older than this (or none yet) is no command: the
+    /// node is idle \[s\]. Default `0.5`.
     pub cmd_timeout: f64,
+    /// Idle, the node publishes zero commands for this long, then nothing
+    /// until the planner commands again (as Nav2's Collision Monitor's
+    /// parameter of this name), so that teleop, docking or a `twist_mux`
+    /// behind it own the base meanwhile \[s\], `>= 0`. Default `2`.
+    pub stop_pub_timeout: f64,
     /// A `TwistStamped` command whose stamp differs from the node's wall
     /// clock (ROS time) by more than `cmd_timeout` stops the robot. Default
     /// `true`; set `false` under simulated time (`use_sim_time`) or when the
@@ -473,6 +479,7 @@ impl Default for NodeConfig {
             odom_timeout: 0.2,
             scan_timeout: 0.5,
             cmd_timeout: 0.5,
+            stop_pub_timeout: 2.0,
             check_stamps: true,
             check_frames: true,
             resync_speed: 0.05,
@@ -698,6 +705,12 @@ impl NodeConfig {
         ] {
             check(pos(v), field, v, "> 0 and finite")?;
         }
+        check(
+            nonneg(self.stop_pub_timeout),
+            "stop_pub_timeout",
+            self.stop_pub_timeout,
+            ">= 0 and finite",
+        )?;
         // the robot disk and the scan's hit radius reach the crates only
         // with a map and a scan: checked here so that a bad file fails at
         // start, not at the first map

@@ -67,9 +67,12 @@ struct Args {
     /// Scan timeout [s].
     #[arg(long)]
     scan_timeout: Option<f64>,
-    /// Planner command timeout [s].
+    /// Planner command timeout [s]: no command for this long is idle.
     #[arg(long)]
     cmd_timeout: Option<f64>,
+    /// Idle, zero commands for this long, then none [s].
+    #[arg(long)]
+    stop_pub_timeout: Option<f64>,
     /// Do not use (or wait for) scans.
     #[arg(long)]
     no_scan: bool,
@@ -131,6 +134,7 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
     set(&mut c.odom_timeout, args.odom_timeout);
     set(&mut c.scan_timeout, args.scan_timeout);
     set(&mut c.cmd_timeout, args.cmd_timeout);
+    set(&mut c.stop_pub_timeout, args.stop_pub_timeout);
     if args.no_scan {
         c.scan.enabled = false;
     }
@@ -162,8 +166,8 @@ fn main() -> ExitCode {
     match result {
         Ok(s) => {
             eprintln!(
-                "lbcbf-node: {} ticks, {} stops, {} late",
-                s.ticks, s.stops, s.late
+                "lbcbf-node: {} ticks, {} stops, {} quiet (idle), {} late",
+                s.ticks, s.stops, s.quiet, s.late
             );
             ExitCode::SUCCESS
         }

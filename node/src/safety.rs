@@ -240,6 +240,13 @@ pub struct Tick {
     pub speed_clamped: bool,
     /// The age of the planner command used \[s\].
     pub cmd_age: f64,
+    /// No planner command (none yet, or none for `cmd_timeout`): the node
+    /// is idle, `twist` is zero (with `stop` set if another input is at
+    /// fault meanwhile).
+    pub idle: bool,
+    /// Whether to publish `twist`: `false` once idle for longer than
+    /// `stop_pub_timeout`, so that another source may drive the base.
+    pub publish: bool,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -312,6 +319,8 @@ pub struct SafetyNode {
     /// The previous tick published a filtered command.
     running: bool,
     t0: Option<f64>,
+    /// The time of the node's first tick (idle from there until a command).
+    first_tick: Option<f64>,
 }
 
 impl SafetyNode {
@@ -351,6 +360,7 @@ impl SafetyNode {
             v_c: 0.0,
             running: false,
             t0: None,
+            first_tick: None,
         })
     }
 
@@ -500,9 +510,51 @@ impl SafetyNode {
         }
     }
 
+    /// Since when the node has had no planner command at `now`, if it has
+    /// none: nothing received since the first tick, or the latest older
+    /// than `cmd_timeout` (since it became so). A malformed command is a
+    /// fault, not idle.
+    fn idle_since(&self, now: f64, first_tick: f64) -> Option<f64> {
+        let slot = &self.slots[Topic::Cmd.slot()];
+        if slot.fault.is_some() {
+            return None;
+        }
+        match slot.at {
+            None => Some(first_tick),
+            Some(at) if now - at > self.cfg.cmd_timeout => Some(at + self.cfg.cmd_timeout),
+            Some(_) => None,
+        }
+    }
+
     /// The first reason to stop at `now`, if any (checked in this order:
     /// map, odometry, frames, scan, command).
     fn check(&self, now: f64) -> Option<StopReason> {
+        self.check_inputs(now).or_else(|| self.check_command(now))
+    }
+
+    /// The fault of `topic` at `now`: its latest payload malformed, nothing
+    /// received, or the latest older than `timeout`.
+    fn fresh(&self, topic: Topic, timeout: f64, now: f64) -> Option<StopReason> {
+        let s = &self.slots[topic.slot()];
+        if let Some(e) = &s.fault {
+            return Some(StopReason::Malformed {
+                topic,
+                error: e.clone(),
+            });
+        }
+        match s.at {
+            None => Some(StopReason::Missing(topic)),
+            Some(at) if now - at > timeout => Some(StopReason::Stale {
+                topic,
+                age: now - at,
+                timeout,
+            }),
+            Some(_) => None,
+        }
+    }
+
+    /// The first fault of the inputs other than the command at `now`.
+    fn check_inputs(&self, now: f64) -> Option<StopReason> {
         let slot = |t: Topic| &self.slots[t.slot()];
         if let Some(e) = &slot(Topic::Map).fault {
             return Some(StopReason::Malformed {
@@ -513,29 +565,11 @@ impl SafetyNode {
         if self.filter.is_none() {
             return Some(StopReason::NoMap);
         }
-        let fresh = |t: Topic, timeout: f64| -> Option<StopReason> {
-            let s = slot(t);
-            if let Some(e) = &s.fault {
-                return Some(StopReason::Malformed {
-                    topic: t,
-                    error: e.clone(),
-                });
-            }
-            match s.at {
-                None => Some(StopReason::Missing(t)),
-                Some(at) if now - at > timeout => Some(StopReason::Stale {
-                    topic: t,
-                    age: now - at,
-                    timeout,
-                }),
-                Some(_) => None,
-            }
-        };
-        if let Some(r) = fresh(Topic::Odom, self.cfg.odom_timeout) {
+        if let Some(r) = self.fresh(Topic::Odom, self.cfg.odom_timeout, now) {
             return Some(r);
         }
         if self.cfg.scan.enabled
-            && let Some(r) = fresh(Topic::Scan, self.cfg.scan_timeout)
+            && let Some(r) = self.fresh(Topic::Scan, self.cfg.scan_timeout, now)
         {
             return Some(r);
         }
@@ -549,7 +583,13 @@ impl SafetyNode {
                 }
             }
         }
-        if let Some(r) = fresh(Topic::Cmd, self.cfg.cmd_timeout) {
+        None
+    }
+
+    /// The command's fault at `now`: malformed, missing or older than
+    /// `cmd_timeout`, or stamped too far from the node's clock.
+    fn check_command(&self, now: f64) -> Option<StopReason> {
+        if let Some(r) = self.fresh(Topic::Cmd, self.cfg.cmd_timeout, now) {
             return Some(r);
         }
         // a stamped command also ages by its stamp (either way: a stamp
@@ -639,6 +679,8 @@ impl SafetyNode {
             filter_us: 0.0,
             speed_clamped: false,
             cmd_age: f64::NAN,
+            idle: false,
+            publish: true,
         }
     }
 
@@ -663,6 +705,21 @@ impl SafetyNode {
     /// command, or a stop with its reason. Never fails: every problem is a
     /// stop.
     pub fn tick(&mut self, now: f64) -> Tick {
+        let first_tick = *self.first_tick.get_or_insert(now);
+        if let Some(since) = self.idle_since(now, first_tick) {
+            // no planner command: zeros for `stop_pub_timeout`, then quiet;
+            // a fault of another input meanwhile is still said
+            let mut tick = match self.check_inputs(now) {
+                Some(r) => self.stop(r),
+                None => Tick {
+                    stop: None,
+                    ..self.stop(StopReason::Missing(Topic::Cmd))
+                },
+            };
+            tick.idle = true;
+            tick.publish = now - since <= self.cfg.stop_pub_timeout;
+            return tick;
+        }
         if let Some(r) = self.check(now) {
             return self.stop(r);
         }
@@ -747,6 +804,8 @@ impl SafetyNode {
             filter_us: clock.elapsed().as_secs_f64() * 1e6,
             speed_clamped,
             cmd_age,
+            idle: false,
+            publish: true,
         }
     }
 
@@ -755,6 +814,7 @@ impl SafetyNode {
     pub fn status(&self, tick: &Tick, stamp_s: f64) -> DiagnosticStatus {
         let (level, message) = match (&tick.stop, tick.status) {
             (Some(r), _) => (2, format!("stop: {}", r.describe(&self.cfg))),
+            (None, _) if tick.idle => (0, "idle".to_string()),
             (None, Some(FilterStatus::Nominal)) => (0, "nominal".to_string()),
             (None, Some(FilterStatus::Modified)) => (1, "modified".to_string()),
             (None, Some(FilterStatus::Fallback)) => (1, "fallback".to_string()),
@@ -766,11 +826,14 @@ impl SafetyNode {
                 "state".to_string(),
                 if tick.stop.is_some() {
                     "stopped"
+                } else if tick.idle {
+                    "idle"
                 } else {
                     "filtering"
                 }
                 .to_string(),
             ),
+            ("cmd_published".to_string(), tick.publish.to_string()),
             ("v_cmd".to_string(), tick.twist.linear[0].to_string()),
             ("omega_cmd".to_string(), tick.twist.angular[2].to_string()),
             ("filter_us".to_string(), format!("{:.1}", tick.filter_us)),

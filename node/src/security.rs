@@ -83,6 +83,24 @@ fn keys(cfg: &NodeConfig, publishers: bool) -> Vec<String> {
         .collect()
 }
 
+/// With rmw_zenoh's key format, the latched inputs' keys and zenoh-ext's
+/// keys under them (`<key>/@adv/**`: the publishers' caches, their
+/// detection tokens and heartbeats, the node's own subscriber token),
+/// which their advanced subscribers query and watch.
+fn latched(cfg: &NodeConfig) -> Vec<String> {
+    if cfg.key_format != KeyFormat::RmwZenoh {
+        return Vec::new();
+    }
+    endpoints(cfg)
+        .iter()
+        .filter(|e| !e.publisher && e.qos.transient_local)
+        .flat_map(|e| {
+            let key = cfg.topic_key(&e.topic, e.ros_type);
+            [format!("{key}/@adv/**"), key]
+        })
+        .collect()
+}
+
 fn on_loopback(host: &str) -> bool {
     let host = host.trim_start_matches('[').trim_end_matches(']');
     host == "localhost" || host.parse::<IpAddr>().is_ok_and(|ip| ip.is_loopback())
@@ -225,6 +243,25 @@ pub fn acl(cfg: &NodeConfig) -> Option<String> {
             "ingress",
             r#""liveliness_query", "declare_liveliness_subscriber""#,
             &g,
+        ));
+    }
+    let history = latched(cfg);
+    if !history.is_empty() {
+        // the latched inputs' history: the node queries the publishers'
+        // caches (queryables they declare), watches their tokens and
+        // heartbeats, and declares its own token; the caches reply
+        let h = quoted(&history);
+        rules.push(rule(
+            "history_out",
+            "egress",
+            r#""query", "declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "liveliness_token""#,
+            &h,
+        ));
+        rules.push(rule(
+            "history_in",
+            "ingress",
+            r#""declare_queryable", "reply", "put", "liveliness_token""#,
+            &h,
         ));
     }
     let ids: Vec<String> = rules

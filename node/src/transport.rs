@@ -127,6 +127,71 @@ impl Output {
     }
 }
 
+/// How long a latched input's history query may take: as rmw_zenoh's
+/// transient-local subscriptions, without a practical limit (the node
+/// stops for want of a map meanwhile).
+const HISTORY_QUERY_TIMEOUT: Duration = Duration::from_secs(24 * 3600);
+
+/// One of the node's subscriptions, kept for the run.
+enum Input {
+    /// A plain subscriber: live samples only.
+    Plain(zenoh::pubsub::Subscriber<()>),
+    /// A latched input (the map, the static transforms) in rmw_zenoh's key
+    /// format: zenoh-ext's advanced subscriber, as rmw_zenoh declares a
+    /// transient-local subscription, so that the history cached by a
+    /// transient-local publisher that was there first (map_server,
+    /// robot_state_publisher) reaches a node started after it.
+    Latched(zenoh_ext::AdvancedSubscriber<()>),
+}
+
+impl Input {
+    /// Declares the subscription to `topic` with `callback`: rmw_zenoh's
+    /// settings for a reliable transient-local subscription of depth `d`
+    /// (history of `d` samples with late publishers detected, recovery by
+    /// heartbeat, the subscriber detectable) on a latched topic in
+    /// rmw_zenoh's format; a plain subscriber otherwise (the bridge keeps
+    /// the history on the DDS side and replays it when the node subscribes).
+    fn declare(
+        session: &zenoh::Session,
+        cfg: &NodeConfig,
+        topic: Topic,
+        callback: impl Fn(zenoh::sample::Sample) + Send + Sync + 'static,
+    ) -> Result<Self, NodeError> {
+        let (ros_type, qos) = input_type(cfg, topic);
+        let key = cfg.topic_key(topic.name(cfg), ros_type);
+        let builder = session.declare_subscriber(key);
+        if cfg.key_format == KeyFormat::RmwZenoh && qos.transient_local {
+            use zenoh_ext::{AdvancedSubscriberBuilderExt, HistoryConfig, RecoveryConfig};
+            let depth = usize::try_from(qos.depth).unwrap_or(1);
+            let sub = builder
+                .history(
+                    HistoryConfig::default()
+                        .detect_late_publishers()
+                        .max_samples(depth),
+                )
+                .recovery(RecoveryConfig::default().heartbeat())
+                .subscriber_detection()
+                .query_timeout(HISTORY_QUERY_TIMEOUT)
+                .callback(callback)
+                .wait()
+                .map_err(zerr)?;
+            Ok(Input::Latched(sub))
+        } else {
+            Ok(Input::Plain(
+                builder.callback(callback).wait().map_err(zerr)?,
+            ))
+        }
+    }
+
+    /// Undeclares the subscription.
+    fn undeclare(self) -> Result<(), NodeError> {
+        match self {
+            Input::Plain(s) => s.undeclare().wait().map_err(zerr),
+            Input::Latched(s) => s.undeclare().wait().map_err(zerr),
+        }
+    }
+}
+
 /// What reaches the tick thread, which alone owns the [`SafetyNode`]: no
 /// lock is shared with the subscribers' or the map builder's threads, so a
 /// real-time tick thread (`tick_priority`) never waits on one of them.
@@ -149,10 +214,12 @@ enum Inbox {
 /// What a run did.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RunSummary {
-    /// Ticks published.
+    /// Ticks run (each published a status).
     pub ticks: u64,
     /// Ticks that published a stop.
     pub stops: u64,
+    /// Ticks that published no command (idle past `stop_pub_timeout`).
+    pub quiet: u64,
     /// Ticks whose publishing came later than one period after its
     /// deadline (the loop overran).
     pub late: u64,
@@ -195,24 +262,19 @@ pub fn run(
         }
         let inbox = inbox.clone();
         let decoder = cfg.clone();
-        let key = cfg.topic_key(topic.name(&cfg), input_type(&cfg, topic).0);
-        let sub = session
-            .declare_subscriber(key)
-            .callback(move |sample| {
-                // decoded (and a map turned into a grid) here, off the tick
-                let bytes = sample.payload().to_bytes();
-                let msg = decode_for(&decoder, topic, &bytes);
-                let now = start.elapsed().as_secs_f64();
-                let item = match msg {
-                    Ok(Message::Map(g)) => Inbox::Grid(topic, grid_with_frame(&g, &decoder), now),
-                    msg => Inbox::Input(topic, msg, now),
-                };
-                // the tick thread gone (the run ends): nothing to tell
-                let _ = inbox.send(item);
-            })
-            .wait()
-            .map_err(zerr)?;
-        subscribers.push(sub);
+        let callback = move |sample: zenoh::sample::Sample| {
+            // decoded (and a map turned into a grid) here, off the tick
+            let bytes = sample.payload().to_bytes();
+            let msg = decode_for(&decoder, topic, &bytes);
+            let now = start.elapsed().as_secs_f64();
+            let item = match msg {
+                Ok(Message::Map(g)) => Inbox::Grid(topic, grid_with_frame(&g, &decoder), now),
+                msg => Inbox::Input(topic, msg, now),
+            };
+            // the tick thread gone (the run ends): nothing to tell
+            let _ = inbox.send(item);
+        };
+        subscribers.push(Input::declare(&session, &cfg, topic, callback)?);
     }
     // rmw_zenoh: the node and its endpoints in the ROS graph while it runs
     let keys = match cfg.key_format {
@@ -291,7 +353,9 @@ pub fn run(
         Ok(result) => result?,
         Err(panic) => std::panic::resume_unwind(panic),
     }
-    drop(subscribers);
+    for s in subscribers {
+        s.undeclare()?;
+    }
     drop(tokens);
     session.close().wait().map_err(zerr)?;
     Ok(summary)
@@ -338,10 +402,13 @@ fn tick_loop(
         let tick = node.tick(t);
         let status = node.status(&tick, t);
         let request = node.take_map_request();
-        cmd_out.put(command(cfg, tick.twist, epoch + t), epoch + t)?;
+        if tick.publish {
+            cmd_out.put(command(cfg, tick.twist, epoch + t), epoch + t)?;
+        }
         status_out.put(status.to_cdr(), epoch + t)?;
         summary.ticks += 1;
         summary.stops += u64::from(tick.stop.is_some());
+        summary.quiet += u64::from(!tick.publish);
         if let Some(request) = request {
             builder.submit(request);
         }

@@ -9,7 +9,7 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use common::{Base, free_port, room, start};
+use common::{Base, free_port, map_odom, room, start};
 use lbcbf_node::msgs::{RosMessage, Twist};
 use lbcbf_node::rmw_zenoh::{attachment, dds_type, gid, liveliness_tokens, read_attachment};
 use lbcbf_node::{KeyFormat, NodeConfig, zenoh_config};
@@ -221,5 +221,98 @@ fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
     }
     stop.store(true, Ordering::Relaxed);
     node.join().unwrap().unwrap();
+    session.close().wait().unwrap();
+}
+
+/// map_server and robot_state_publisher under rmw_zenoh publish `/map` and
+/// `/tf_static` once, transient local (zenoh-ext's advanced publisher with
+/// a cache of depth 1, detectable, with sporadic heartbeats), before the
+/// node starts; they never publish again. The node, started after them,
+/// must receive both and drive: its odometry is in `odom`, placed only by
+/// the static `map -> odom`, so without `/tf_static` it stops.
+#[test]
+fn a_map_and_tf_static_published_once_before_the_node_starts_drive_it() {
+    use lbcbf_node::msgs::{DiagnosticStatus, OccupancyGridMsg, TfMessage};
+    use zenoh_ext::{AdvancedPublisherBuilderExt, CacheConfig, MissDetectionConfig};
+    let port = free_port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut cfg = rmw(&format!("latched{port}"), 0);
+    cfg.zenoh.listen = vec![];
+    cfg.zenoh.connect = vec![endpoint.clone()];
+    cfg.scan.enabled = false;
+    // (the node's access control on, as shipped: the history's keys pass)
+    assert!(cfg.zenoh.access_control);
+    // the ROS graph's side: listening first
+    let mut peer = NodeConfig::default();
+    peer.zenoh.listen = vec![endpoint];
+    peer.zenoh.access_control = false;
+    let session = zenoh::open(zenoh_config(&peer).unwrap()).wait().unwrap();
+    let latched = |topic: &str, ros_type: &str, bytes: Vec<u8>| {
+        let p = session
+            .declare_publisher(cfg.topic_key(topic, ros_type))
+            .cache(CacheConfig::default().max_samples(1))
+            .sample_miss_detection(
+                MissDetectionConfig::default().sporadic_heartbeat(Duration::from_millis(500)),
+            )
+            .publisher_detection()
+            .wait()
+            .unwrap();
+        p.put(bytes).wait().unwrap();
+        p
+    };
+    let _map = latched("map", OccupancyGridMsg::TYPE, room(80, 60, None).to_cdr());
+    let _tf_static = latched("tf_static", TfMessage::TYPE, map_odom().to_cdr());
+    std::thread::sleep(Duration::from_millis(300));
+    let (tx, rx) = mpsc::channel::<Twist>();
+    let _sub = session
+        .declare_subscriber(cfg.topic_key("cmd_vel", Twist::TYPE))
+        .callback(move |s| {
+            let _ = tx.send(Twist::from_cdr(&s.payload().to_bytes()).unwrap());
+        })
+        .wait()
+        .unwrap();
+    let (status_tx, status_rx) = mpsc::channel::<String>();
+    let _status = session
+        .declare_subscriber(cfg.topic_key("lbcbf/status", DiagnosticStatus::TYPE))
+        .callback(move |s| {
+            if let Ok(d) = DiagnosticStatus::from_cdr(&s.payload().to_bytes()) {
+                let _ = status_tx.send(d.message);
+            }
+        })
+        .wait()
+        .unwrap();
+    // the node starts now, after the latched inputs were published
+    let (stop, node) = start(&cfg);
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(4) {
+        let put = |topic: &str, ros_type: &str, bytes: Vec<u8>| {
+            session
+                .put(cfg.topic_key(topic, ros_type), bytes)
+                .wait()
+                .unwrap()
+        };
+        put(
+            "odom",
+            "nav_msgs/msg/Odometry",
+            base.odometry("odom").to_cdr(),
+        );
+        put("cmd_vel_nav", Twist::TYPE, Twist::planar(0.2, 0.0).to_cdr());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    stop.store(true, Ordering::Relaxed);
+    node.join().unwrap().unwrap();
+    let cmds: Vec<_> = rx.try_iter().collect();
+    let moving = cmds.iter().filter(|t| t.linear[0] > 0.0).count();
+    assert!(
+        moving > 20,
+        "{moving} moving commands of {}: the latched inputs did not reach the node (last status: {:?})",
+        cmds.len(),
+        {
+            let mut m: Vec<String> = status_rx.try_iter().collect();
+            m.dedup();
+            m
+        }
+    );
     session.close().wait().unwrap();
 }

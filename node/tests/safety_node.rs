@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{Base, grid, lidar, node_with_map, room, scan};
+use common::{Base, grid, lidar, map_odom, node_with_map, room, scan};
 use lbcbf_map::Disk;
 use lbcbf_node::msgs::{LaserScan, RosMessage, TfMessage, Time, TransformStamped, Twist};
 use lbcbf_node::{FallbackConfig, NodeConfig, SafetyNode, StopReason, Topic, decode};
@@ -53,7 +53,11 @@ fn no_map_no_odometry_no_command_each_stop() {
         decode(Topic::Odom, &base.odometry("map").to_cdr()),
         0.0,
     );
-    assert_eq!(node.tick(0.01).stop, Some(StopReason::Missing(Topic::Cmd)));
+    // no command yet: idle, not a fault
+    let t = node.tick(0.01);
+    assert_eq!(t.stop, None);
+    assert!(t.idle && t.publish && t.twist == Twist::default());
+    assert_eq!(node.status(&t, 0.01).level, 0);
     let mut node = node_with_map(cfg(true), &room(80, 60, None));
     feed(&mut node, &base, Twist::planar(0.2, 0.0), 0.0);
     assert_eq!(node.tick(0.01).stop, Some(StopReason::Missing(Topic::Scan)));
@@ -82,7 +86,7 @@ fn no_map_no_odometry_no_command_each_stop() {
 /// tick before filters.
 #[test]
 fn a_stale_topic_stops_within_one_period_past_its_timeout() {
-    for topic in [Topic::Odom, Topic::Scan, Topic::Cmd] {
+    for topic in [Topic::Odom, Topic::Scan] {
         let c = cfg(true);
         let timeout = match topic {
             Topic::Odom => c.odom_timeout,
@@ -133,17 +137,96 @@ fn a_stale_topic_stops_within_one_period_past_its_timeout() {
     }
 }
 
-/// `map -> odom` at the origin.
-fn map_odom() -> TfMessage {
-    TfMessage {
-        transforms: vec![TransformStamped::planar(
-            "map",
-            "odom",
-            Time::default(),
-            [0.0, 0.0],
-            0.0,
-        )],
+/// The planner goes quiet (no goal): the first tick later than
+/// `cmd_timeout` after its last command is idle, at level 0, with a zero
+/// command; zeros are published for `stop_pub_timeout`, then none; a
+/// fault of another input meanwhile is still a stop (level 2, also quiet
+/// past the timeout); the next command is filtered at once.
+#[test]
+fn no_planner_command_is_idle_zeros_for_stop_pub_timeout_then_quiet() {
+    let mut c = cfg(false);
+    c.stop_pub_timeout = 0.6;
+    let (cmd_timeout, quiet_after) = (c.cmd_timeout, c.stop_pub_timeout);
+    let mut node = node_with_map(c, &room(80, 60, None));
+    let base = Base::new([1.0, 1.5], 0.0, 0);
+    let last = 0.3;
+    let mut idle_at = None;
+    let mut quiet_at = None;
+    for k in 0..150 {
+        let now = k as f64 * T;
+        let odom = base.odometry("map").to_cdr();
+        node.receive(Topic::Odom, decode(Topic::Odom, &odom), now);
+        if now <= last + 1e-12 {
+            let cmd = Twist::planar(0.2, 0.0).to_cdr();
+            node.receive(Topic::Cmd, decode(Topic::Cmd, &cmd), now);
+        }
+        let t = node.tick(now + 1e-4);
+        let status = node.status(&t, now);
+        assert_eq!(t.stop, None, "{:?}", t.stop);
+        if !t.idle {
+            assert!(now + 1e-4 - last <= cmd_timeout + 1e-9, "filtered at {now}");
+            assert_eq!(status.value("state"), Some("filtering"));
+            continue;
+        }
+        idle_at.get_or_insert(now + 1e-4);
+        assert_eq!(t.twist, Twist::default());
+        assert_eq!((status.level, status.message.as_str()), (0, "idle"));
+        assert_eq!(status.value("state"), Some("idle"));
+        if t.publish {
+            assert!(quiet_at.is_none(), "published again at {now}");
+        } else {
+            quiet_at.get_or_insert(now + 1e-4);
+        }
+        assert_eq!(
+            status.value("cmd_published"),
+            Some(t.publish.to_string().as_str())
+        );
     }
+    let idle_at = idle_at.expect("idle");
+    assert!(idle_at - last > cmd_timeout && idle_at - last <= cmd_timeout + T + 1e-3);
+    let quiet_at = quiet_at.expect("quiet");
+    let went_idle = last + cmd_timeout;
+    assert!(
+        quiet_at - went_idle > quiet_after && quiet_at - went_idle <= quiet_after + T + 1e-3,
+        "quiet {} s after going idle",
+        quiet_at - went_idle
+    );
+    // idle with the odometry gone quiet too: a stop, and quiet all the same
+    let now = 150.0 * T + 1.0;
+    let t = node.tick(now);
+    assert!(t.idle && !t.publish);
+    assert!(
+        matches!(
+            t.stop,
+            Some(StopReason::Stale {
+                topic: Topic::Odom,
+                ..
+            })
+        ),
+        "{:?}",
+        t.stop
+    );
+    assert_eq!(node.status(&t, now).level, 2);
+    // a command again: filtered at the next tick
+    feed(&mut node, &base, Twist::planar(0.2, 0.0), now);
+    let t = node.tick(now + 0.01);
+    assert_eq!(t.stop, None, "{:?}", t.stop);
+    assert!(!t.idle && t.publish && t.twist.linear[0] > 0.0, "{t:?}");
+    // a malformed command is a fault, not idle
+    node.receive(Topic::Cmd, decode(Topic::Cmd, &[0, 1, 0, 0, 1]), now + 0.02);
+    let t = node.tick(now + 0.03);
+    assert!(!t.idle && t.publish);
+    assert!(
+        matches!(
+            t.stop,
+            Some(StopReason::Malformed {
+                topic: Topic::Cmd,
+                ..
+            })
+        ),
+        "{:?}",
+        t.stop
+    );
 }
 
 fn bad_payloads(topic: Topic) -> Vec<(&'static str, Vec<u8>)> {

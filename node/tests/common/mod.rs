@@ -198,3 +198,16 @@ pub fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     l.local_addr().unwrap().port()
 }
+
+/// `map -> odom` at the origin.
+pub fn map_odom() -> lbcbf_node::msgs::TfMessage {
+    lbcbf_node::msgs::TfMessage {
+        transforms: vec![lbcbf_node::msgs::TransformStamped::planar(
+            "map",
+            "odom",
+            lbcbf_node::msgs::Time::default(),
+            [0.0, 0.0],
+            0.0,
+        )],
+    }
+}
