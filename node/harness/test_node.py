@@ -188,6 +188,9 @@ def free_port() -> int:
 class ZenohLink:
     """The harness's Zenoh session: a peer connected to one loopback endpoint."""
 
+    # the node's `/diagnostics` reach this link (its key is `<prefix>/diagnostics`)
+    diagnostics = True
+
     def __init__(self, endpoint: str, prefix: str):
         conf = zenoh.Config()
         conf.insert_json5("mode", '"peer"')
@@ -239,6 +242,8 @@ class RmwZenohLink(ZenohLink):
     type hashes from rosbags (`hash_rihs01`, Jazzy's and Kilted's message
     definitions), and putting an rmw_zenoh attachment (zenoh-ext
     serialization) on each sample; it records the node's attachments."""
+
+    diagnostics = False
 
     def __init__(self, endpoint: str, prefix: str, domain: int = 0):
         super().__init__(endpoint, prefix)
@@ -295,8 +300,11 @@ class Robot:
         self.ramp = (0.0, 0.0, 0.0)  # v at the command, the command's v, its time
         self.cmds: list[tuple[float, float, float]] = []  # (t, v, omega)
         self.statuses: list[tuple[float, object]] = []
+        self.diagnostics: list[tuple[float, object]] = []
         link.subscribe("cmd_vel", self._on_cmd)
         link.subscribe("lbcbf/status", self._on_status)
+        if getattr(link, "diagnostics", False):
+            link.subscribe("diagnostics", self._on_diagnostics)
 
     def _on_cmd(self, payload: bytes):
         t = time.monotonic()
@@ -323,6 +331,11 @@ class Robot:
         m = de(payload, "diagnostic_msgs/msg/DiagnosticStatus")
         with self.lock:
             self.statuses.append((time.monotonic(), m))
+
+    def _on_diagnostics(self, payload: bytes):
+        m = de(payload, "diagnostic_msgs/msg/DiagnosticArray")
+        with self.lock:
+            self.diagnostics.append((time.monotonic(), m))
 
     def put(self, topic: str, payload: bytes):
         self.link.put(topic, payload)
@@ -635,6 +648,22 @@ def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
     }
     bad["cmd_vel_nav"].append(ser(twist(float("nan"), 0.0), "geometry_msgs/msg/Twist"))
     scenario_malformed(proc, robot, occ, good, bad, robot.put)
+
+    # `/diagnostics`, decoded by rosbags: about one a second, each one status
+    # with the window's worst level, the told timing and the inputs' ages;
+    # the stops above are ERROR, the drive's windows are not
+    with robot.lock:
+        diags = list(robot.diagnostics)
+    seconds = diags[-1][0] - diags[0][0]
+    assert len(diags) >= 10 and abs(len(diags) - 1 - seconds) <= 2, (len(diags), seconds)
+    for _, d in diags:
+        assert len(d.status) == 1
+        v = {kv.key: kv.value for kv in d.status[0].values}
+        assert {"told_delay_s", "told_lag_s", "fallbacks_per_s", "stops", "age_ms_odom", "min_h"} <= v.keys(), v
+        assert d.status[0].level in (0, 1, 2)
+        assert (d.status[0].level == 2) == (int(v["stops"]) > 0), (d.status[0].message, v["stops"])
+    levels = [d.status[0].level for _, d in diags]
+    assert 2 in levels and levels.count(2) < len(levels), levels
 
     write_result("node-harness.json", result)
     lat, fu = result["latency_ms"], result["filter_us"]

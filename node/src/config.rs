@@ -71,6 +71,10 @@ pub struct Topics {
     /// The node's status (`diagnostic_msgs/DiagnosticStatus`). Default
     /// `lbcbf/status`.
     pub status: String,
+    /// The node's diagnostics (`diagnostic_msgs/DiagnosticArray`, every
+    /// `diagnostics_period`). Default `/diagnostics` (absolute: where
+    /// diagnostic_aggregator reads, whatever the namespace).
+    pub diagnostics: String,
     /// Transforms (`tf2_msgs/TFMessage`). Default `tf`.
     pub tf: String,
     /// Static transforms (`tf2_msgs/TFMessage`). Default `tf_static`.
@@ -90,6 +94,7 @@ impl Default for Topics {
             map: "map".into(),
             scan: "scan".into(),
             status: "lbcbf/status".into(),
+            diagnostics: "/diagnostics".into(),
             tf: "tf".into(),
             tf_static: "tf_static".into(),
             stamped: false,
@@ -428,6 +433,10 @@ pub struct NodeConfig {
     /// parameter of this name), so that teleop, docking or a `twist_mux`
     /// behind it own the base meanwhile \[s\], `>= 0`. Default `2`.
     pub stop_pub_timeout: f64,
+    /// How often the node publishes `/diagnostics` \[s\], `> 0`: the worst
+    /// level of the ticks since the last one, and the filter's key values.
+    /// Default `1` (diagnostic_updater's period).
+    pub diagnostics_period: f64,
     /// A `TwistStamped` command whose stamp differs from the node's wall
     /// clock (ROS time) by more than `cmd_timeout` stops the robot. Default
     /// `true`; set `false` under simulated time (`use_sim_time`) or when the
@@ -480,6 +489,7 @@ impl Default for NodeConfig {
             scan_timeout: 0.5,
             cmd_timeout: 0.5,
             stop_pub_timeout: 2.0,
+            diagnostics_period: 1.0,
             check_stamps: true,
             check_frames: true,
             resync_speed: 0.05,
@@ -698,6 +708,7 @@ impl NodeConfig {
             ("odom_timeout", self.odom_timeout),
             ("scan_timeout", self.scan_timeout),
             ("cmd_timeout", self.cmd_timeout),
+            ("diagnostics_period", self.diagnostics_period),
             ("resync_speed", self.resync_speed),
             ("robot.v_max", self.robot.v_max),
             ("tf.timeout", self.tf.timeout),

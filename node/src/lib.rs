@@ -65,6 +65,7 @@
 
 pub mod cdr;
 mod config;
+mod diagnostics;
 mod error;
 mod map_builder;
 mod map_input;
@@ -83,6 +84,7 @@ pub use config::{
     Barrier, FallbackConfig, MapConfig, NodeConfig, RmwZenohConfig, Robot, ScanConfig, TfConfig,
     Topics, ZenohConfig,
 };
+pub use diagnostics::Diagnostics;
 pub use error::NodeError;
 pub use map_builder::MapBuilder;
 pub use map_input::{build_map, grid_of, grid_with_frame};

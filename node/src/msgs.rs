@@ -575,3 +575,34 @@ impl RosMessage for DiagnosticStatus {
         })
     }
 }
+
+/// `diagnostic_msgs/msg/DiagnosticArray`: what `/diagnostics` carries
+/// (diagnostic_aggregator, rqt_robot_monitor and Foxglove read it).
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct DiagnosticArray {
+    /// The stamp (no frame).
+    pub header: Header,
+    /// One status per component.
+    pub status: Vec<DiagnosticStatus>,
+}
+
+impl RosMessage for DiagnosticArray {
+    const TYPE: &'static str = "diagnostic_msgs/msg/DiagnosticArray";
+    fn write(&self, w: &mut CdrWriter) {
+        self.header.write(w);
+        w.u32(u32::try_from(self.status.len()).unwrap_or(u32::MAX));
+        for s in &self.status {
+            s.write(w);
+        }
+    }
+    fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
+        let header = Header::read(r)?;
+        // each status holds at least a level, three 4-byte lengths with
+        // their NULs and a count
+        let n = r.count(20)?;
+        let status = (0..n)
+            .map(|_| DiagnosticStatus::read(r))
+            .collect::<Result<_, NodeError>>()?;
+        Ok(Self { header, status })
+    }
+}

@@ -24,8 +24,8 @@ use zenoh_ext::{ZDeserializer, ZSerializer};
 
 use crate::config::NodeConfig;
 use crate::msgs::{
-    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Twist,
-    TwistStamped,
+    DiagnosticArray, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage,
+    TfMessage, Twist, TwistStamped,
 };
 use crate::safety::Topic;
 
@@ -66,6 +66,9 @@ pub fn type_hash(ros_type: &str) -> Option<&'static str> {
         }
         "diagnostic_msgs/msg/DiagnosticStatus" => {
             "RIHS01_b0e3e692ea2d54a8af2f4ef1930e81556a2db55216b771f8a7d2724ed47bf0e4"
+        }
+        "diagnostic_msgs/msg/DiagnosticArray" => {
+            "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"
         }
         _ => return None,
     })
@@ -165,8 +168,8 @@ pub fn command_type(cfg: &NodeConfig) -> &'static str {
 }
 
 /// The node's endpoints in `cfg`: its subscriptions (those it declares)
-/// in [`Topic::ALL`]'s order, then its two publishers (the command, the
-/// status).
+/// in [`Topic::ALL`]'s order, then its three publishers (the command, the
+/// status, the diagnostics).
 pub fn endpoints(cfg: &NodeConfig) -> Vec<Endpoint> {
     let mut out = Vec::new();
     for topic in Topic::ALL {
@@ -183,6 +186,7 @@ pub fn endpoints(cfg: &NodeConfig) -> Vec<Endpoint> {
     for (topic, ros_type) in [
         (&cfg.topics.cmd_out, command_type(cfg)),
         (&cfg.topics.status, DiagnosticStatus::TYPE),
+        (&cfg.topics.diagnostics, DiagnosticArray::TYPE),
     ] {
         out.push(Endpoint {
             publisher: true,

@@ -71,6 +71,19 @@ impl Topic {
     fn slot(self) -> usize {
         self as usize
     }
+
+    /// The topic's role, whatever its configured name (`cmd`, `odom`,
+    /// `scan`, `map`, `tf`, `tf_static`).
+    pub fn role(self) -> &'static str {
+        match self {
+            Topic::Cmd => "cmd",
+            Topic::Odom => "odom",
+            Topic::Scan => "scan",
+            Topic::Map => "map",
+            Topic::Tf => "tf",
+            Topic::TfStatic => "tf_static",
+        }
+    }
 }
 
 /// A decoded input message.
@@ -383,6 +396,12 @@ impl SafetyNode {
     /// ROS time at node time `now` \[s\], if the epoch is known.
     pub fn ros_time(&self, now: f64) -> Option<f64> {
         self.ros_epoch.map(|e| e + now)
+    }
+
+    /// The time since the latest valid message on `topic` at `now` \[s\]
+    /// (`None`: none yet).
+    pub fn input_age(&self, topic: Topic, now: f64) -> Option<f64> {
+        self.slots[topic.slot()].at.map(|at| now - at)
     }
 
     /// The filter, once a map is installed.

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 
 use crate::config::NodeConfig;
+use crate::diagnostics::Diagnostics;
 use crate::error::NodeError;
 use crate::map_builder::MapBuilder;
 use crate::map_input::{build_map, grid_with_frame};
@@ -81,7 +82,7 @@ struct Output {
 
 impl Output {
     /// The `k`-th of the node's publishers (`0`: the command, `1`: the
-    /// status) in [`endpoints`]' order; `tokens` are the node's liveliness
+    /// status, `2`: the diagnostics) in [`endpoints`]' order; `tokens` are the node's liveliness
     /// tokens with rmw_zenoh's key format (the node's first, then one per
     /// endpoint), empty otherwise.
     fn declare(
@@ -283,6 +284,7 @@ pub fn run(
     };
     let mut cmd_out = Output::declare(&session, &cfg, &keys, 0)?;
     let mut status_out = Output::declare(&session, &cfg, &keys, 1)?;
+    let mut diagnostics_out = Output::declare(&session, &cfg, &keys, 2)?;
     let mut tokens = Vec::new();
     for key in &keys {
         let token = session.liveliness().declare_token(key.as_str());
@@ -332,8 +334,7 @@ pub fn run(
             &mut node,
             &mail,
             &builder,
-            &mut cmd_out,
-            &mut status_out,
+            &mut [&mut cmd_out, &mut status_out, &mut diagnostics_out],
             &mut summary,
         )
     }));
@@ -373,11 +374,11 @@ fn tick_loop(
     node: &mut SafetyNode,
     mail: &mpsc::Receiver<Inbox>,
     builder: &MapBuilder<(u64, OccupancyGrid, String)>,
-    cmd_out: &mut Output,
-    status_out: &mut Output,
+    [cmd_out, status_out, diagnostics_out]: &mut [&mut Output; 3],
     summary: &mut RunSummary,
 ) -> Result<(), NodeError> {
     let mut deadline = Instant::now();
+    let mut diagnostics = Diagnostics::new();
     while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
     {
         deadline += period;
@@ -406,6 +407,11 @@ fn tick_loop(
             cmd_out.put(command(cfg, tick.twist, epoch + t), epoch + t)?;
         }
         status_out.put(status.to_cdr(), epoch + t)?;
+        diagnostics.record(&tick, t);
+        if diagnostics.due(t, cfg.diagnostics_period) {
+            let array = diagnostics.take(node, &status, t, epoch + t);
+            diagnostics_out.put(array.to_cdr(), epoch + t)?;
+        }
         summary.ticks += 1;
         summary.stops += u64::from(tick.stop.is_some());
         summary.quiet += u64::from(!tick.publish);

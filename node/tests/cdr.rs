@@ -4,8 +4,8 @@ mod common;
 
 use common::{Base, grid, lidar, room, scan};
 use lbcbf_node::msgs::{
-    DiagnosticStatus, Header, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Time,
-    TransformStamped, Twist, TwistStamped,
+    DiagnosticArray, DiagnosticStatus, Header, LaserScan, OccupancyGridMsg, Odometry, RosMessage,
+    TfMessage, Time, TransformStamped, Twist, TwistStamped,
 };
 use lbcbf_node::{NodeConfig, Topic, decode, decode_for};
 use proptest::prelude::*;
@@ -116,6 +116,14 @@ fn every_message_round_trips() {
         values: vec![("h".into(), "0.1".into()), ("".into(), "".into())],
     };
     assert_eq!(DiagnosticStatus::from_cdr(&d.to_cdr()).unwrap(), d);
+    let a = DiagnosticArray {
+        header: Header {
+            stamp: Time::from_seconds(12.5),
+            frame_id: String::new(),
+        },
+        status: vec![d.clone(), DiagnosticStatus::default(), d],
+    };
+    assert_eq!(DiagnosticArray::from_cdr(&a.to_cdr()).unwrap(), a);
 }
 
 #[test]

@@ -74,7 +74,7 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
         .iter()
         .map(|k| k.split('/').nth(5).unwrap())
         .collect();
-    assert_eq!(kinds, ["MS", "MS", "MS", "MS", "MP", "MP"]);
+    assert_eq!(kinds, ["MS", "MS", "MS", "MS", "MP", "MP", "MP"]);
     assert_eq!(
         t[1],
         format!(
@@ -103,6 +103,11 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
     assert_eq!(qos(4), ":1:,1:,:,:,,"); // the map: transient local, depth 1
     assert!(t[5].contains("/MP/") && t[5].contains("/%robot1%cmd_vel/"));
     assert!(t[6].contains("/%robot1%lbcbf%status/diagnostic_msgs::msg::dds_::DiagnosticStatus_/"));
+    // `/diagnostics` is absolute: outside the namespace
+    assert!(
+        t[7].contains("/MP/")
+            && t[7].contains("/%diagnostics/diagnostic_msgs::msg::dds_::DiagnosticArray_/")
+    );
     // every token: 13 chunks, none empty (a Zenoh key has no `//`)
     for k in &t[1..] {
         assert_eq!(k.split('/').count(), 13, "{k}");
