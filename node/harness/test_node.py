@@ -592,16 +592,11 @@ def scenario_malformed(proc, robot: Robot, occ: np.ndarray, good: dict, bad: dic
             assert after and all(v == 0.0 and w == 0.0 for _, v, w in after), (topic, after[:3])
             robot.put(topic, payload)
         robot.put(topic, payload)
-    # everything fresh: filtering resumes. The planner drove the robot at
-    # the wall through every stop above, and a stop at the edge of C can
-    # leave it a hair outside (h about -3e-4), where the node refuses to
-    # restart (`start outside the safe set`) until the robot is moved: the
-    # base is put back where it started, as an operator would, with the
-    # map once more
-    with robot.lock:
-        robot.x, robot.y, robot.th, robot.v, robot.w = 0.8, 1.5, 0.0, 0.0, 0.0
-        robot.ramp = (0.0, 0.0, time.monotonic())
-        robot.cmd = (0.0, 0.0)
+    # everything fresh: filtering resumes where the robot is. The planner
+    # drove it at the wall through every stop above, and a stop at the edge
+    # of C can leave it a hair outside (h about -3e-4): within
+    # barrier.recovery_depth the restart is filtered back into C, not
+    # refused (the map once more, for the map's scenarios)
     robot.put("map", map_msg(occ))
     drive(robot, occ, 0.5, (0.1, 0.0))
     s = latest_status(robot)

@@ -51,6 +51,7 @@ const CRATE_FIELDS: &[(&str, &str)] = &[
     ("timing.lookahead", "barrier.lookahead"),
     ("timing.delay", "delay"),
     ("timing.lag", "lag"),
+    ("recovery_depth", "barrier.recovery_depth"),
 ];
 
 /// The topics (ROS names; the Zenoh key is the name without its leading
@@ -175,6 +176,13 @@ pub struct Barrier {
     /// comes to rest and stays there until the safe set returns). `brake`
     /// goes with `scan.person_speed`. Default `ascent`.
     pub fallback: FallbackConfig,
+    /// How far outside the safe set (in units of `h`) a (re)start may be
+    /// and still be filtered, back into it, rather than refused
+    /// (`lbcbf_filter::FilterSettings::recovery_depth`): a stop while the
+    /// planner drives at an obstacle can leave the coasting base just
+    /// outside `C` (`h` about `-3e-4` in the harness), where every restart
+    /// would otherwise be refused for good. `0`: refused. Default `0.002`.
+    pub recovery_depth: f64,
 }
 
 /// `barrier.fallback`, as the YAML file spells it.
@@ -211,6 +219,7 @@ impl Default for Barrier {
             lookahead: 0.0,
             model_error: [0.0; 4],
             fallback: FallbackConfig::Ascent,
+            recovery_depth: 0.002,
         }
     }
 }
@@ -627,6 +636,7 @@ impl NodeConfig {
             selection: Selection::MaxH,
             timing: self.timing(),
             fallback: self.barrier.fallback.into(),
+            recovery_depth: self.barrier.recovery_depth,
             ..Default::default()
         }
     }
@@ -766,6 +776,7 @@ impl NodeConfig {
             &self.topics.map,
             &self.topics.scan,
             &self.topics.status,
+            &self.topics.diagnostics,
             &self.topics.tf,
             &self.topics.tf_static,
         ] {

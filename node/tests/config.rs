@@ -163,6 +163,13 @@ fn bad_values_are_typed_errors() {
         ("tf: {odom_frame: ''}", "tf.odom_frame"),
         ("tf: {base_frame: /}", "tf.base_frame"),
         ("topics: {tf_static: ''}", "topics"),
+        ("topics: {diagnostics: '*'}", "topics"),
+        (
+            "barrier: {recovery_depth: -0.001}",
+            "barrier.recovery_depth",
+        ),
+        ("stop_pub_timeout: -1", "stop_pub_timeout"),
+        ("diagnostics_period: 0", "diagnostics_period"),
     ] {
         match load(text) {
             Err(e @ NodeError::InvalidConfig { field: f, .. }) => {

@@ -365,6 +365,73 @@ fn a_start_outside_the_safe_set_stops() {
     );
 }
 
+/// A stop at the edge of `C` can leave the coasting base just outside it.
+/// Within `barrier.recovery_depth` the restart is filtered, not refused:
+/// the base (at rest, facing the wall, the planner asking for rest) is
+/// brought back into `C` and the node filters on; with the depth 0 it
+/// stops for good, as a start outside `C` does.
+#[test]
+fn a_restart_just_outside_c_is_brought_back_in() {
+    let map = room(80, 60, None);
+    let h_at = |node: &SafetyNode, x: f64| {
+        let f = node.filter().unwrap();
+        f.h_max(&nalgebra::Vector4::new(x, 1.5, 0.0, std::f64::consts::PI))
+            .unwrap()
+            .h
+    };
+    // facing the left wall (x = 0): bisect for h = -depth / 2
+    let probe = node_with_map(cfg(false), &map);
+    let depth = probe.config().barrier.recovery_depth;
+    assert!(depth > 0.0);
+    let (mut inside, mut out) = (1.0, 0.05);
+    assert!(h_at(&probe, inside) > 0.0 && h_at(&probe, out) < -depth);
+    for _ in 0..60 {
+        let mid = 0.5 * (inside + out);
+        if h_at(&probe, mid) > -0.5 * depth {
+            inside = mid
+        } else {
+            out = mid
+        }
+    }
+    let start = out;
+    for (depth, recovers) in [(depth, true), (0.0, false)] {
+        let mut c = cfg(false);
+        c.barrier.recovery_depth = depth;
+        let mut node = node_with_map(c, &map);
+        let mut base = Base::new([start, 1.5], std::f64::consts::PI, 0);
+        let mut back = None;
+        for k in 0..250 {
+            let now = k as f64 * T;
+            feed(&mut node, &base, Twist::planar(0.0, 0.0), now);
+            let t = node.tick(now + 1e-4);
+            if !recovers {
+                assert!(
+                    matches!(&t.stop, Some(StopReason::Filter(e)) if e.contains("outside")),
+                    "{:?}",
+                    t.stop
+                );
+                continue;
+            }
+            assert_eq!(t.stop, None, "{:?} at {now}", t.stop);
+            base.advance(t.twist, T, 4, &mut |_| {});
+            if h_at(&node, base.p.x) >= 0.0 {
+                back.get_or_insert(now);
+            }
+        }
+        if recovers {
+            let back = back.expect("never back in C");
+            assert!(back < 3.0, "back in C after {back} s");
+            // moved away from the wall, and at rest again
+            assert!(
+                base.p.x > start && base.v.abs() < 0.02,
+                "{:?} v {}",
+                base.p,
+                base.v
+            );
+        }
+    }
+}
+
 struct Run {
     min_clearance: f64,
     stops: usize,

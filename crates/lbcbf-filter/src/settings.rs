@@ -112,6 +112,15 @@ pub struct FilterSettings<A: ExtendedClassK = LinearAlpha> {
     /// What the filter applies when no input meets the condition. Default
     /// [`Fallback::Ascent`] (the paper's).
     pub fallback: Fallback,
+    /// How far outside `C` a first step (after construction or
+    /// [`crate::SwitchingFilter::reset`]) may start, `>= 0`, in units of
+    /// `h`: a start with `-recovery_depth <= h(x) < 0` is stepped, not
+    /// refused, with `guaranteed: false` on that step. Outside `C` the
+    /// condition `hdot >= -alpha(h)` asks `h` to rise (`alpha(h) < 0`), so
+    /// a state that a stop left just outside `C` is brought back rather
+    /// than held there for good. Default `0`: a first step outside `C` is
+    /// [`crate::FilterError::StartOutsideSafeSet`].
+    pub recovery_depth: f64,
 }
 
 impl Default for FilterSettings<LinearAlpha> {
@@ -126,6 +135,7 @@ impl Default for FilterSettings<LinearAlpha> {
             obstacle_speed: 0.0,
             map_interval: 0.0,
             fallback: Fallback::Ascent,
+            recovery_depth: 0.0,
         }
     }
 }
@@ -141,6 +151,7 @@ impl<A: ExtendedClassK> Validate for FilterSettings<A> {
         non_negative("delta_t", self.delta_t)?;
         non_negative("obstacle_speed", self.obstacle_speed)?;
         non_negative("map_interval", self.map_interval)?;
+        non_negative("recovery_depth", self.recovery_depth)?;
         if let Selection::Hysteresis { eta } = self.selection {
             non_negative("eta", eta)?;
         }

@@ -198,6 +198,7 @@ fn the_builder_setters_compose_in_any_order() {
         obstacle_speed: d.obstacle_speed,
         map_interval: d.map_interval,
         fallback: d.fallback,
+        recovery_depth: d.recovery_depth,
     };
     let lost = base()
         .b(0.1)

@@ -2,6 +2,10 @@
 
 use super::*;
 
+/// How far ahead the way back into `C` is looked for \[s\]
+/// ([`SwitchingFilter::way_back`]).
+const RECOVERY_HORIZON: f64 = 0.5;
+
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
     S: ControlAffine<N, M>,
@@ -63,23 +67,9 @@ where
         j: usize,
         u_applied: &SVector<f64, M>,
     ) {
-        const STEPS: usize = 4;
-        let h = self.settings.timing.period / STEPS as f64;
-        let lag = self.settings.timing.lag;
         let score = |u: &SVector<f64, M>| -> f64 {
-            let input = |s: f64| lagged(lag, u_applied, u, s);
-            let rhs = |s: f64, y: &SVector<f64, N>| self.model.dynamics(y, &input(s));
-            let mut y = *x;
             let mut worst = f64::INFINITY;
-            for i in 0..STEPS {
-                let s = i as f64 * h;
-                let k1 = rhs(s, &y);
-                let k2 = rhs(s + 0.5 * h, &(y + k1 * (0.5 * h)));
-                let k3 = rhs(s + 0.5 * h, &(y + k2 * (0.5 * h)));
-                let k4 = rhs(s + h, &(y + k3 * h));
-                y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-                worst = worst.min(self.h_of(&y, j));
-            }
+            self.held_path(x, u_applied, u, 1, |y| worst = worst.min(self.h_of(y, j)));
             worst
         };
         let mut best = (score(&out.u), out.u);
@@ -94,6 +84,93 @@ where
             }
         }
         out.u = best.1;
+        if self.h_of(x, j) < 0.0 {
+            self.way_back(out, x, u_applied, braking);
+        }
+    }
+
+    /// Outside `C` (a start within `recovery_depth`, or a state an update
+    /// or the plant put there), one held period may not show the way back:
+    /// at rest, any input first raises the rover's `v^2` term and lowers
+    /// every `h_q`, while reversing raises `h` within a few tenths of a
+    /// second. So also score each candidate (the choice so far, the
+    /// vertices of `U`, the braking input and, for a box `U`, each input
+    /// alone at either bound with the others at its centre: the rover
+    /// reverses without turning) by the union's `h = max_q h_q` after
+    /// holding it over [`RECOVERY_HORIZON`] (RK4, four steps per period);
+    /// the best is applied if it ends higher than `h` now and than the
+    /// choice so far. Re-chosen every period, so the robot moves only while
+    /// moving leads back into `C`. Allocation-free.
+    fn way_back(
+        &self,
+        out: &mut FilterOutput<M>,
+        x: &SVector<f64, N>,
+        u_applied: &SVector<f64, M>,
+        braking: Option<SVector<f64, M>>,
+    ) {
+        let period = self.settings.timing.period;
+        let periods = (RECOVERY_HORIZON / period).ceil().max(1.0) as usize;
+        let union = |y: &SVector<f64, N>| {
+            self.pair
+                .argmax(y, self.active)
+                .map_or(f64::NEG_INFINITY, |a| a.h)
+        };
+        let end = |u: &SVector<f64, M>| -> f64 {
+            union(&self.held_path(x, u_applied, u, periods, |_| {}))
+        };
+        let now = union(x);
+        let mut best = (end(&out.u), out.u);
+        let mut consider = |v: SVector<f64, M>| {
+            let e = end(&v);
+            if e > best.0 + 1e-15 {
+                best = (e, v);
+            }
+        };
+        for v in self.qp.vertices().iter().chain(braking.iter()) {
+            consider(*v);
+        }
+        if let Some((lo, hi)) = self.model.input_set().bounds() {
+            let mid = (lo + hi) * 0.5;
+            for i in 0..M {
+                for bound in [lo[i], hi[i]] {
+                    let mut v = mid;
+                    v[i] = bound;
+                    consider(v);
+                }
+            }
+        }
+        if best.0 > now {
+            out.u = best.1;
+        }
+    }
+
+    /// The model's state after holding `u` for `periods` periods from
+    /// `x` (RK4, four steps per period; with a lag, `u_applied` lagging
+    /// towards `u`), calling `each` with the state after every step.
+    fn held_path(
+        &self,
+        x: &SVector<f64, N>,
+        u_applied: &SVector<f64, M>,
+        u: &SVector<f64, M>,
+        periods: usize,
+        mut each: impl FnMut(&SVector<f64, N>),
+    ) -> SVector<f64, N> {
+        const STEPS: usize = 4;
+        let h = self.settings.timing.period / STEPS as f64;
+        let lag = self.settings.timing.lag;
+        let input = |s: f64| lagged(lag, u_applied, u, s);
+        let rhs = |s: f64, y: &SVector<f64, N>| self.model.dynamics(y, &input(s));
+        let mut y = *x;
+        for i in 0..periods * STEPS {
+            let s = i as f64 * h;
+            let k1 = rhs(s, &y);
+            let k2 = rhs(s + 0.5 * h, &(y + k1 * (0.5 * h)));
+            let k3 = rhs(s + 0.5 * h, &(y + k2 * (0.5 * h)));
+            let k4 = rhs(s + h, &(y + k3 * h));
+            y += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
+            each(&y);
+        }
+        y
     }
 
     #[inline]

@@ -11,14 +11,15 @@ where
     /// The selection at `x` without changing the filter (pure): the index
     /// the [`Selection`] rule picks, given the current active index, and
     /// `h(x) = max_q h_q(x)`. A first selection (no active index) outside
-    /// `C` is [`FilterError::StartOutsideSafeSet`].
+    /// `C` by more than [`crate::FilterSettings::recovery_depth`] is
+    /// [`FilterError::StartOutsideSafeSet`].
     pub fn select(
         &self,
         x: &SVector<f64, N>,
         u_ref: &SVector<f64, M>,
     ) -> Result<(usize, f64), FilterError> {
         let best = self.pair.argmax(x, self.active)?;
-        if self.active.is_none() && best.h < 0.0 {
+        if self.active.is_none() && !(best.h >= -self.settings.recovery_depth) {
             return Err(FilterError::StartOutsideSafeSet { h: best.h });
         }
         Ok((self.select_from(x, u_ref, best.index), best.h))

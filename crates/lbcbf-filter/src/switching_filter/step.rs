@@ -161,14 +161,19 @@ where
                 self.h_of(x, k)
             }
         });
-        if self.active.is_none() && out.h_max.is_some_and(|h| h < 0.0) {
-            return Err(FilterError::StartOutsideSafeSet {
-                h: out.h_max.unwrap_or(f64::NAN),
-            });
+        // a start outside C: refused, unless within `recovery_depth`, where
+        // the step brings h back up (and guarantees nothing meanwhile)
+        let recovering = self.active.is_none() && out.h_max.is_some_and(|h| h < 0.0);
+        if recovering {
+            let h = out.h_max.unwrap_or(f64::NAN);
+            if !(h >= -self.settings.recovery_depth) {
+                return Err(FilterError::StartOutsideSafeSet { h });
+            }
+            out.guaranteed = false;
         }
         // a start inside C that no input can keep there (the delay and the
         // lag have committed too much): refused, never run unguaranteed
-        if self.active.is_none() && !out.guaranteed {
+        if self.active.is_none() && !recovering && !out.guaranteed {
             return Err(FilterError::StartNotViable { h: out.h_active });
         }
         if !(out.h_active.is_finite() && out.u.iter().all(|v| v.is_finite())) {
