@@ -165,7 +165,7 @@ def soak(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
             robot.put("odom", robot.odom(now))
             robot.put("cmd_vel_nav", tn.cmd_msg(*cmd, False))
         if k % 10 == 0:  # 20 Hz
-            robot.put("scan", tn.scan_msg(now, occ, *robot.scanner()))
+            robot.put("scan", tn.scan_msg(time.time(), occ, *robot.scanner()))
         if k % 2000 == 0:  # the map again every 10 s (no transient local on plain Zenoh)
             robot.put("map", tn.map_msg(occ))
         k += 1
@@ -230,7 +230,7 @@ def flood(proc, robot: tn.Robot, occ: np.ndarray, seconds: float) -> dict:
         robot.put("odom", robot.odom(now))  # 500 Hz
         robot.put("cmd_vel_nav", tn.cmd_msg(0.3, 0.2, False))
         if k % 5 == 0:  # 200 Hz
-            robot.put("scan", tn.scan_msg(now, occ, *robot.scanner()))
+            robot.put("scan", tn.scan_msg(time.time(), occ, *robot.scanner()))
         if k % 500 == 250:  # every second: a huge scan, a huge map, a malformed burst
             robot.put("scan", scan_big)
             robot.put("map", huge_map_msg)

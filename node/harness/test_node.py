@@ -359,7 +359,8 @@ class Robot:
     def odom(self, t: float) -> bytes:
         with self.lock:
             if not self.stock:
-                return odom_msg(t, self.x, self.y, self.th, self.v, self.w)
+                # stamped by the wall clock (ROS time): the node ages it by its stamp
+                return odom_msg(time.time(), self.x, self.y, self.th, self.v, self.w)
             # the true pose seen from `odom`: inverse(map -> odom) then the pose
             ox, oy, oth = self.map_odom
             c, s_ = math.cos(oth), math.sin(oth)
@@ -466,7 +467,7 @@ def drive(robot: Robot, occ: np.ndarray, seconds: float, cmd: tuple[float, float
             robot.put("tf_static", tf_msg(transform("base_footprint", "base_link", 0.0, 0.0, 0.0),
                                           transform("base_link", "base_scan", MOUNT_X, 0.0, 0.0)))
         if k % 20 == 0 and skip != "scan":  # 10 Hz
-            robot.put("scan", scan_msg(now, occ, *robot.scanner()))
+            robot.put("scan", scan_msg(time.time(), occ, *robot.scanner()))
         k += 1
         time.sleep(max(0.0, t0 + k * 0.005 - time.monotonic()))
         robot.advance(0.005)

@@ -446,11 +446,20 @@ pub struct NodeConfig {
     /// level of the ticks since the last one, and the filter's key values.
     /// Default `1` (diagnostic_updater's period).
     pub diagnostics_period: f64,
-    /// A `TwistStamped` command whose stamp differs from the node's wall
-    /// clock (ROS time) by more than `cmd_timeout` stops the robot. Default
-    /// `true`; set `false` under simulated time (`use_sim_time`) or when the
-    /// planner's clock is not synchronised with the node's.
+    /// Inputs are aged by their own stamps: odometry, scans and `/tf`
+    /// count from their header's stamp on the node's wall clock (ROS time),
+    /// so that queued or replayed old data is stale however late it
+    /// arrives, and a stamp ahead of the clock by more than
+    /// `stamp_tolerance` is refused; a `TwistStamped` command whose stamp
+    /// differs from the clock by more than `cmd_timeout` stops the robot.
+    /// An unset stamp (zero) is aged by arrival. Default `true`; set `false`
+    /// under simulated time (`use_sim_time`) or when the publishers' clocks
+    /// are not synchronised with the node's.
     pub check_stamps: bool,
+    /// How far ahead of the node's clock a stamp may be \[s\], `>= 0`
+    /// (clocks synchronised across computers differ by a few ms). Default
+    /// `0.05`.
+    pub stamp_tolerance: f64,
     /// Odometry whose frame is neither the map's nor, with TF, the
     /// odometry frame stops the robot. Default `true`.
     pub check_frames: bool,
@@ -500,6 +509,7 @@ impl Default for NodeConfig {
             stop_pub_timeout: 2.0,
             diagnostics_period: 1.0,
             check_stamps: true,
+            stamp_tolerance: 0.05,
             check_frames: true,
             resync_speed: 0.05,
             tick_priority: None,
@@ -726,6 +736,12 @@ impl NodeConfig {
         ] {
             check(pos(v), field, v, "> 0 and finite")?;
         }
+        check(
+            nonneg(self.stamp_tolerance),
+            "stamp_tolerance",
+            self.stamp_tolerance,
+            ">= 0 and finite",
+        )?;
         check(
             nonneg(self.stop_pub_timeout),
             "stop_pub_timeout",

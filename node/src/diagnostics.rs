@@ -20,6 +20,8 @@ pub struct Diagnostics {
     stops: u64,
     fallbacks: u64,
     modified: u64,
+    /// Ticks the filter ran (neither a stop nor idle).
+    filtered: u64,
     idle: u64,
     /// The smallest `h_j` of the window's filtered ticks.
     min_h: f64,
@@ -51,6 +53,7 @@ impl Diagnostics {
             self.last_stop = Some(self.ticks);
         }
         self.idle += u64::from(tick.idle);
+        self.filtered += u64::from(tick.status.is_some());
         match tick.status {
             Some(FilterStatus::Fallback) => self.fallbacks += 1,
             Some(FilterStatus::Modified) => self.modified += 1,
@@ -98,7 +101,6 @@ impl Diagnostics {
             )
         };
         let rate = |n: u64| format!("{:.3}", n as f64 / window);
-        let filtered = self.ticks - self.stops - self.idle;
         let mut values = latest.values.clone();
         values.extend([
             ("window_s".to_string(), format!("{window:.3}")),
@@ -108,7 +110,7 @@ impl Diagnostics {
             ("fallbacks_per_s".to_string(), rate(self.fallbacks)),
             (
                 "modified_fraction".to_string(),
-                format!("{:.3}", self.modified as f64 / filtered.max(1) as f64),
+                format!("{:.3}", self.modified as f64 / self.filtered.max(1) as f64),
             ),
             ("idle_ticks".to_string(), self.idle.to_string()),
             (

@@ -15,7 +15,7 @@ use crate::config::NodeConfig;
 use crate::error::NodeError;
 use crate::map_input::grid_with_frame;
 use crate::msgs::{
-    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Twist,
+    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Time, Twist,
     TwistStamped,
 };
 use crate::tf::{Pose2, TfBuffer, TfError};
@@ -440,13 +440,61 @@ impl SafetyNode {
         self.receive_decoded(topic, msg, now);
     }
 
+    /// The node time a message stamped `stamp`, received at `now`, counts
+    /// from: its stamp on the node's clock (ROS time) when stamps are
+    /// checked, the epoch is known and the stamp is set (`> 0`), never
+    /// later than `now`; else `now`. A stamp ahead of the node's clock by
+    /// more than `stamp_tolerance` is refused (a clock that disagrees, or
+    /// a forged message).
+    fn stamp_time(&self, stamp: &Time, now: f64) -> Result<f64, String> {
+        let st = stamp.seconds();
+        let Some(ros_now) = self.ros_time(now) else {
+            return Ok(now);
+        };
+        if !self.cfg.check_stamps || !(st > 0.0) {
+            return Ok(now);
+        }
+        let ahead = st - ros_now;
+        if ahead > self.cfg.stamp_tolerance {
+            return Err(format!(
+                "stamped {ahead:.3} s ahead of the node's clock (tolerance {} s)",
+                self.cfg.stamp_tolerance
+            ));
+        }
+        Ok((now + ahead).min(now))
+    }
+
+    /// When a decoded message counts from (see [`SafetyNode::stamp_time`]):
+    /// odometry and scans by their header's stamp, a dynamic TF message by
+    /// its oldest transform's; the rest (commands, aged by arrival here and
+    /// by their stamp in [`SafetyNode::check`], maps, static transforms)
+    /// by arrival.
+    fn taken_at(&self, topic: Topic, m: &Option<Message>, now: f64) -> Result<f64, String> {
+        match m {
+            Some(Message::Odom(o)) => self.stamp_time(&o.header.stamp, now),
+            Some(Message::Scan(s)) => self.stamp_time(&s.header.stamp, now),
+            Some(Message::Tf(t)) if topic == Topic::Tf => {
+                let mut at = now;
+                for tr in &t.transforms {
+                    at = at.min(self.stamp_time(&tr.header.stamp, now)?);
+                }
+                Ok(at)
+            }
+            _ => Ok(now),
+        }
+    }
+
     fn receive_decoded(&mut self, topic: Topic, msg: Result<Option<Message>, NodeError>, now: f64) {
+        let msg = msg.map_err(|e| e.to_string()).and_then(|m| {
+            let at = self.taken_at(topic, &m, now)?;
+            Ok((m, at))
+        });
         let slot = &mut self.slots[topic.slot()];
         match msg {
-            Err(e) => slot.bad(topic, e.to_string()),
-            Ok(m) => {
+            Err(e) => slot.bad(topic, e),
+            Ok((m, at)) => {
                 slot.fault = None;
-                slot.at = Some(now);
+                slot.at = Some(at);
                 match m {
                     Some(Message::Cmd(t)) => {
                         self.cmd = t;
@@ -457,7 +505,7 @@ impl SafetyNode {
                         let st = t.header.stamp.seconds();
                         self.cmd_stamp = (st > 0.0).then_some(st);
                     }
-                    Some(Message::Tf(m)) => self.tf.insert(&m, topic == Topic::TfStatic, now),
+                    Some(Message::Tf(m)) => self.tf.insert(&m, topic == Topic::TfStatic, at),
                     Some(Message::Odom(o)) => self.odom = Some(o),
                     Some(Message::Scan(s)) => {
                         // room for every beam's hit, here (off the tick)

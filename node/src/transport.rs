@@ -251,10 +251,7 @@ pub fn run(
     let session = zenoh::open(zenoh_config(&cfg)?).wait().map_err(zerr)?;
     let start = Instant::now();
     // ROS time is the wall clock: stamps are compared with it
-    let epoch = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(f64::NAN, |d| d.as_secs_f64());
-    node.set_ros_epoch(epoch);
+    node.set_ros_epoch(wall_epoch(start));
     let (inbox, mail) = mpsc::channel::<Inbox>();
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
@@ -329,7 +326,6 @@ pub fn run(
             seconds,
             &stop,
             start,
-            epoch,
             period,
             &mut node,
             &mail,
@@ -347,9 +343,10 @@ pub fn run(
         Err(_) => "a panic".to_string(),
     };
     let t = start.elapsed().as_secs_f64();
+    let ros = wall_epoch(start) + t;
     let last = node.exit_tick(why);
-    let _ = cmd_out.put(command(&cfg, last.twist, epoch + t), epoch + t);
-    let _ = status_out.put(node.status(&last, t).to_cdr(), epoch + t);
+    let _ = cmd_out.put(command(&cfg, last.twist, ros), ros);
+    let _ = status_out.put(node.status(&last, t).to_cdr(), ros);
     match ticking {
         Ok(result) => result?,
         Err(panic) => std::panic::resume_unwind(panic),
@@ -362,6 +359,15 @@ pub fn run(
     Ok(summary)
 }
 
+/// The wall clock (ROS time) at the node time 0 of a run that began at
+/// `start` \[s\]: now on the wall clock less the time since `start`.
+fn wall_epoch(start: Instant) -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(f64::NAN, |d| d.as_secs_f64())
+        - start.elapsed().as_secs_f64()
+}
+
 /// The ticks of [`run`] until `stop` is set or `seconds` have passed.
 #[allow(clippy::too_many_arguments)]
 fn tick_loop(
@@ -369,7 +375,6 @@ fn tick_loop(
     seconds: Option<f64>,
     stop: &AtomicBool,
     start: Instant,
-    epoch: f64,
     period: Duration,
     node: &mut SafetyNode,
     mail: &mpsc::Receiver<Inbox>,
@@ -389,6 +394,10 @@ fn tick_loop(
             summary.late += 1;
             deadline = now; // do not burst to catch up
         }
+        // ROS time is the wall clock, read again every tick: a step of the
+        // wall clock (NTP) moves the publishers' stamps and the node's
+        // clock together
+        node.set_ros_epoch(wall_epoch(start));
         // what arrived since the last tick, in order of arrival
         while let Ok(item) = mail.try_recv() {
             match item {
@@ -400,17 +409,18 @@ fn tick_loop(
             }
         }
         let t = start.elapsed().as_secs_f64();
+        let ros = node.ros_time(t).unwrap_or(f64::NAN);
         let tick = node.tick(t);
         let status = node.status(&tick, t);
         let request = node.take_map_request();
         if tick.publish {
-            cmd_out.put(command(cfg, tick.twist, epoch + t), epoch + t)?;
+            cmd_out.put(command(cfg, tick.twist, ros), ros)?;
         }
-        status_out.put(status.to_cdr(), epoch + t)?;
+        status_out.put(status.to_cdr(), ros)?;
         diagnostics.record(&tick, t);
         if diagnostics.due(t, cfg.diagnostics_period) {
-            let array = diagnostics.take(node, &status, t, epoch + t);
-            diagnostics_out.put(array.to_cdr(), epoch + t)?;
+            let array = diagnostics.take(node, &status, t, ros);
+            diagnostics_out.put(array.to_cdr(), ros)?;
         }
         summary.ticks += 1;
         summary.stops += u64::from(tick.stop.is_some());

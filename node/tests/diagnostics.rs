@@ -103,4 +103,20 @@ fn a_window_sums_up_its_ticks_with_the_worst_level() {
     );
     let age: f64 = value(&a, "age_ms_odom").parse().unwrap();
     assert!(age > 900.0, "{age}");
+    // idle and stopped at once (no command, no odometry): counted as both
+    let mut idle = node_with_map(cfg(), &room(80, 60, None));
+    let mut diag = Diagnostics::new();
+    let mut last = None;
+    for k in 0..50 {
+        let now = k as f64 * T;
+        let tick = idle.tick(now);
+        assert!(tick.idle && tick.stop.is_some());
+        diag.record(&tick, now);
+        last = Some(idle.status(&tick, now));
+    }
+    let a = diag.take(&idle, &last.unwrap(), 1.0, 1.7e9);
+    assert_eq!(a.status[0].level, 2);
+    assert_eq!(value(&a, "idle_ticks"), "50");
+    assert_eq!(value(&a, "stops"), "50");
+    assert_eq!(value(&a, "modified_fraction"), "0.000");
 }

@@ -825,3 +825,94 @@ fn a_bad_latched_input_after_a_good_one_is_rejected_and_said() {
     assert_eq!(tick.stop, None);
     assert_eq!(node.status(&tick, 0.03).value("rejected_map"), Some("1"));
 }
+
+/// Odometry, scans and `/tf` count from their header's stamp on the
+/// node's clock (as Nav2's Collision Monitor's `source_timeout`): a
+/// message stamped long ago is stale however late it arrives, one stamped
+/// ahead of the clock beyond `stamp_tolerance` is refused, an unset stamp
+/// is aged by arrival, and a step of the wall clock (publishers and node
+/// moving together) stops nothing.
+#[test]
+fn inputs_are_aged_by_their_own_stamps() {
+    let epoch = 1.7e9;
+    let base = Base::new([1.0, 1.5], 0.0, 0);
+    let odom = |stamp: f64| {
+        let mut o = base.odometry("map");
+        o.header.stamp = Time::from_seconds(stamp);
+        o.to_cdr()
+    };
+    let run = |c: &NodeConfig, odom_bytes: &[u8], scan_stamp: Option<f64>| {
+        let mut node = node_with_map(c.clone(), &room(80, 60, None));
+        node.set_ros_epoch(epoch);
+        let now = 5.0;
+        node.receive(Topic::Odom, decode(Topic::Odom, odom_bytes), now);
+        let cmd = Twist::planar(0.2, 0.0).to_cdr();
+        node.receive(Topic::Cmd, decode(Topic::Cmd, &cmd), now);
+        if let Some(st) = scan_stamp {
+            let mut s = a_scan(&base);
+            s.header.stamp = Time::from_seconds(st);
+            node.receive(Topic::Scan, decode(Topic::Scan, &s.to_cdr()), now);
+        }
+        node.tick(now + 0.001)
+    };
+    let c = cfg(false);
+    let now_ros = epoch + 5.0;
+    // stamped now, or unset: filtered
+    assert_eq!(run(&c, &odom(now_ros - 0.01), None).stop, None);
+    assert_eq!(run(&c, &odom(0.0), None).stop, None);
+    // stamped 10 s ago, arriving now: stale by its stamp
+    match run(&c, &odom(now_ros - 10.0), None).stop {
+        Some(StopReason::Stale {
+            topic: Topic::Odom,
+            age,
+            ..
+        }) => assert!((age - 10.0).abs() < 0.01, "{age}"),
+        other => panic!("{other:?}"),
+    }
+    // stamped 1 s ahead: refused, said
+    match run(&c, &odom(now_ros + 1.0), None).stop {
+        Some(StopReason::Malformed {
+            topic: Topic::Odom,
+            error,
+        }) => assert!(error.contains("ahead"), "{error}"),
+        other => panic!("{other:?}"),
+    }
+    // ahead within the tolerance: taken
+    assert_eq!(
+        run(&c, &odom(now_ros + 0.5 * c.stamp_tolerance), None).stop,
+        None
+    );
+    // a scan stamped a second ago (older than scan_timeout): stale
+    let cs = cfg(true);
+    let t = run(&cs, &odom(now_ros), Some(now_ros - 1.0));
+    assert!(
+        matches!(
+            t.stop,
+            Some(StopReason::Stale {
+                topic: Topic::Scan,
+                ..
+            })
+        ),
+        "{:?}",
+        t.stop
+    );
+    assert_eq!(run(&cs, &odom(now_ros), Some(now_ros - 0.01)).stop, None);
+    // without stamp checks (simulated time): arrival counts
+    let mut sim = c.clone();
+    sim.check_stamps = false;
+    assert_eq!(run(&sim, &odom(now_ros - 10.0), None).stop, None);
+    // a wall-clock step of an hour: the node's clock and the stamps move
+    // together, so nothing is stale for longer than the step's tick
+    let mut node = node_with_map(c.clone(), &room(80, 60, None));
+    let mut stops = 0;
+    for k in 0..100 {
+        let now = k as f64 * T;
+        let e = if k < 50 { epoch } else { epoch + 3600.0 };
+        node.set_ros_epoch(e);
+        node.receive(Topic::Odom, decode(Topic::Odom, &odom(e + now)), now);
+        let cmd = Twist::planar(0.1, 0.0).to_cdr();
+        node.receive(Topic::Cmd, decode(Topic::Cmd, &cmd), now);
+        stops += usize::from(node.tick(now + 0.001).stop.is_some());
+    }
+    assert_eq!(stops, 0);
+}

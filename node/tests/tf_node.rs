@@ -313,3 +313,53 @@ fn a_stamped_command_is_read_written_and_aged_by_its_stamp() {
     sim.check_stamps = false;
     assert_eq!(run(&sim, 1.0).stop, None);
 }
+
+/// `/tf` counts from its stamps: a `map -> odom` stamped older than
+/// `tf.timeout` is stale however late it arrives; stamped now, it places
+/// the odometry.
+#[test]
+fn a_transform_is_aged_by_its_stamp() {
+    let epoch = 1.7e9;
+    let base = Base::new([1.0, 1.2], 0.3, 0);
+    let mut c = cfg();
+    c.scan.enabled = false;
+    let map_odom = Pose2 {
+        x: 0.0,
+        y: 0.0,
+        theta: 0.0,
+    };
+    for (lag, stale) in [(0.01, false), (2.0, true)] {
+        let mut node = node_with_map(c.clone(), &room(80, 60, None));
+        node.set_ros_epoch(epoch);
+        let now = 3.0;
+        let stamped = TfMessage {
+            transforms: vec![TransformStamped::planar(
+                "map",
+                "odom",
+                Time::from_seconds(epoch + now - lag),
+                [0.0, 0.0],
+                0.0,
+            )],
+        };
+        receive(&mut node, Topic::Tf, &stamped.to_cdr(), now);
+        receive(&mut node, Topic::Odom, &odom_in_odom(&base, map_odom), now);
+        receive(
+            &mut node,
+            Topic::Cmd,
+            &Twist::planar(0.1, 0.0).to_cdr(),
+            now,
+        );
+        let t = node.tick(now + 0.001);
+        match (stale, &t.stop) {
+            (false, None) => {}
+            (
+                true,
+                Some(StopReason::Transform {
+                    error: TfError::Stale { age },
+                    ..
+                }),
+            ) => assert!((age - lag).abs() < 0.01, "{age}"),
+            other => panic!("{lag}: {other:?}"),
+        }
+    }
+}

@@ -193,7 +193,7 @@ def _episode(endpoint, prefix, yaml_path, boxes, seed, seconds, proc):
                 x = sim.state()
                 w = sim.yaw_rate()
             if k % 10 == 0:  # 50 Hz: odometry and the planner
-                session.put(f"{prefix}/odom", odom_msg(now, x[0], x[1], x[3], x[2], w))
+                session.put(f"{prefix}/odom", odom_msg(time.time(), x[0], x[1], x[3], x[2], w))
                 if np.linalg.norm(goal - x[:2]) < 0.25:
                     goals += 1
                     goal = rng.uniform(lo, hi)
@@ -203,7 +203,7 @@ def _episode(endpoint, prefix, yaml_path, boxes, seed, seconds, proc):
                 session.put(f"{prefix}/cmd_vel_nav", _ser(_twist(rover_loop.V_MAX, omega), "geometry_msgs/msg/Twist"))
             if k % 50 == 0:  # 10 Hz
                 with lock:
-                    payload = scan_msg(now, sim, rng)
+                    payload = scan_msg(time.time(), sim, rng)
                 session.put(f"{prefix}/scan", payload)
                 with lock:
                     min_clear = min(min_clear, sim.clearance())
