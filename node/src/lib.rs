@@ -75,6 +75,7 @@ mod safety;
 #[cfg(feature = "transport")]
 mod scheduling;
 pub mod security;
+pub mod sequence;
 pub mod tf;
 #[cfg(feature = "transport")]
 mod transport;

@@ -316,6 +316,9 @@ pub struct SafetyNode {
     map_odom: Option<Pose2>,
     /// Ticks at which `map -> odom` jumped (relocalisations).
     relocalisations: u64,
+    /// Samples dropped per topic by rmw_zenoh's sequence numbers
+    /// ([`crate::sequence`]): replayed, unattached.
+    dropped: [[u64; 2]; 6],
     odom: Option<Box<Odometry>>,
     scan: Option<LaserScan>,
     scan_new: bool,
@@ -362,6 +365,7 @@ impl SafetyNode {
             ros_epoch: None,
             map_odom: None,
             relocalisations: 0,
+            dropped: [[0; 2]; 6],
             odom: None,
             scan: None,
             scan_new: false,
@@ -396,6 +400,13 @@ impl SafetyNode {
     /// ROS time at node time `now` \[s\], if the epoch is known.
     pub fn ros_time(&self, now: f64) -> Option<f64> {
         self.ros_epoch.map(|e| e + now)
+    }
+
+    /// Counts a sample dropped on `topic` by rmw_zenoh's sequence numbers
+    /// (said in the status: `replayed_<role>`, `unattached_<role>`).
+    pub fn count_dropped(&mut self, topic: Topic, why: crate::sequence::Dropped) {
+        let k = usize::from(why != crate::sequence::Dropped::Replayed);
+        self.dropped[topic.slot()][k] += 1;
     }
 
     /// The time since the latest valid message on `topic` at `now` \[s\]
@@ -939,6 +950,14 @@ impl SafetyNode {
             "relocalisations".to_string(),
             self.relocalisations.to_string(),
         ));
+        for topic in Topic::ALL {
+            for (k, what) in ["replayed", "unattached"].iter().enumerate() {
+                let n = self.dropped[topic.slot()][k];
+                if n > 0 {
+                    values.push((format!("{what}_{}", topic.role()), n.to_string()));
+                }
+            }
+        }
         DiagnosticStatus {
             level,
             name: "lbcbf".to_string(),

@@ -3,7 +3,7 @@
 //! publishes its command and status; maps are built on their own thread.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, mpsc};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use zenoh::Wait;
@@ -14,10 +14,13 @@ use crate::error::NodeError;
 use crate::map_builder::MapBuilder;
 use crate::map_input::{build_map, grid_with_frame};
 use crate::msgs::{Header, RosMessage, Time, Twist, TwistStamped};
-use crate::rmw_zenoh::{KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens};
+use crate::rmw_zenoh::{
+    KeyFormat, attachment, endpoints, gid, input_type, liveliness_tokens, read_attachment,
+};
 use crate::safety::{Message, SafetyNode, Topic, decode_for};
 use crate::scheduling::{lock_memory, set_normal_priority, set_tick_priority};
 use crate::security::{acl, tls_entries};
+use crate::sequence::{Dropped, Sequences};
 use lbcbf_grid::MarginMap;
 use lbcbf_map::OccupancyGrid;
 
@@ -199,6 +202,8 @@ impl Input {
 enum Inbox {
     /// A decoded input other than a map.
     Input(Topic, Result<Message, NodeError>, f64),
+    /// A sample dropped by rmw_zenoh's sequence numbers.
+    Dropped(Topic, Dropped),
     /// A map input as a grid, with its frame.
     Grid(Topic, Result<(OccupancyGrid, String), NodeError>, f64),
     /// A built `W(q)`: generation, frame, map (boxed: the other variants
@@ -260,7 +265,25 @@ pub fn run(
         }
         let inbox = inbox.clone();
         let decoder = cfg.clone();
+        // rmw_zenoh's format: each publisher's sequence numbers must rise
+        let sequences =
+            (cfg.key_format == KeyFormat::RmwZenoh).then(|| Mutex::new(Sequences::default()));
         let callback = move |sample: zenoh::sample::Sample| {
+            if let Some(seqs) = &sequences {
+                let fields = sample
+                    .attachment()
+                    .and_then(|a| read_attachment(&a.to_bytes()))
+                    .map(|(seq, _, gid)| (seq, gid));
+                match seqs.lock().map(|mut s| s.check(fields)) {
+                    Ok(Ok(())) => {}
+                    Ok(Err(why)) => {
+                        let _ = inbox.send(Inbox::Dropped(topic, why));
+                        return;
+                    }
+                    // a poisoned lock (a panic elsewhere): the run is ending
+                    Err(_) => return,
+                }
+            }
             // decoded (and a map turned into a grid) here, off the tick
             let bytes = sample.payload().to_bytes();
             let msg = decode_for(&decoder, topic, &bytes);
@@ -402,6 +425,7 @@ fn tick_loop(
         while let Ok(item) = mail.try_recv() {
             match item {
                 Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
+                Inbox::Dropped(topic, why) => node.count_dropped(topic, why),
                 Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
                 Inbox::Built(generation, frame, map, cells) => {
                     node.install_map(generation, frame, map.map(|m| *m), cells)

@@ -15,6 +15,9 @@ use lbcbf_node::rmw_zenoh::{attachment, dds_type, gid, liveliness_tokens, read_a
 use lbcbf_node::{KeyFormat, NodeConfig, zenoh_config};
 use zenoh::Wait;
 
+/// The GID the tests' publishers put in their attachments.
+const PEER_GID: [u8; 16] = [7; 16];
+
 const TWIST: &str = "RIHS01_9c45bf16fe0983d80e3cfe750d6835843d265a9a6c46bd2e609fcddde6fb8d2a";
 
 fn rmw(prefix: &str, domain: u32) -> NodeConfig {
@@ -137,11 +140,20 @@ fn attachments_are_zenoh_ext_serialized() {
     assert_ne!(gid("@ros2_lv/0/a"), gid("@ros2_lv/0/b"));
 }
 
-#[test]
-fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
+/// The node in rmw_zenoh's format (no scan, no TF) listening on a free
+/// loopback port, its namespace `<name><port>`, and a peer session
+/// connected to it.
+fn node_and_peer(
+    name: &str,
+) -> (
+    NodeConfig,
+    std::sync::Arc<std::sync::atomic::AtomicBool>,
+    std::thread::JoinHandle<Result<lbcbf_node::RunSummary, lbcbf_node::NodeError>>,
+    zenoh::Session,
+) {
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut cfg = rmw(&format!("rmw{port}"), 0);
+    let mut cfg = rmw(&format!("{name}{port}"), 0);
     cfg.zenoh.listen = vec![endpoint.clone()];
     cfg.scan.enabled = false;
     cfg.tf.enabled = false;
@@ -152,6 +164,12 @@ fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
     let mut zc = zenoh_config(&client).unwrap();
     zc.insert_json5("connect/timeout_ms", "5000").unwrap();
     let session = zenoh::open(zc).wait().unwrap();
+    (cfg, stop, node, session)
+}
+
+#[test]
+fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
+    let (cfg, stop, node, session) = node_and_peer("rmw");
     let (tx, rx) = mpsc::channel::<(Twist, Option<(i64, i64, [u8; 16])>)>();
     let _sub = session
         .declare_subscriber(cfg.topic_key("cmd_vel", Twist::TYPE))
@@ -161,9 +179,12 @@ fn the_node_in_rmw_zenohs_format_is_in_the_graph_and_filters() {
         })
         .wait()
         .unwrap();
+    let seq = std::cell::Cell::new(0);
     let put = |topic: &str, ros_type: &str, bytes: Vec<u8>| {
+        seq.set(seq.get() + 1);
         session
             .put(cfg.topic_key(topic, ros_type), bytes)
+            .attachment(attachment(seq.get(), 0, &PEER_GID))
             .wait()
             .unwrap()
     };
@@ -262,7 +283,10 @@ fn a_map_and_tf_static_published_once_before_the_node_starts_drive_it() {
             .publisher_detection()
             .wait()
             .unwrap();
-        p.put(bytes).wait().unwrap();
+        p.put(bytes)
+            .attachment(attachment(1, 0, &PEER_GID))
+            .wait()
+            .unwrap();
         p
     };
     let _map = latched("map", OccupancyGridMsg::TYPE, room(80, 60, None).to_cdr());
@@ -290,10 +314,13 @@ fn a_map_and_tf_static_published_once_before_the_node_starts_drive_it() {
     let (stop, node) = start(&cfg);
     let base = Base::new([0.8, 1.5], 0.0, 0);
     let t0 = Instant::now();
+    let seq = std::cell::Cell::new(0);
     while t0.elapsed() < Duration::from_secs(4) {
         let put = |topic: &str, ros_type: &str, bytes: Vec<u8>| {
+            seq.set(seq.get() + 1);
             session
                 .put(cfg.topic_key(topic, ros_type), bytes)
+                .attachment(attachment(seq.get(), 0, &PEER_GID))
                 .wait()
                 .unwrap()
         };
@@ -319,5 +346,96 @@ fn a_map_and_tf_static_published_once_before_the_node_starts_drive_it() {
             m
         }
     );
+    session.close().wait().unwrap();
+}
+
+/// With rmw_zenoh's format each publisher's sequence numbers must rise: a
+/// replayed sample (an old number, or the last one again) and one without
+/// an attachment are dropped and counted, so replayed odometry does not
+/// keep the node filtering: it stops once its odometry is stale.
+#[test]
+fn replayed_and_unattached_samples_are_dropped_and_counted() {
+    use lbcbf_node::msgs::DiagnosticStatus;
+    let (cfg, stop, node, session) = node_and_peer("replay");
+    let (tx, rx) = mpsc::channel::<(Instant, DiagnosticStatus)>();
+    let _sub = session
+        .declare_subscriber(cfg.topic_key("lbcbf/status", DiagnosticStatus::TYPE))
+        .callback(move |s| {
+            if let Ok(d) = DiagnosticStatus::from_cdr(&s.payload().to_bytes()) {
+                let _ = tx.send((Instant::now(), d));
+            }
+        })
+        .wait()
+        .unwrap();
+    let put = |topic: &str, ros_type: &str, bytes: Vec<u8>, seq: Option<i64>| {
+        let p = session.put(cfg.topic_key(topic, ros_type), bytes);
+        match seq {
+            Some(n) => p.attachment(attachment(n, 0, &PEER_GID)).wait().unwrap(),
+            None => p.wait().unwrap(),
+        }
+    };
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let map = room(80, 60, None).to_cdr();
+    let odom = base.odometry("map").to_cdr();
+    let t0 = Instant::now();
+    let mut n = 0;
+    // fresh odometry for 2 s, then only replays of it (and unattached
+    // copies) for 1.5 s; the planner's command stays fresh throughout
+    let mut replays_from = None;
+    while t0.elapsed() < Duration::from_secs_f64(3.5) {
+        n += 1;
+        if n % 25 == 1 {
+            put("map", "nav_msgs/msg/OccupancyGrid", map.clone(), Some(n));
+        }
+        let fresh = t0.elapsed() < Duration::from_secs(2);
+        if fresh {
+            put("odom", "nav_msgs/msg/Odometry", odom.clone(), Some(n));
+        } else {
+            replays_from.get_or_insert(Instant::now());
+            put("odom", "nav_msgs/msg/Odometry", odom.clone(), Some(n % 50));
+            put("odom", "nav_msgs/msg/Odometry", odom.clone(), None);
+        }
+        put(
+            "cmd_vel_nav",
+            Twist::TYPE,
+            Twist::planar(0.1, 0.0).to_cdr(),
+            Some(n),
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    stop.store(true, Ordering::Relaxed);
+    node.join().unwrap().unwrap();
+    let statuses: Vec<_> = rx.try_iter().collect();
+    let replays_from = replays_from.unwrap();
+    let before: Vec<_> = statuses.iter().filter(|(t, _)| *t < replays_from).collect();
+    assert!(
+        before
+            .iter()
+            .any(|(_, s)| s.value("state") == Some("filtering")),
+        "never filtered"
+    );
+    // 0.5 s into the replays: stopped for stale odometry, every tick
+    let late: Vec<_> = statuses
+        .iter()
+        .filter(|(t, s)| {
+            *t > replays_from + Duration::from_millis(500) && !s.message.contains("ending")
+        })
+        .collect();
+    assert!(late.len() > 20, "{}", late.len());
+    for (_, s) in &late {
+        assert!(
+            s.message.contains("odom") && s.message.contains("stale"),
+            "{}",
+            s.message
+        );
+    }
+    let last = &late.last().unwrap().1;
+    let count = |k: &str| {
+        last.value(k)
+            .and_then(|v| v.parse::<u64>().ok())
+            .unwrap_or(0)
+    };
+    assert!(count("replayed_odom") > 20, "{:?}", last.values);
+    assert!(count("unattached_odom") > 20, "{:?}", last.values);
     session.close().wait().unwrap();
 }
