@@ -369,6 +369,26 @@ pub struct ZenohConfig {
     /// reaches an endpoint (and, with mutual TLS, holds a certificate
     /// signed by the CA).
     pub allowed_peers: Vec<String>,
+    /// With mutual TLS: who may put what (instead of `allowed_peers`).
+    /// Each role is bound to certificate common names and names the inputs
+    /// its peers may put on; every role may subscribe to the outputs; a
+    /// peer of no role is refused. Default none.
+    pub roles: Vec<Role>,
+}
+
+/// A role of `zenoh.roles`: e.g. `{name: planner, cert_common_names:
+/// [nav2-host], put: [cmd]}`.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Role {
+    /// The role's name (`[A-Za-z0-9_-]`, unique).
+    pub name: String,
+    /// The common names of its peers' certificates.
+    pub cert_common_names: Vec<String>,
+    /// The inputs it may put on: `cmd`, `odom`, `scan`, `map`, `tf`,
+    /// `tf_static` (none: a viewer, which receives the outputs only).
+    #[serde(default)]
+    pub put: Vec<Topic>,
 }
 
 impl Default for ZenohConfig {
@@ -382,6 +402,7 @@ impl Default for ZenohConfig {
             plain_tcp: PlainTcp::Loopback,
             access_control: true,
             allowed_peers: Vec::new(),
+            roles: Vec::new(),
         }
     }
 }

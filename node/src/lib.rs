@@ -82,8 +82,8 @@ mod transport;
 mod twist_map;
 
 pub use config::{
-    Barrier, FallbackConfig, MapConfig, NodeConfig, RmwZenohConfig, Robot, ScanConfig, TfConfig,
-    Topics, ZenohConfig,
+    Barrier, FallbackConfig, MapConfig, NodeConfig, RmwZenohConfig, Robot, Role, ScanConfig,
+    TfConfig, Topics, ZenohConfig,
 };
 pub use diagnostics::Diagnostics;
 pub use error::NodeError;

@@ -21,8 +21,10 @@ use crate::msgs::{
 use crate::tf::{Pose2, TfBuffer, TfError};
 use crate::twist_map::TwistMapping;
 
-/// The node's inputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// The node's inputs (in a configuration, by their role: `cmd`, `odom`,
+/// `scan`, `map`, `tf`, `tf_static`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Topic {
     /// The planner's command.
     Cmd,

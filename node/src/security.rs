@@ -22,7 +22,8 @@ use serde::Deserialize;
 
 use crate::config::NodeConfig;
 use crate::error::NodeError;
-use crate::rmw_zenoh::{KeyFormat, endpoints};
+use crate::rmw_zenoh::{KeyFormat, endpoints, input_type};
+use crate::safety::Topic;
 
 /// TLS on the node's `tls/` endpoints (Zenoh's TLS transport, rustls).
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
@@ -64,40 +65,42 @@ pub enum PlainTcp {
     Off,
 }
 
-/// The node's input keys in this configuration (those it subscribes to:
-/// the keys peers may put on).
-fn inputs(cfg: &NodeConfig) -> Vec<String> {
-    keys(cfg, false)
+/// The keys of the inputs in `topics` the node subscribes to (the keys
+/// peers may put on).
+fn input_keys(cfg: &NodeConfig, topics: &[Topic]) -> Vec<String> {
+    topics
+        .iter()
+        .filter(|t| cfg.subscribes(**t))
+        .map(|t| cfg.topic_key(t.name(cfg), input_type(cfg, *t).0))
+        .collect()
 }
 
 /// The node's output keys (it puts on them, peers may subscribe to them).
 fn outputs(cfg: &NodeConfig) -> Vec<String> {
-    keys(cfg, true)
-}
-
-fn keys(cfg: &NodeConfig, publishers: bool) -> Vec<String> {
     endpoints(cfg)
         .iter()
-        .filter(|e| e.publisher == publishers)
+        .filter(|e| e.publisher)
         .map(|e| cfg.topic_key(&e.topic, e.ros_type))
         .collect()
 }
 
-/// With rmw_zenoh's key format, the latched inputs' keys and zenoh-ext's
-/// keys under them (`<key>/@adv/**`: the publishers' caches, their
-/// detection tokens and heartbeats, the node's own subscriber token),
-/// which their advanced subscribers query and watch.
-fn latched(cfg: &NodeConfig) -> Vec<String> {
+/// With rmw_zenoh's key format, the keys of the latched inputs in
+/// `topics` and zenoh-ext's keys under them (`<key>/@adv/**`: the
+/// publishers' caches, their detection tokens and heartbeats, the node's
+/// own subscriber token), which their advanced subscribers query and
+/// watch.
+fn latched(cfg: &NodeConfig, topics: &[Topic]) -> Vec<String> {
     if cfg.key_format != KeyFormat::RmwZenoh {
         return Vec::new();
     }
-    endpoints(cfg)
+    let latched: Vec<Topic> = topics
         .iter()
-        .filter(|e| !e.publisher && e.qos.transient_local)
-        .flat_map(|e| {
-            let key = cfg.topic_key(&e.topic, e.ros_type);
-            [format!("{key}/@adv/**"), key]
-        })
+        .copied()
+        .filter(|t| input_type(cfg, *t).1.transient_local)
+        .collect();
+    input_keys(cfg, &latched)
+        .into_iter()
+        .flat_map(|key| [format!("{key}/@adv/**"), key])
         .collect()
 }
 
@@ -159,6 +162,40 @@ pub(crate) fn validate(cfg: &NodeConfig) -> Result<(), NodeError> {
             expected: "certificate common names, with zenoh.tls and mtls: true",
         });
     }
+    if !z.roles.is_empty() {
+        let bad = |value: String, expected| NodeError::InvalidConfig {
+            field: "zenoh.roles",
+            value,
+            expected,
+        };
+        if !z.tls.as_ref().is_some_and(|t| t.mtls) {
+            return Err(bad(
+                role_names(z),
+                "roles bound to certificate common names, with zenoh.tls and mtls: true",
+            ));
+        }
+        if !z.allowed_peers.is_empty() {
+            return Err(bad(
+                role_names(z),
+                "roles or zenoh.allowed_peers, not both (a role's common names are its peers)",
+            ));
+        }
+        for (k, r) in z.roles.iter().enumerate() {
+            let ok_name = !r.name.is_empty()
+                && r.name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !ok_name || z.roles[..k].iter().any(|o| o.name == r.name) {
+                return Err(bad(r.name.clone(), "unique role names of [A-Za-z0-9_-]"));
+            }
+            if r.cert_common_names.is_empty() || r.cert_common_names.iter().any(String::is_empty) {
+                return Err(bad(
+                    r.name.clone(),
+                    "each role bound to non-empty certificate common names",
+                ));
+            }
+        }
+    }
     if z.allowed_peers.iter().any(|p| p.is_empty()) {
         return Err(NodeError::InvalidConfig {
             field: "zenoh.allowed_peers",
@@ -207,71 +244,135 @@ pub fn tls_entries(cfg: &NodeConfig) -> Vec<(&'static str, String)> {
     ]
 }
 
+fn role_names(z: &crate::config::ZenohConfig) -> String {
+    let names: Vec<&str> = z.roles.iter().map(|r| r.name.as_str()).collect();
+    names.join(",")
+}
+
 /// The access-control list of Zenoh's configuration (`access_control`), as
-/// one json5 value; `None` with `zenoh.access_control: false`.
+/// one json5 value; `None` with `zenoh.access_control: false`. Default
+/// deny. Without roles, one subject (every peer, or those of
+/// `allowed_peers`) may put on every input. With `zenoh.roles`, one
+/// subject per role (its certificates' common names): every role may
+/// subscribe to the outputs and see the node's graph entries, and each
+/// may put only on the inputs its `put` names (with their history, for
+/// the latched ones in rmw_zenoh's format).
 pub fn acl(cfg: &NodeConfig) -> Option<String> {
     if !cfg.zenoh.access_control {
         return None;
     }
-    let subject = if cfg.zenoh.allowed_peers.is_empty() {
-        r#"{ id: "peers" }"#.to_string()
-    } else {
+    let rule = |id: &str, flow: &str, messages: &str, keys: &[String]| {
         format!(
-            r#"{{ id: "peers", cert_common_names: {} }}"#,
-            quoted(&cfg.zenoh.allowed_peers)
+            r#"{{ id: "{id}", permission: "allow", flows: ["{flow}"], messages: [{messages}], key_exprs: {} }}"#,
+            quoted(keys)
         )
     };
-    let (i, o) = (quoted(&inputs(cfg)), quoted(&outputs(cfg)));
-    let rule = |id: &str, flow: &str, messages: &str, keys: &str| {
-        format!(
-            r#"{{ id: "{id}", permission: "allow", flows: ["{flow}"], messages: [{messages}], key_exprs: {keys} }}"#
-        )
-    };
-    let mut rules = vec![
-        rule("inputs_in", "ingress", r#""put""#, &i),
-        rule("inputs_sub", "egress", r#""declare_subscriber""#, &i),
+    let all_inputs = input_keys(cfg, &Topic::ALL);
+    let o = outputs(cfg);
+    // what every subject may do: be told the node's subscriptions, receive
+    // and subscribe to its outputs, see its graph entries and be asked for
+    // the latched inputs' history
+    let mut common = vec![
+        rule(
+            "inputs_sub",
+            "egress",
+            r#""declare_subscriber""#,
+            &all_inputs,
+        ),
         rule("outputs_out", "egress", r#""put""#, &o),
         rule("outputs_sub", "ingress", r#""declare_subscriber""#, &o),
     ];
     if cfg.key_format == KeyFormat::RmwZenoh {
         // the node's own liveliness tokens (the ROS graph) and the graph's
         // queries of them
-        let g = quoted(&[format!("@ros2_lv/{}/**", cfg.rmw_zenoh.domain_id)]);
-        rules.push(rule("graph_out", "egress", r#""liveliness_token""#, &g));
-        rules.push(rule(
+        let g = [format!("@ros2_lv/{}/**", cfg.rmw_zenoh.domain_id)];
+        common.push(rule("graph_out", "egress", r#""liveliness_token""#, &g));
+        common.push(rule(
             "graph_in",
             "ingress",
             r#""liveliness_query", "declare_liveliness_subscriber""#,
             &g,
         ));
     }
-    let history = latched(cfg);
+    let history = latched(cfg, &Topic::ALL);
     if !history.is_empty() {
         // the latched inputs' history: the node queries the publishers'
-        // caches (queryables they declare), watches their tokens and
-        // heartbeats, and declares its own token; the caches reply
-        let h = quoted(&history);
-        rules.push(rule(
+        // caches, watches their tokens and heartbeats, and declares its
+        // own token
+        common.push(rule(
             "history_out",
             "egress",
             r#""query", "declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "liveliness_token""#,
-            &h,
-        ));
-        rules.push(rule(
-            "history_in",
-            "ingress",
-            r#""declare_queryable", "reply", "put", "liveliness_token""#,
-            &h,
+            &history,
         ));
     }
-    let ids: Vec<String> = rules
-        .iter()
-        .filter_map(|r| r.split('"').nth(1).map(str::to_string))
-        .collect();
+    // who may put what: the inputs, and for the latched ones in rmw_zenoh's
+    // format their history (the caches' queryables, replies, heartbeats
+    // and tokens)
+    let put_rules = |id: &str, topics: &[Topic]| -> Vec<String> {
+        let mut r = Vec::new();
+        let keys = input_keys(cfg, topics);
+        if !keys.is_empty() {
+            r.push(rule(&format!("put_{id}"), "ingress", r#""put""#, &keys));
+        }
+        let h = latched(cfg, topics);
+        if !h.is_empty() {
+            r.push(rule(
+                &format!("history_in_{id}"),
+                "ingress",
+                r#""declare_queryable", "reply", "put", "liveliness_token""#,
+                &h,
+            ));
+        }
+        r
+    };
+    let id_of = |r: &String| r.split('"').nth(1).unwrap_or_default().to_string();
+    let ids = |rules: &[String]| quoted(&rules.iter().map(id_of).collect::<Vec<_>>());
+    let z = &cfg.zenoh;
+    let mut rules = common.clone();
+    let mut subjects = Vec::new();
+    let mut policies = Vec::new();
+    if z.roles.is_empty() {
+        subjects.push(if z.allowed_peers.is_empty() {
+            r#"{ id: "peers" }"#.to_string()
+        } else {
+            format!(
+                r#"{{ id: "peers", cert_common_names: {} }}"#,
+                quoted(&z.allowed_peers)
+            )
+        });
+        let own = put_rules("peers", &Topic::ALL);
+        let mut all = common.clone();
+        all.extend(own.iter().cloned());
+        rules.extend(own);
+        policies.push(format!(
+            r#"{{ rules: {}, subjects: ["peers"] }}"#,
+            ids(&all)
+        ));
+    } else {
+        let role_ids: Vec<String> = z.roles.iter().map(|r| format!("role_{}", r.name)).collect();
+        for (r, id) in z.roles.iter().zip(&role_ids) {
+            subjects.push(format!(
+                r#"{{ id: "{id}", cert_common_names: {} }}"#,
+                quoted(&r.cert_common_names)
+            ));
+            let own = put_rules(&r.name, &r.put);
+            if !own.is_empty() {
+                policies.push(format!(r#"{{ rules: {}, subjects: ["{id}"] }}"#, ids(&own)));
+            }
+            rules.extend(own);
+        }
+        policies.push(format!(
+            r#"{{ rules: {}, subjects: {} }}"#,
+            ids(&common),
+            quoted(&role_ids)
+        ));
+    }
     Some(format!(
-        r#"{{ enabled: true, default_permission: "deny", rules: [{}], subjects: [{subject}], policies: [{{ rules: {}, subjects: ["peers"] }}] }}"#,
+        r#"{{ enabled: true, default_permission: "deny", rules: [{}], subjects: [{}], policies: [{}] }}"#,
         rules.join(", "),
-        quoted(&ids),
+        subjects.join(", "),
+        policies.join(", "),
     ))
 }
 

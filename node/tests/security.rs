@@ -134,17 +134,25 @@ fn drive(cfg: &NodeConfig, session: &zenoh::Session, seconds: f64) -> (usize, us
     (moving, srx.try_iter().count())
 }
 
-#[test]
-fn only_the_robots_certificate_commands_the_node() {
-    let dir = tempfile::tempdir().unwrap();
-    let ca = Ca::new(dir.path(), "robot-ca");
-    let other_ca = Ca::new(dir.path(), "other-ca");
+/// A node listening on `tls/127.0.0.1:<free port>` only, with the
+/// certificate `ca` signs for `lbcbf-node`: its port, endpoint and
+/// configuration.
+fn tls_node(ca: &Ca, dir: &Path) -> (u16, String, NodeConfig) {
     let port = free_port();
     let endpoint = format!("tls/127.0.0.1:{port}");
     let mut cfg = NodeConfig::default();
     cfg.zenoh.listen = vec![endpoint.clone()];
     cfg.zenoh.plain_tcp = PlainTcp::Off;
-    cfg.zenoh.tls = Some(ca.tls(dir.path(), "lbcbf-node"));
+    cfg.zenoh.tls = Some(ca.tls(dir, "lbcbf-node"));
+    (port, endpoint, cfg)
+}
+
+#[test]
+fn only_the_robots_certificate_commands_the_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let ca = Ca::new(dir.path(), "robot-ca");
+    let other_ca = Ca::new(dir.path(), "other-ca");
+    let (port, endpoint, mut cfg) = tls_node(&ca, dir.path());
     cfg.zenoh.allowed_peers = vec!["base-bridge".to_string()];
     cfg.scan.enabled = false;
     cfg.tf.enabled = false;
@@ -257,4 +265,181 @@ fn endpoints_are_checked_against_the_tls_settings() {
     let mut cfg = NodeConfig::default();
     cfg.zenoh.allowed_peers = vec!["base-bridge".into()];
     invalid(&cfg, "zenoh.allowed_peers"); // common names need mutual TLS
+    // roles: mutual TLS, not beside allowed_peers, unique names, each
+    // bound to common names
+    let role = |name: &str, cns: &[&str]| lbcbf_node::Role {
+        name: name.into(),
+        cert_common_names: cns.iter().map(|c| c.to_string()).collect(),
+        put: vec![lbcbf_node::Topic::Cmd],
+    };
+    let mut cfg = NodeConfig::default();
+    cfg.zenoh.roles = vec![role("planner", &["nav2"])];
+    invalid(&cfg, "zenoh.roles"); // no TLS
+    let dir = tempfile::tempdir().unwrap();
+    let ca = Ca::new(dir.path(), "ca");
+    cfg.zenoh.tls = Some(ca.tls(dir.path(), "node"));
+    cfg.validate().unwrap();
+    for roles in [
+        vec![role("planner", &["nav2"]), role("planner", &["other"])],
+        vec![role("", &["nav2"])],
+        vec![role("a b", &["nav2"])],
+        vec![role("planner", &[])],
+        vec![role("planner", &[""])],
+    ] {
+        let mut c = cfg.clone();
+        c.zenoh.roles = roles;
+        invalid(&c, "zenoh.roles");
+    }
+    let mut c = cfg.clone();
+    c.zenoh.allowed_peers = vec!["nav2".into()];
+    invalid(&c, "zenoh.roles");
+}
+
+/// `zenoh.roles`: each role puts only on its inputs. The planner's map and
+/// odometry are refused (the node waits for a map, the robot does not
+/// move); with the map server's map and the localization's odometry the
+/// planner's commands drive; the localization's and the viewer's commands
+/// are refused (the node is idle); the viewer receives the outputs.
+#[test]
+fn each_role_puts_only_on_its_inputs() {
+    use lbcbf_node::{Role, Topic};
+    let dir = tempfile::tempdir().unwrap();
+    let ca = Ca::new(dir.path(), "robot-ca");
+    let (port, endpoint, mut cfg) = tls_node(&ca, dir.path());
+    let role = |name: &str, put: &[Topic]| Role {
+        name: name.into(),
+        cert_common_names: vec![format!("{name}-host")],
+        put: put.to_vec(),
+    };
+    cfg.zenoh.roles = vec![
+        role("planner", &[Topic::Cmd]),
+        role("localization", &[Topic::Odom, Topic::Tf]),
+        role("map_server", &[Topic::Map, Topic::TfStatic]),
+        role("viewer", &[]),
+    ];
+    cfg.scan.enabled = false;
+    cfg.tf.enabled = false;
+    cfg.key_prefix = format!("lbcbf_roles_{port}");
+    cfg.validate().unwrap();
+    let (stop, node) = start(&cfg);
+    let session = |name: &str| {
+        let s = peer(
+            &endpoint,
+            ca.tls(dir.path(), &format!("{name}-host")),
+            false,
+        );
+        assert!(connected(&s, Duration::from_secs(5)), "{name} connects");
+        s
+    };
+    let (planner, localization, map_server, viewer) = (
+        session("planner"),
+        session("localization"),
+        session("map_server"),
+        session("viewer"),
+    );
+    // the viewer watches the outputs
+    let (ctx, crx) = mpsc::channel::<(Instant, Twist)>();
+    let (stx, srx) = mpsc::channel::<(Instant, DiagnosticStatus)>();
+    let _c = viewer
+        .declare_subscriber(cfg.key(&cfg.topics.cmd_out))
+        .callback(move |s| {
+            let _ = ctx.send((
+                Instant::now(),
+                Twist::from_cdr(&s.payload().to_bytes()).unwrap(),
+            ));
+        })
+        .wait()
+        .unwrap();
+    let _s = viewer
+        .declare_subscriber(cfg.key(&cfg.topics.status))
+        .callback(move |s| {
+            let st = DiagnosticStatus::from_cdr(&s.payload().to_bytes()).unwrap();
+            let _ = stx.send((Instant::now(), st));
+        })
+        .wait()
+        .unwrap();
+    let base = Base::new([0.8, 1.5], 0.0, 0);
+    let map = room(80, 60, None).to_cdr();
+    let bytes = |t: Topic| match t {
+        Topic::Map => map.clone(),
+        Topic::Odom => base.odometry("map").to_cdr(),
+        _ => Twist::planar(0.2, 0.0).to_cdr(),
+    };
+    // each session puts the inputs listed for it, every 20 ms, for `seconds`
+    let act = |who: &[(&zenoh::Session, &[Topic])], seconds: f64| {
+        let t0 = Instant::now();
+        while t0.elapsed().as_secs_f64() < seconds {
+            for (s, topics) in who {
+                for t in *topics {
+                    s.put(cfg.key(t.name(&cfg)), bytes(*t)).wait().unwrap();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        t0
+    };
+    let everything = [Topic::Map, Topic::Odom, Topic::Cmd];
+    // the planner alone, putting everything: only its command passes
+    let p1 = act(&[(&planner, &everything)], 1.5);
+    // the roles each with their own: the robot drives
+    let p2 = act(
+        &[
+            (&map_server, &[Topic::Map]),
+            (&localization, &[Topic::Odom]),
+            (&planner, &[Topic::Cmd]),
+        ],
+        2.0,
+    );
+    // the localization and the viewer command, the planner is silent
+    let p3 = act(
+        &[
+            (&map_server, &[Topic::Map]),
+            (&localization, &[Topic::Odom, Topic::Cmd]),
+            (&viewer, &[Topic::Cmd]),
+        ],
+        1.5,
+    );
+    let end = Instant::now();
+    std::thread::sleep(Duration::from_millis(100));
+    let cmds: Vec<_> = crx.try_iter().collect();
+    let statuses: Vec<_> = srx.try_iter().collect();
+    let in_phase = |a: Instant, b: Instant| {
+        let moving = cmds
+            .iter()
+            .filter(|(t, c)| *t >= a && *t < b && c.linear[0] > 0.0)
+            .count();
+        let msgs: Vec<&str> = statuses
+            .iter()
+            .filter(|(t, _)| *t >= a && *t < b)
+            .map(|(_, s)| s.message.as_str())
+            .collect();
+        (moving, msgs)
+    };
+    let (moving, msgs) = in_phase(p1, p2);
+    assert_eq!(moving, 0, "the planner's map and odometry moved the robot");
+    assert!(
+        msgs.len() > 20 && msgs.iter().all(|m| m.contains("no map")),
+        "{msgs:?}"
+    );
+    let (moving, msgs) = in_phase(p2, p3);
+    assert!(moving > 20, "{moving}: the roles' own inputs did not drive");
+    assert!(
+        msgs.iter().any(|m| *m == "nominal" || *m == "modified"),
+        "{msgs:?}"
+    );
+    // from one command timeout into the third phase: idle, nothing moves
+    let (moving, msgs) = in_phase(p3 + Duration::from_millis(700), end);
+    assert_eq!(
+        moving, 0,
+        "the localization's or the viewer's command moved the robot"
+    );
+    assert!(
+        msgs.len() > 20 && msgs.iter().all(|m| *m == "idle"),
+        "{msgs:?}"
+    );
+    for s in [planner, localization, map_server, viewer] {
+        s.close().wait().unwrap();
+    }
+    stop.store(true, Ordering::Relaxed);
+    node.join().unwrap().unwrap();
 }
