@@ -22,7 +22,8 @@ odom_timeout: 0.2
 scan_timeout: 0.5
 cmd_timeout: 0.5           # no planner command for this long: idle
 stop_pub_timeout: 2.0      # idle: zeros for this long, then nothing (teleop, docking may drive)
-check_stamps: true         # false under use_sim_time
+check_stamps: true         # inputs aged by their stamps (false: clocks not synchronised)
+use_sim_time: false        # true in Gazebo or Isaac: the clock is /clock
 check_frames: true
 resync_speed: 0.05
 # tick_priority: 80        # SCHED_FIFO for the ticks (needs CAP_SYS_NICE or an rtprio limit)

@@ -80,6 +80,9 @@ pub struct Topics {
     pub tf: String,
     /// Static transforms (`tf2_msgs/TFMessage`). Default `tf_static`.
     pub tf_static: String,
+    /// Simulated time (`rosgraph_msgs/Clock`, read with `use_sim_time`).
+    /// Default `/clock`.
+    pub clock: String,
     /// `cmd_in` and `cmd_out` carry `geometry_msgs/TwistStamped` (Nav2's
     /// `enable_stamped_cmd_vel`, its default from Kilted on) instead of
     /// `Twist`: the bytes do not say which. Default `false`.
@@ -98,6 +101,7 @@ impl Default for Topics {
             diagnostics: "/diagnostics".into(),
             tf: "tf".into(),
             tf_static: "tf_static".into(),
+            clock: "/clock".into(),
             stamped: false,
         }
     }
@@ -481,6 +485,13 @@ pub struct NodeConfig {
     /// (clocks synchronised across computers differ by a few ms). Default
     /// `0.05`.
     pub stamp_tolerance: f64,
+    /// Simulated time, as ROS 2's `use_sim_time`: the node's clock is
+    /// `/clock` (`topics.clock`, `rosgraph_msgs/Clock`, as Gazebo and
+    /// Isaac publish it). It ticks every `1 / rate_hz` of that clock,
+    /// ages its inputs and compares their stamps by it, and stamps its
+    /// outputs with it; before the first `/clock` it stops (at the wall
+    /// clock's rate). Default `false`: the wall clock.
+    pub use_sim_time: bool,
     /// Odometry whose frame is neither the map's nor, with TF, the
     /// odometry frame stops the robot. Default `true`.
     pub check_frames: bool,
@@ -531,6 +542,7 @@ impl Default for NodeConfig {
             diagnostics_period: 1.0,
             check_stamps: true,
             stamp_tolerance: 0.05,
+            use_sim_time: false,
             check_frames: true,
             resync_speed: 0.05,
             tick_priority: None,
@@ -634,6 +646,7 @@ impl NodeConfig {
             Topic::Scan => self.scan.enabled,
             Topic::Map => self.map.file.is_none(),
             Topic::Tf | Topic::TfStatic => self.tf.enabled,
+            Topic::Clock => self.use_sim_time,
             Topic::Cmd | Topic::Odom => true,
         }
     }
@@ -816,6 +829,7 @@ impl NodeConfig {
             &self.topics.diagnostics,
             &self.topics.tf,
             &self.topics.tf_static,
+            &self.topics.clock,
         ] {
             let k = t.trim_matches('/');
             if k.is_empty() || k.contains(['*', '$', '?', '#']) {

@@ -79,6 +79,9 @@ struct Args {
     /// The commands in and out are geometry_msgs/TwistStamped.
     #[arg(long)]
     stamped: bool,
+    /// Simulated time: the node's clock is /clock (use_sim_time).
+    #[arg(long)]
+    use_sim_time: bool,
     /// Do not read /tf and /tf_static.
     #[arg(long)]
     no_tf: bool,
@@ -139,6 +142,7 @@ fn config(args: &Args) -> Result<NodeConfig, lbcbf_node::NodeError> {
         c.scan.enabled = false;
     }
     c.topics.stamped |= args.stamped;
+    c.use_sim_time |= args.use_sim_time;
     if args.no_tf {
         c.tf.enabled = false;
     }

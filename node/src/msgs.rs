@@ -606,3 +606,23 @@ impl RosMessage for DiagnosticArray {
         Ok(Self { header, status })
     }
 }
+
+/// `rosgraph_msgs/msg/Clock`: simulated time (`/clock`, with
+/// `use_sim_time`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Clock {
+    /// The simulation's time.
+    pub clock: Time,
+}
+
+impl RosMessage for Clock {
+    const TYPE: &'static str = "rosgraph_msgs/msg/Clock";
+    fn write(&self, w: &mut CdrWriter) {
+        self.clock.write(w);
+    }
+    fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
+        Ok(Self {
+            clock: Time::read(r)?,
+        })
+    }
+}

@@ -24,7 +24,7 @@ use zenoh_ext::{ZDeserializer, ZSerializer};
 
 use crate::config::NodeConfig;
 use crate::msgs::{
-    DiagnosticArray, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage,
+    Clock, DiagnosticArray, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage,
     TfMessage, Twist, TwistStamped,
 };
 use crate::safety::Topic;
@@ -66,6 +66,9 @@ pub fn type_hash(ros_type: &str) -> Option<&'static str> {
         }
         "diagnostic_msgs/msg/DiagnosticStatus" => {
             "RIHS01_b0e3e692ea2d54a8af2f4ef1930e81556a2db55216b771f8a7d2724ed47bf0e4"
+        }
+        "rosgraph_msgs/msg/Clock" => {
+            "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"
         }
         "diagnostic_msgs/msg/DiagnosticArray" => {
             "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"
@@ -155,6 +158,15 @@ pub fn input_type(cfg: &NodeConfig, topic: Topic) -> (&'static str, Qos) {
             },
         ),
         Topic::TfStatic => (TfMessage::TYPE, latched),
+        // rclcpp's ClockQoS: best effort, keep last 1
+        Topic::Clock => (
+            Clock::TYPE,
+            Qos {
+                best_effort: true,
+                transient_local: false,
+                depth: 1,
+            },
+        ),
     }
 }
 

@@ -15,8 +15,8 @@ use crate::config::NodeConfig;
 use crate::error::NodeError;
 use crate::map_input::grid_with_frame;
 use crate::msgs::{
-    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Time, Twist,
-    TwistStamped,
+    Clock, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Time,
+    Twist, TwistStamped,
 };
 use crate::tf::{Pose2, TfBuffer, TfError};
 use crate::twist_map::TwistMapping;
@@ -38,6 +38,8 @@ pub enum Topic {
     Tf,
     /// Static transforms (`/tf_static`).
     TfStatic,
+    /// Simulated time (`/clock`, with `use_sim_time`).
+    Clock,
 }
 
 impl Topic {
@@ -49,13 +51,14 @@ impl Topic {
     }
 
     /// Every input topic.
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 7] = [
         Topic::Cmd,
         Topic::Odom,
         Topic::Scan,
         Topic::Map,
         Topic::Tf,
         Topic::TfStatic,
+        Topic::Clock,
     ];
 
     /// The topic's name in the configuration.
@@ -67,6 +70,7 @@ impl Topic {
             Topic::Map => &cfg.topics.map,
             Topic::Tf => &cfg.topics.tf,
             Topic::TfStatic => &cfg.topics.tf_static,
+            Topic::Clock => &cfg.topics.clock,
         }
     }
 
@@ -84,6 +88,7 @@ impl Topic {
             Topic::Map => "map",
             Topic::Tf => "tf",
             Topic::TfStatic => "tf_static",
+            Topic::Clock => "clock",
         }
     }
 }
@@ -103,6 +108,8 @@ pub enum Message {
     CmdStamped(TwistStamped),
     /// A `TFMessage` (on `/tf` or `/tf_static`).
     Tf(TfMessage),
+    /// A `Clock` (on `/clock`).
+    Clock(Clock),
 }
 
 /// Decodes a payload received on `topic`, the command as a `Twist` (never
@@ -150,6 +157,7 @@ fn decode_as(topic: Topic, payload: &[u8], stamped: bool) -> Result<Message, Nod
         Topic::Scan => Message::Scan(LaserScan::from_cdr(payload)?),
         Topic::Map => Message::Map(OccupancyGridMsg::from_cdr(payload)?),
         Topic::Tf | Topic::TfStatic => Message::Tf(TfMessage::from_cdr(payload)?),
+        Topic::Clock => Message::Clock(Clock::from_cdr(payload)?),
     })
 }
 
@@ -306,7 +314,7 @@ pub struct SafetyNode {
     clf: RoverClf,
     filter: Option<Filter>,
     map_frame: String,
-    slots: [Slot; 6],
+    slots: [Slot; 7],
     cmd: Twist,
     /// The stamp of the latest `TwistStamped` (ROS time \[s\]; `None` for
     /// a `Twist` or a zero stamp).
@@ -320,7 +328,9 @@ pub struct SafetyNode {
     relocalisations: u64,
     /// Samples dropped per topic by rmw_zenoh's sequence numbers
     /// ([`crate::sequence`]): replayed, unattached.
-    dropped: [[u64; 2]; 6],
+    dropped: [[u64; 2]; 7],
+    /// The latest `/clock` \[s\] (with `use_sim_time`).
+    sim_time: Option<f64>,
     odom: Option<Box<Odometry>>,
     scan: Option<LaserScan>,
     scan_new: bool,
@@ -367,7 +377,8 @@ impl SafetyNode {
             ros_epoch: None,
             map_odom: None,
             relocalisations: 0,
-            dropped: [[0; 2]; 6],
+            dropped: [[0; 2]; 7],
+            sim_time: None,
             odom: None,
             scan: None,
             scan_new: false,
@@ -415,6 +426,26 @@ impl SafetyNode {
     /// (`None`: none yet).
     pub fn input_age(&self, topic: Topic, now: f64) -> Option<f64> {
         self.slots[topic.slot()].at.map(|at| now - at)
+    }
+
+    /// The node's clock went back (a simulation reset): every input must
+    /// come again, as the dynamic transforms (the static ones stay: they
+    /// are published once), and the filter restarts as at a start.
+    pub fn time_reset(&mut self) {
+        for s in &mut self.slots {
+            s.at = None;
+        }
+        self.tf.clear_dynamic();
+        self.cmd_stamp = None;
+        self.map_odom = None;
+        self.running = false;
+        self.t0 = None;
+        self.first_tick = None;
+    }
+
+    /// The latest `/clock` \[s\] (with `use_sim_time`: the node's time).
+    pub fn sim_time(&self) -> Option<f64> {
+        self.sim_time
     }
 
     /// The filter, once a map is installed.
@@ -527,6 +558,7 @@ impl SafetyNode {
                         self.scan = Some(s);
                         self.scan_new = true;
                     }
+                    Some(Message::Clock(c)) => self.sim_time = Some(c.clock.seconds()),
                     Some(Message::Map(_)) | None => {}
                 }
             }
@@ -636,6 +668,10 @@ impl SafetyNode {
     /// The first fault of the inputs other than the command at `now`.
     fn check_inputs(&self, now: f64) -> Option<StopReason> {
         let slot = |t: Topic| &self.slots[t.slot()];
+        // under simulated time, nothing before the first /clock
+        if self.cfg.use_sim_time && self.sim_time.is_none() {
+            return Some(StopReason::Missing(Topic::Clock));
+        }
         if let Some(e) = &slot(Topic::Map).fault {
             return Some(StopReason::Malformed {
                 topic: Topic::Map,

@@ -175,6 +175,12 @@ impl TfBuffer {
         }
     }
 
+    /// Forgets every dynamic link (those of `/tf`), keeping the static ones:
+    /// after the clock went back, their times are in its future.
+    pub fn clear_dynamic(&mut self) {
+        self.links.retain(|_, l| l.at.is_none());
+    }
+
     /// The pose of `child` in `parent` at `now`, and fails if a dynamic
     /// link on the path is older than `timeout` \[s\]. No allocation.
     pub fn lookup(

@@ -2,7 +2,7 @@
 //! alone owns the [`SafetyNode`]; a fixed-rate loop
 //! publishes its command and status; maps are built on their own thread.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
@@ -131,6 +131,46 @@ impl Output {
     }
 }
 
+/// The node's clock: the wall clock since the run's start, or, with
+/// `use_sim_time`, the latest `/clock` (0 before the first), shared with
+/// the subscribers' threads so that each input is timed on arrival.
+#[derive(Debug, Clone)]
+struct NodeClock {
+    start: Instant,
+    /// The latest `/clock` \[s\] as `f64` bits (NaN: none yet).
+    sim: Option<Arc<AtomicU64>>,
+}
+
+impl NodeClock {
+    fn new(start: Instant, sim_time: bool) -> Self {
+        Self {
+            start,
+            sim: sim_time.then(|| Arc::new(AtomicU64::new(f64::NAN.to_bits()))),
+        }
+    }
+
+    /// The node's time now \[s\].
+    fn now(&self) -> f64 {
+        match &self.sim {
+            Some(c) => {
+                let t = f64::from_bits(c.load(Ordering::Acquire));
+                if t.is_finite() { t } else { 0.0 }
+            }
+            None => self.start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// A `/clock` received (simulated time only).
+    fn set(&self, t: f64) {
+        if let Some(c) = &self.sim {
+            c.store(t.to_bits(), Ordering::Release);
+        }
+    }
+}
+
+/// How often the tick loop looks at `/clock` under simulated time.
+const SIM_POLL: Duration = Duration::from_millis(1);
+
 /// How long a latched input's history query may take: as rmw_zenoh's
 /// transient-local subscriptions, without a practical limit (the node
 /// stops for want of a map meanwhile).
@@ -255,8 +295,14 @@ pub fn run(
     }
     let session = zenoh::open(zenoh_config(&cfg)?).wait().map_err(zerr)?;
     let start = Instant::now();
-    // ROS time is the wall clock: stamps are compared with it
-    node.set_ros_epoch(wall_epoch(start));
+    // ROS time is the wall clock (or, simulated, /clock itself): stamps
+    // are compared with it
+    node.set_ros_epoch(if cfg.use_sim_time {
+        0.0
+    } else {
+        wall_epoch(start)
+    });
+    let clock = NodeClock::new(start, cfg.use_sim_time);
     let (inbox, mail) = mpsc::channel::<Inbox>();
     let mut subscribers = Vec::new();
     for topic in Topic::ALL {
@@ -265,6 +311,7 @@ pub fn run(
         }
         let inbox = inbox.clone();
         let decoder = cfg.clone();
+        let clock = clock.clone();
         // rmw_zenoh's format: each publisher's sequence numbers must rise
         let sequences =
             (cfg.key_format == KeyFormat::RmwZenoh).then(|| Mutex::new(Sequences::default()));
@@ -287,7 +334,10 @@ pub fn run(
             // decoded (and a map turned into a grid) here, off the tick
             let bytes = sample.payload().to_bytes();
             let msg = decode_for(&decoder, topic, &bytes);
-            let now = start.elapsed().as_secs_f64();
+            if let Ok(Message::Clock(c)) = &msg {
+                clock.set(c.clock.seconds());
+            }
+            let now = clock.now();
             let item = match msg {
                 Ok(Message::Map(g)) => Inbox::Grid(topic, grid_with_frame(&g, &decoder), now),
                 msg => Inbox::Input(topic, msg, now),
@@ -348,7 +398,7 @@ pub fn run(
             &cfg,
             seconds,
             &stop,
-            start,
+            &clock,
             period,
             &mut node,
             &mail,
@@ -365,8 +415,8 @@ pub fn run(
         Ok(Err(e)) => format!("error: {e}"),
         Err(_) => "a panic".to_string(),
     };
-    let t = start.elapsed().as_secs_f64();
-    let ros = wall_epoch(start) + t;
+    let t = clock.now();
+    let ros = node.ros_time(t).unwrap_or(f64::NAN);
     let last = node.exit_tick(why);
     let _ = cmd_out.put(command(&cfg, last.twist, ros), ros);
     let _ = status_out.put(node.status(&last, t).to_cdr(), ros);
@@ -397,61 +447,112 @@ fn tick_loop(
     cfg: &NodeConfig,
     seconds: Option<f64>,
     stop: &AtomicBool,
-    start: Instant,
+    clock: &NodeClock,
     period: Duration,
     node: &mut SafetyNode,
     mail: &mpsc::Receiver<Inbox>,
     builder: &MapBuilder<(u64, OccupancyGrid, String)>,
+    outputs: &mut [&mut Output; 3],
+    summary: &mut RunSummary,
+) -> Result<(), NodeError> {
+    let start = clock.start;
+    let mut deadline = Instant::now();
+    let mut diagnostics = Diagnostics::new();
+    // simulated time: the next tick's time on /clock, and the last tick's
+    let (p, mut next_sim, mut last_t) = (period.as_secs_f64(), None::<f64>, f64::NEG_INFINITY);
+    while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
+    {
+        let t = if cfg.use_sim_time {
+            // every period of /clock (at whatever speed it runs), polled
+            // every millisecond; before the first /clock, at the wall
+            // clock's rate (a stop: no clock)
+            std::thread::sleep(SIM_POLL);
+            drain(node, mail);
+            let Some(now) = node.sim_time() else {
+                if Instant::now() < deadline {
+                    continue;
+                }
+                deadline += period;
+                tick_once(cfg, node, 0.0, builder, &mut diagnostics, outputs, summary)?;
+                continue;
+            };
+            if now < last_t {
+                // the simulation was reset: its time starts again
+                node.time_reset();
+                next_sim = None;
+            }
+            let n = next_sim.unwrap_or(now);
+            if now < n {
+                continue;
+            }
+            next_sim = Some(n + p * ((now - n) / p).floor() + p);
+            now
+        } else {
+            deadline += period;
+            let now = Instant::now();
+            if deadline > now {
+                std::thread::sleep(deadline - now);
+            } else if now - deadline > period {
+                summary.late += 1;
+                deadline = now; // do not burst to catch up
+            }
+            // ROS time is the wall clock, read again every tick: a step of
+            // the wall clock (NTP) moves the publishers' stamps and the
+            // node's clock together
+            node.set_ros_epoch(wall_epoch(start));
+            drain(node, mail);
+            start.elapsed().as_secs_f64()
+        };
+        last_t = t;
+        tick_once(cfg, node, t, builder, &mut diagnostics, outputs, summary)?;
+    }
+    Ok(())
+}
+
+/// What arrived since the last tick, in order of arrival, handed to the
+/// node.
+fn drain(node: &mut SafetyNode, mail: &mpsc::Receiver<Inbox>) {
+    while let Ok(item) = mail.try_recv() {
+        match item {
+            Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
+            Inbox::Dropped(topic, why) => node.count_dropped(topic, why),
+            Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
+            Inbox::Built(generation, frame, map, cells) => {
+                node.install_map(generation, frame, map.map(|m| *m), cells)
+            }
+        }
+    }
+}
+
+/// One tick at the node's time `t`: the command (unless quiet), the
+/// status, the diagnostics when due, a map build when one was asked for.
+fn tick_once(
+    cfg: &NodeConfig,
+    node: &mut SafetyNode,
+    t: f64,
+    builder: &MapBuilder<(u64, OccupancyGrid, String)>,
+    diagnostics: &mut Diagnostics,
     [cmd_out, status_out, diagnostics_out]: &mut [&mut Output; 3],
     summary: &mut RunSummary,
 ) -> Result<(), NodeError> {
-    let mut deadline = Instant::now();
-    let mut diagnostics = Diagnostics::new();
-    while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
-    {
-        deadline += period;
-        let now = Instant::now();
-        if deadline > now {
-            std::thread::sleep(deadline - now);
-        } else if now - deadline > period {
-            summary.late += 1;
-            deadline = now; // do not burst to catch up
-        }
-        // ROS time is the wall clock, read again every tick: a step of the
-        // wall clock (NTP) moves the publishers' stamps and the node's
-        // clock together
-        node.set_ros_epoch(wall_epoch(start));
-        // what arrived since the last tick, in order of arrival
-        while let Ok(item) = mail.try_recv() {
-            match item {
-                Inbox::Input(topic, msg, at) => node.receive(topic, msg, at),
-                Inbox::Dropped(topic, why) => node.count_dropped(topic, why),
-                Inbox::Grid(topic, grid, at) => node.receive_grid(topic, grid, at),
-                Inbox::Built(generation, frame, map, cells) => {
-                    node.install_map(generation, frame, map.map(|m| *m), cells)
-                }
-            }
-        }
-        let t = start.elapsed().as_secs_f64();
-        let ros = node.ros_time(t).unwrap_or(f64::NAN);
-        let tick = node.tick(t);
-        let status = node.status(&tick, t);
-        let request = node.take_map_request();
-        if tick.publish {
-            cmd_out.put(command(cfg, tick.twist, ros), ros)?;
-        }
-        status_out.put(status.to_cdr(), ros)?;
-        diagnostics.record(&tick, t);
-        if diagnostics.due(t, cfg.diagnostics_period) {
-            let array = diagnostics.take(node, &status, t, ros);
-            diagnostics_out.put(array.to_cdr(), ros)?;
-        }
-        summary.ticks += 1;
-        summary.stops += u64::from(tick.stop.is_some());
-        summary.quiet += u64::from(!tick.publish);
-        if let Some(request) = request {
-            builder.submit(request);
-        }
+    let ros = node.ros_time(t).unwrap_or(f64::NAN);
+    let tick = node.tick(t);
+    let status = node.status(&tick, t);
+    let request = node.take_map_request();
+    if tick.publish {
+        cmd_out.put(command(cfg, tick.twist, ros), ros)?;
+    }
+    status_out.put(status.to_cdr(), ros)?;
+    diagnostics.record(&tick, t);
+    if diagnostics.due(t, cfg.diagnostics_period) {
+        let array = diagnostics.take(node, &status, t, ros);
+        diagnostics_out.put(array.to_cdr(), ros)?;
+    }
+    summary.ticks += 1;
+    summary.stops += u64::from(tick.stop.is_some());
+    summary.quiet += u64::from(!tick.publish);
+    if let Some(request) = request {
+        builder.submit(request);
     }
     Ok(())
 }

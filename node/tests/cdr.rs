@@ -176,7 +176,7 @@ proptest! {
 
     /// Random bytes on any topic: an error or a message, never a panic.
     #[test]
-    fn random_payloads_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600), k in 0usize..6) {
+    fn random_payloads_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600), k in 0usize..7) {
         let _ = decode(Topic::ALL[k], &bytes);
         let _ = decode_for(&stamped(), Topic::ALL[k], &bytes);
         let mut with_header = vec![0, 1, 0, 0];

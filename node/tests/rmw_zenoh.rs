@@ -158,12 +158,7 @@ fn node_and_peer(
     cfg.scan.enabled = false;
     cfg.tf.enabled = false;
     let (stop, node) = start(&cfg);
-    let mut client = NodeConfig::default();
-    client.zenoh.connect = vec![endpoint];
-    client.zenoh.access_control = false;
-    let mut zc = zenoh_config(&client).unwrap();
-    zc.insert_json5("connect/timeout_ms", "5000").unwrap();
-    let session = zenoh::open(zc).wait().unwrap();
+    let session = common::peer(&endpoint);
     (cfg, stop, node, session)
 }
 

@@ -236,6 +236,7 @@ fn bad_payloads(topic: Topic) -> Vec<(&'static str, Vec<u8>)> {
         Topic::Scan => a_scan(&Base::new([1.0, 1.5], 0.0, 0)).to_cdr(),
         Topic::Map => room(80, 60, None).to_cdr(),
         Topic::Tf | Topic::TfStatic => map_odom().to_cdr(),
+        Topic::Clock => lbcbf_node::msgs::Clock::default().to_cdr(),
     };
     let mut big_endian = good.clone();
     big_endian[1] = 0x00;
@@ -249,6 +250,8 @@ fn bad_payloads(topic: Topic) -> Vec<(&'static str, Vec<u8>)> {
         Topic::Map => good.len() - 1,
         // the rotation's w
         Topic::Tf | Topic::TfStatic => good.len() - 8,
+        // no float: the bytes after the stamp (trailing)
+        Topic::Clock => good.len(),
     };
     for b in &mut nan[at..(at + 8).min(good.len())] {
         // 0xff..: a NaN; a map cell of 127 is outside -1..=100
@@ -268,7 +271,8 @@ fn bad_payloads(topic: Topic) -> Vec<(&'static str, Vec<u8>)> {
 
 #[test]
 fn a_malformed_payload_stops_until_a_valid_message_comes() {
-    for topic in Topic::ALL {
+    // (`/clock` only with simulated time: tests/sim_time.rs)
+    for topic in Topic::ALL.into_iter().filter(|t| *t != Topic::Clock) {
         for (what, bytes) in bad_payloads(topic) {
             let mut node = node_with_map(cfg(true), &room(80, 60, None));
             let base = Base::new([1.0, 1.5], 0.0, 0);
@@ -314,6 +318,7 @@ fn a_malformed_payload_stops_until_a_valid_message_comes() {
                 Topic::Scan => a_scan(&base).to_cdr(),
                 Topic::Map => room(80, 60, None).to_cdr(),
                 Topic::Tf | Topic::TfStatic => map_odom().to_cdr(),
+                Topic::Clock => lbcbf_node::msgs::Clock::default().to_cdr(),
             };
             node.receive(topic, decode(topic, &valid), 0.04);
             if let Some((g, grid, frame)) = node.take_map_request() {

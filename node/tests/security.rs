@@ -100,22 +100,7 @@ fn connected(session: &zenoh::Session, wait: Duration) -> bool {
 /// What a peer that drives the node for `seconds` sees: the commands with
 /// a forward speed and the statuses it received.
 fn drive(cfg: &NodeConfig, session: &zenoh::Session, seconds: f64) -> (usize, usize) {
-    let (ctx, crx) = mpsc::channel::<Twist>();
-    let (stx, srx) = mpsc::channel::<DiagnosticStatus>();
-    let _c = session
-        .declare_subscriber(cfg.key(&cfg.topics.cmd_out))
-        .callback(move |s| {
-            let _ = ctx.send(Twist::from_cdr(&s.payload().to_bytes()).unwrap());
-        })
-        .wait()
-        .unwrap();
-    let _s = session
-        .declare_subscriber(cfg.key(&cfg.topics.status))
-        .callback(move |s| {
-            let _ = stx.send(DiagnosticStatus::from_cdr(&s.payload().to_bytes()).unwrap());
-        })
-        .wait()
-        .unwrap();
+    let w = common::watch(session, cfg);
     let put = |topic: &str, bytes: Vec<u8>| session.put(cfg.key(topic), bytes).wait().unwrap();
     let base = Base::new([0.8, 1.5], 0.0, 0);
     let map = room(80, 60, None).to_cdr();
@@ -130,8 +115,8 @@ fn drive(cfg: &NodeConfig, session: &zenoh::Session, seconds: f64) -> (usize, us
         std::thread::sleep(Duration::from_millis(20));
         k += 1;
     }
-    let moving = crx.try_iter().filter(|t| t.linear[0] > 0.0).count();
-    (moving, srx.try_iter().count())
+    let moving = w.cmds.try_iter().filter(|t| t.linear[0] > 0.0).count();
+    (moving, w.statuses.try_iter().count())
 }
 
 /// A node listening on `tls/127.0.0.1:<free port>` only, with the

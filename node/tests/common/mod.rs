@@ -211,3 +211,50 @@ pub fn map_odom() -> lbcbf_node::msgs::TfMessage {
         )],
     }
 }
+
+/// A peer session (no access control of its own) connected to the node's
+/// `endpoint` on loopback, waiting up to 5 s for the connection.
+pub fn peer(endpoint: &str) -> zenoh::Session {
+    use zenoh::Wait;
+    let mut client = NodeConfig::default();
+    client.zenoh.connect = vec![endpoint.to_string()];
+    client.zenoh.access_control = false;
+    let mut zc = lbcbf_node::zenoh_config(&client).unwrap();
+    zc.insert_json5("connect/timeout_ms", "5000").unwrap();
+    zenoh::open(zc).wait().unwrap()
+}
+
+/// What a peer receives of the node's outputs in the bridge's key format:
+/// its commands and its statuses, decoded.
+pub struct Watch {
+    pub cmds: std::sync::mpsc::Receiver<Twist>,
+    pub statuses: std::sync::mpsc::Receiver<lbcbf_node::msgs::DiagnosticStatus>,
+    _subs: Vec<zenoh::pubsub::Subscriber<()>>,
+}
+
+/// Subscribes `session` to the node's command and status (keys of `cfg`).
+pub fn watch(session: &zenoh::Session, cfg: &NodeConfig) -> Watch {
+    use lbcbf_node::msgs::DiagnosticStatus;
+    use zenoh::Wait;
+    let (ctx, cmds) = std::sync::mpsc::channel::<Twist>();
+    let (stx, statuses) = std::sync::mpsc::channel::<DiagnosticStatus>();
+    let c = session
+        .declare_subscriber(cfg.key(&cfg.topics.cmd_out))
+        .callback(move |s| {
+            let _ = ctx.send(Twist::from_cdr(&s.payload().to_bytes()).unwrap());
+        })
+        .wait()
+        .unwrap();
+    let st = session
+        .declare_subscriber(cfg.key(&cfg.topics.status))
+        .callback(move |s| {
+            let _ = stx.send(DiagnosticStatus::from_cdr(&s.payload().to_bytes()).unwrap());
+        })
+        .wait()
+        .unwrap();
+    Watch {
+        cmds,
+        statuses,
+        _subs: vec![c, st],
+    }
+}
