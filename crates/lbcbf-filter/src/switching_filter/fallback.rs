@@ -6,6 +6,10 @@ use super::*;
 /// ([`SwitchingFilter::way_back`]).
 const RECOVERY_HORIZON: f64 = 0.5;
 
+/// The most RK4 steps the way back takes over its horizon, whatever the
+/// period (a tiny period must not make a fallback step slow).
+const RECOVERY_STEPS: usize = 100;
+
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where
     S: ControlAffine<N, M>,
@@ -69,7 +73,10 @@ where
     ) {
         let score = |u: &SVector<f64, M>| -> f64 {
             let mut worst = f64::INFINITY;
-            self.held_path(x, u_applied, u, 1, |y| worst = worst.min(self.h_of(y, j)));
+            let period = self.settings.timing.period;
+            self.held_path(x, u_applied, u, period, 4, |y| {
+                worst = worst.min(self.h_of(y, j))
+            });
             worst
         };
         let mut best = (score(&out.u), out.u);
@@ -97,7 +104,8 @@ where
     /// vertices of `U`, the braking input and, for a box `U`, each input
     /// alone at either bound with the others at its centre: the rover
     /// reverses without turning) by the union's `h = max_q h_q` after
-    /// holding it over [`RECOVERY_HORIZON`] (RK4, four steps per period);
+    /// holding it over [`RECOVERY_HORIZON`] (or one period, if longer; RK4,
+    /// four steps per period, at most [`RECOVERY_STEPS`]);
     /// the best is applied if it ends higher than `h` now and than the
     /// choice so far. Re-chosen every period, so the robot moves only while
     /// moving leads back into `C`. Allocation-free.
@@ -109,14 +117,16 @@ where
         braking: Option<SVector<f64, M>>,
     ) {
         let period = self.settings.timing.period;
-        let periods = (RECOVERY_HORIZON / period).ceil().max(1.0) as usize;
+        let periods = (RECOVERY_HORIZON / period).ceil().max(1.0);
+        let horizon = periods * period;
+        let steps = (4.0 * periods).min(RECOVERY_STEPS as f64) as usize;
         let union = |y: &SVector<f64, N>| {
             self.pair
                 .argmax(y, self.active)
                 .map_or(f64::NEG_INFINITY, |a| a.h)
         };
         let end = |u: &SVector<f64, M>| -> f64 {
-            union(&self.held_path(x, u_applied, u, periods, |_| {}))
+            union(&self.held_path(x, u_applied, u, horizon, steps, |_| {}))
         };
         let now = union(x);
         let mut best = (end(&out.u), out.u);
@@ -144,24 +154,24 @@ where
         }
     }
 
-    /// The model's state after holding `u` for `periods` periods from
-    /// `x` (RK4, four steps per period; with a lag, `u_applied` lagging
-    /// towards `u`), calling `each` with the state after every step.
+    /// The model's state after holding `u` for `duration` from `x` (RK4
+    /// in `steps` equal steps; with a lag, `u_applied` lagging towards
+    /// `u`), calling `each` with the state after every step.
     fn held_path(
         &self,
         x: &SVector<f64, N>,
         u_applied: &SVector<f64, M>,
         u: &SVector<f64, M>,
-        periods: usize,
+        duration: f64,
+        steps: usize,
         mut each: impl FnMut(&SVector<f64, N>),
     ) -> SVector<f64, N> {
-        const STEPS: usize = 4;
-        let h = self.settings.timing.period / STEPS as f64;
+        let h = duration / steps.max(1) as f64;
         let lag = self.settings.timing.lag;
         let input = |s: f64| lagged(lag, u_applied, u, s);
         let rhs = |s: f64, y: &SVector<f64, N>| self.model.dynamics(y, &input(s));
         let mut y = *x;
-        for i in 0..periods * STEPS {
+        for i in 0..steps.max(1) {
             let s = i as f64 * h;
             let k1 = rhs(s, &y);
             let k2 = rhs(s + 0.5 * h, &(y + k1 * (0.5 * h)));
