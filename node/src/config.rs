@@ -666,6 +666,7 @@ impl NodeConfig {
             a_m: self.robot.a_m,
             mu_v: self.barrier.mu_v,
             mu_theta: self.barrier.mu_theta,
+            ..Default::default()
         }
     }
 

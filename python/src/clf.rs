@@ -267,8 +267,8 @@ pub fn quadratic<const N: usize>(clf: &AnyClf) -> Option<QuadraticClf<N>> {
 }
 
 /// The rover's CLF (paper (26)):
-/// `V = 1/2 |z|^2 + 1/2 mu_v v^2 + mu_theta (1 - cos theta)` with the
-/// braking point `z = p + (v|v| / (2 a_m)) e_theta`.
+/// `V = 1/2 |z|^2 + 1/2 mu_v v^2 + mu_theta (1 - cos(theta - heading))`
+/// with the braking point `z = p + (v|v| / (2 a_m)) e_theta`.
 #[pyclass(frozen, module = "lbcbf")]
 #[derive(Debug)]
 pub struct RoverClf {
@@ -278,14 +278,16 @@ pub struct RoverClf {
 
 #[pymethods]
 impl RoverClf {
-    /// The paper's weights by default; `a_m` must be the rover's.
+    /// The paper's weights by default; `a_m` must be the rover's;
+    /// `heading` is the heading term's target (0 in the paper).
     #[new]
-    #[pyo3(signature = (*, a_m = 1.0, mu_v = 1.0, mu_theta = 1e-3))]
-    fn new(a_m: f64, mu_v: f64, mu_theta: f64) -> PyResult<Self> {
+    #[pyo3(signature = (*, a_m = 1.0, mu_v = 1.0, mu_theta = 1e-3, heading = 0.0))]
+    fn new(a_m: f64, mu_v: f64, mu_theta: f64, heading: f64) -> PyResult<Self> {
         let inner = RsRoverClf::new(RoverClfParams {
             a_m,
             mu_v,
             mu_theta,
+            heading,
         })
         .map_err(py_err)?;
         Ok(Self { inner })

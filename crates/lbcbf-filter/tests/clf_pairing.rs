@@ -17,6 +17,7 @@ fn rover_clf(a_m: f64, mu_theta: f64) -> RoverClf {
         a_m,
         mu_v: 1.0,
         mu_theta,
+        heading: 0.0,
     })
     .unwrap()
 }

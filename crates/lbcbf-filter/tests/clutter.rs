@@ -130,21 +130,6 @@ fn world_278_at_the_edge_of_c_stays_in_it() {
     );
 }
 
-/// A BARN-like field: cylinders of radius 0.075 m on the 0.15 m grid of a
-/// 3 m x 3 m square, each cell filled with probability `fill` (seeded).
-fn field(seed: u64, fill: f64) -> Vec<[f64; 2]> {
-    let mut r = lbcbf_testkit::rng(seed);
-    let mut c = Vec::new();
-    for i in 0..20 {
-        for j in 0..20 {
-            if lbcbf_testkit::uniform(&mut r) < fill {
-                c.push([0.075 + 0.15 * i as f64, 0.075 + 0.15 * j as f64]);
-            }
-        }
-    }
-    c
-}
-
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 48,
@@ -155,31 +140,16 @@ proptest! {
     /// From a state in `C` of a random field, pure pursuit of a point
     /// across it for 6 s: `h >= 0` at every substep, and fallbacks rare.
     #[test]
-    fn barn_like_fields_keep_h_nonnegative(
-        seed in 0u64..1_000_000,
-        fill in 0.05f64..0.25,
-        speed in -0.2f64..0.5,
-        heading in -3.2f64..3.2,
-        carrot in (0.0f64..3.0, 0.0f64..3.0),
-    ) {
-        let cylinders = field(seed, fill);
-        let world = World::builder([-0.5, -0.5], [3.5, 3.5])
-            .obstacles(cylinders.iter().map(|c| Obstacle::ball(*c, 0.075)))
-            .robot_radius(RADIUS)
-            .boundary(Boundary::Open)
-            .build()
-            .unwrap();
+    fn barn_like_fields_keep_h_nonnegative(case in lbcbf_testkit::barn_like_case(0.05..0.25)) {
+        let cylinders = lbcbf_testkit::barn_like_field(case.seed, case.fill);
+        let world = lbcbf_testkit::barn_like_world(&cylinders, RADIUS);
         let (model, mut f) = jackal(&world);
-        // the start: the first of the field's seeded positions in C
-        let mut r = lbcbf_testkit::rng(seed ^ 0x5eed);
-        let start = (0..400).find_map(|_| {
-            let p = (3.0 * lbcbf_testkit::uniform(&mut r), 3.0 * lbcbf_testkit::uniform(&mut r));
-            let x = Vector4::new(p.0, p.1, speed, heading);
-            (f.h_max(&x).unwrap().h >= 1e-3).then_some(x)
+        let start = lbcbf_testkit::barn_like_start(case.seed, case.speed, case.heading, |x| {
+            f.h_max(x).unwrap().h >= 1e-3
         });
         prop_assume!(start.is_some());
         let x = start.unwrap_or_default();
-        let run = drive(&model, &mut f, x, Vector2::new(carrot.0, carrot.1), 6.0);
+        let run = drive(&model, &mut f, x, case.carrot, 6.0);
         prop_assert!(run.min_h >= 0.0, "{:?}", run);
         prop_assert!(run.fallbacks * 20 <= run.steps, "{:?}", run);
     }

@@ -534,6 +534,7 @@ fn a_slew_box_around_a_command_outside_a_tiny_u_is_well_formed() {
         a_m: 0.713,
         mu_v: 0.2519,
         mu_theta: 1.2858,
+        heading: 0.0,
     })
     .unwrap();
     let world = World::new(

@@ -29,6 +29,7 @@
 //!   paper's, regenerated until a path exists.
 #![warn(missing_docs)]
 
+mod clearance_index;
 mod error;
 mod gjk;
 mod inflation;
@@ -38,6 +39,7 @@ mod random_world;
 mod world;
 mod world_builder;
 
+pub use clearance_index::ClearanceIndex;
 pub use error::GeometryError;
 pub use gjk::{GjkSettings, gjk_distance};
 pub use inflation::{InflatedShape, Inflation, inflate};

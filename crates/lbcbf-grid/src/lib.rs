@@ -34,6 +34,7 @@
 mod argmax;
 mod clf_identity;
 mod error;
+mod footprint;
 mod grid;
 mod hull;
 mod index_box;
@@ -46,6 +47,7 @@ mod settings;
 pub use argmax::Argmax;
 pub use clf_identity::ClfIdentity;
 pub use error::GridError;
+pub use footprint::{CoverDisk, Footprint, HeadingLayer, footprint_layers};
 pub use grid::{Grid, GridAlignment};
 pub use hull::HullKind;
 pub use lbcbf_validate::{InvalidSetting, NonFinite, Validate};

@@ -17,6 +17,11 @@ pub struct RoverClfParams {
     pub mu_v: f64,
     /// The heading weight `mu_theta`. Default `1e-3`.
     pub mu_theta: f64,
+    /// The target heading `psi` \[rad\] of the heading term
+    /// `mu_theta (1 - cos(theta - psi))`. Default `0`. A family of CLFs
+    /// over several targets bounds the heading inside each `C_q` (a
+    /// footprint cover, `lbcbf_grid::Footprint`).
+    pub heading: f64,
 }
 
 impl Default for RoverClfParams {
@@ -25,6 +30,7 @@ impl Default for RoverClfParams {
             a_m: 1.0,
             mu_v: 1.0,
             mu_theta: 1e-3,
+            heading: 0.0,
         }
     }
 }
@@ -33,10 +39,15 @@ impl Default for RoverClfParams {
 ///
 /// ```text
 /// V = 1/2 |p|^2 + (v|v| / (2 a_m)) (px cos theta + py sin theta) + v^4 / (8 a_m^2)
-///     + 1/2 mu_v v^2 + mu_theta (1 - cos theta)
-///   = 1/2 |z|^2 + 1/2 mu_v v^2 + mu_theta (1 - cos theta),
+///     + 1/2 mu_v v^2 + mu_theta (1 - cos(theta - psi))
+///   = 1/2 |z|^2 + 1/2 mu_v v^2 + mu_theta (1 - cos(theta - psi)),
 /// z = p + (v|v| / (2 a_m)) e_theta        (the braking point)
 /// ```
+///
+/// The paper's CLF has `psi = 0`. The rover is invariant under rotations
+/// of the plane (position and heading together), and `|z|` is too, so
+/// for any target heading `psi` this is the paper's CLF in a rotated
+/// frame: a CLF with the same position bound.
 ///
 /// # Position bound
 ///
@@ -66,6 +77,7 @@ impl RoverClf {
         positive("a_m", params.a_m)?;
         positive("mu_v", params.mu_v)?;
         positive("mu_theta", params.mu_theta)?;
+        lbcbf_validate::finite("heading", params.heading)?;
         Ok(Self {
             params,
             embedding: Embedding::new(4, &[0, 1])?,
@@ -103,9 +115,10 @@ impl Clf<4> for RoverClf {
         let zx = x[0] + b * c;
         let zy = x[1] + b * s;
         let half = T::from_f64(0.5);
+        let off = (x[3] - T::from_f64(self.params.heading)).cos();
         half * (zx.sqr() + zy.sqr())
             + half * T::from_f64(self.params.mu_v) * x[2].sqr()
-            + T::from_f64(self.params.mu_theta) * (T::from_f64(1.0) - c)
+            + T::from_f64(self.params.mu_theta) * (T::from_f64(1.0) - off)
     }
 
     #[inline]
@@ -119,7 +132,9 @@ impl Clf<4> for RoverClf {
             zx,
             zy,
             (zx * c + zy * s) * db_dv + T::from_f64(self.params.mu_v) * x[2],
-            b * (zy * c - zx * s) + T::from_f64(self.params.mu_theta) * s,
+            b * (zy * c - zx * s)
+                + T::from_f64(self.params.mu_theta)
+                    * (x[3] - T::from_f64(self.params.heading)).sin(),
         )
     }
 
@@ -148,7 +163,7 @@ impl Clf<4> for RoverClf {
         let z = Vector2::new(x[0] + b * c, x[1] + b * s);
         let v = 0.5 * z.norm_squared()
             + 0.5 * self.params.mu_v * x[2] * x[2]
-            + self.params.mu_theta * (1.0 - c);
+            + self.params.mu_theta * (1.0 - (x[3] - self.params.heading).cos());
         (z, v)
     }
 }

@@ -258,6 +258,28 @@ proptest! {
         }
     }
 
+    /// With a target heading `psi` the gradient still matches finite
+    /// differences, and `V` is the paper's CLF in the frame rotated by
+    /// `psi`: `V_psi(x) = V_0(R(-psi) p, v, theta - psi)`.
+    #[test]
+    fn rover_heading_target_is_the_rotated_clf(
+        x in state::<4>(3.0), a_m in 0.1f64..2.0, psi in -4.0f64..4.0, mu_theta in 1e-3f64..0.5,
+    ) {
+        let params = RoverClfParams { a_m, mu_theta, ..Default::default() };
+        let clf = RoverClf::new(RoverClfParams { heading: psi, ..params }).unwrap();
+        let (g, fd) = (clf.gradient(&x), fd_gradient(&clf, &x));
+        for i in 0..4 {
+            prop_assert!(close(g[i], fd[i], 1e-5, 1e-6), "{i}: {} vs {}", g[i], fd[i]);
+        }
+        let paper = RoverClf::new(params).unwrap();
+        let (s, c) = psi.sin_cos();
+        let rotated = Vector4::new(c * x[0] + s * x[1], -s * x[0] + c * x[1], x[2], x[3] - psi);
+        prop_assert!(close(clf.value(&x), paper.value(&rotated), 1e-12, 1e-12));
+        let (z, v) = clf.lifted_point_and_value(&x);
+        prop_assert!(close(v, clf.value(&x), 1e-12, 1e-12));
+        prop_assert!((z - clf.lifted_point(&x)).norm() < 1e-12);
+    }
+
     #[test]
     fn clfs_are_positive_away_from_the_origin(x6 in state::<6>(5.0), x4 in state::<4>(3.0)) {
         prop_assume!(x6.norm() > 1e-3 && x4.norm() > 1e-3);
@@ -301,7 +323,7 @@ proptest! {
         x in state::<4>(4.0), a_m in 0.1f64..2.0, mu_v in 0.1f64..3.0, angle in -3.1f64..3.1,
         radius in 0.0f64..6.0,
     ) {
-        let clf = RoverClf::new(RoverClfParams { a_m, mu_v, mu_theta: 1e-3 }).unwrap();
+        let clf = RoverClf::new(RoverClfParams { a_m, mu_v, mu_theta: 1e-3, heading: 0.0 }).unwrap();
         let p = Vector2::new(x[0], x[1]);
         prop_assert!(clf.v_bar(&p) <= clf.value(&x) + 1e-12);
         // tightness: position at distance `radius` in direction `angle`; drive

@@ -17,7 +17,7 @@
 //! - [`Dopri5`]: adaptive Dormand–Prince 5(4) with PI step control.
 //! - [`simulate`]: one closed-loop run, recorded as a [`Trajectory`].
 //! - [`GridPlanner`] (A* with `pathfinding`) and the references:
-//!   [`MultirotorBangBang`] (23), [`RoverPathTracker`], [`MultirotorPathTracker`], [`CartPoleOperator`],
+//!   [`MultirotorBangBang`] (23), [`RoverPathTracker`], [`PurePursuit`], [`MultirotorPathTracker`], [`CartPoleOperator`],
 //!   [`RoverOperator`].
 //! - [`Metrics`]: min `h`, time with `h < 0`, collisions (parry ground
 //!   truth), inputs outside `U`, goal, intervention, switches, filter time.
@@ -76,6 +76,7 @@ pub use lbcbf_validate::{InvalidSetting, Validate};
 pub use metrics::{Metrics, TimeStats};
 pub use planner::{Connectivity, GridPlanner};
 pub use references::{
-    CartPoleOperator, MultirotorBangBang, MultirotorPathTracker, RoverOperator, RoverPathTracker,
+    CartPoleOperator, MultirotorBangBang, MultirotorPathTracker, PurePursuit, RoverOperator,
+    RoverPathTracker,
 };
 pub use trajectory::{Sample, Trajectory};

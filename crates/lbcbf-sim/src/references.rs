@@ -134,6 +134,74 @@ impl Controller<4, 2> for RoverPathTracker {
     }
 }
 
+/// Pure pursuit for the rover (the BARN challenge's naive nominal): a
+/// carrot `lookahead` along the path beyond the nearest point within the
+/// next `2 lookahead` (progress only forward), the heading error `e` to it, and
+/// `u = (clip(k_v (v_ref - v), +-a_m), clip(k_theta e, +-omega_m))` with
+/// `v_ref = v_max max(min_speed_fraction, cos e)`. It never stops: at the
+/// path's end the carrot is the goal.
+#[derive(Debug, Clone)]
+pub struct PurePursuit {
+    path: PathProgress,
+    carrot: Option<Vector2<f64>>,
+    /// Lookahead distance \[m\]. Default `0.8`.
+    pub lookahead: f64,
+    /// Cruise speed \[m/s\]. Default `2`.
+    pub v_max: f64,
+    /// The least speed, as a fraction of `v_max`, whatever the heading
+    /// error. Default `0.2`.
+    pub min_speed_fraction: f64,
+    /// Speed gain \[1/s\]. Default `3`.
+    pub k_v: f64,
+    /// Heading gain \[1/s\]. Default `3`.
+    pub k_theta: f64,
+    /// The acceleration bound `a_m` \[m/s^2\].
+    pub a_m: f64,
+    /// The turn-rate bound `omega_m` \[rad/s\].
+    pub omega_m: f64,
+}
+
+impl PurePursuit {
+    /// Pursues `path` (start to goal, densified to points `0.05 m` apart)
+    /// within the rover's bounds `a_m`, `omega_m`.
+    pub fn new(path: &[Vector2<f64>], a_m: f64, omega_m: f64) -> Self {
+        Self {
+            path: PathProgress::new(path),
+            carrot: None,
+            lookahead: 0.8,
+            v_max: 2.0,
+            min_speed_fraction: 0.2,
+            k_v: 3.0,
+            k_theta: 3.0,
+            a_m,
+            omega_m,
+        }
+    }
+
+    /// The carrot of the last call (none before the first, or for an
+    /// empty path).
+    pub fn carrot(&self) -> Option<Vector2<f64>> {
+        self.carrot
+    }
+}
+
+impl Controller<4, 2> for PurePursuit {
+    fn control(&mut self, _t: f64, x: &SVector<f64, 4>) -> SVector<f64, 2> {
+        let p = Vector2::new(x[0], x[1]);
+        let Some(target) = self.path.carrot(&p, self.lookahead) else {
+            return Vector2::new((-self.k_v * x[2]).clamp(-self.a_m, self.a_m), 0.0);
+        };
+        self.carrot = Some(target);
+        let d = target - p;
+        let e = wrap(d.y.atan2(d.x) - x[3]);
+        let v_ref = self.v_max * e.cos().max(self.min_speed_fraction);
+        Vector2::new(
+            (self.k_v * (v_ref - x[2])).clamp(-self.a_m, self.a_m),
+            (self.k_theta * e).clamp(-self.omega_m, self.omega_m),
+        )
+    }
+}
+
 /// A path densified to points `0.05 m` apart, followed with monotone
 /// progress (pure pursuit's target).
 #[derive(Debug, Clone)]
@@ -170,6 +238,29 @@ impl PathProgress {
             self.progress += 1;
         }
         Some((self.points[self.progress], goal))
+    }
+
+    /// The point `lookahead` along the path beyond the nearest one among
+    /// the next `2 lookahead` of it (progress only forward, past a bend
+    /// the robot cut); `None` for an empty path.
+    fn carrot(&mut self, p: &Vector2<f64>, lookahead: f64) -> Option<Vector2<f64>> {
+        let last = self.points.len().checked_sub(1)?;
+        let look = (lookahead / 0.05).ceil() as usize;
+        let end = (self.progress + 2 * look).min(last);
+        let mut nearest = self.progress;
+        for (i, q) in self
+            .points
+            .iter()
+            .enumerate()
+            .take(end + 1)
+            .skip(self.progress)
+        {
+            if (q - p).norm() < (self.points[nearest] - p).norm() {
+                nearest = i;
+            }
+        }
+        self.progress = nearest;
+        Some(self.points[(nearest + look).min(last)])
     }
 
     /// The point `lookahead` along the path beyond the nearest one (found

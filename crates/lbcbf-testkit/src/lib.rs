@@ -104,6 +104,88 @@ pub fn uniform(rng: &mut ChaCha8Rng) -> f64 {
     rng.random()
 }
 
+/// A BARN-like field: the centres of cylinders of radius 0.075 m on the
+/// 0.15 m grid of a 3 m x 3 m square at the origin, each cell filled with
+/// probability `fill` (seeded).
+pub fn barn_like_field(seed: u64, fill: f64) -> Vec<[f64; 2]> {
+    let mut r = rng(seed);
+    let mut c = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            if uniform(&mut r) < fill {
+                c.push([0.075 + 0.15 * i as f64, 0.075 + 0.15 * j as f64]);
+            }
+        }
+    }
+    c
+}
+
+/// One case of a BARN-like closed loop: the field's seed and fill, the
+/// start's speed and heading, and the point pursued.
+#[derive(Debug, Clone, Copy)]
+pub struct BarnLikeCase {
+    /// The field's seed ([`barn_like_field`]).
+    pub seed: u64,
+    /// The probability that a cell holds a cylinder.
+    pub fill: f64,
+    /// The start's speed \[m/s\].
+    pub speed: f64,
+    /// The start's heading \[rad\].
+    pub heading: f64,
+    /// The point pursued.
+    pub carrot: nalgebra::Vector2<f64>,
+}
+
+/// BARN-like cases with a fill in `fill`, speeds in `[-0.2, 0.5)`, any
+/// heading and a carrot in the field's square.
+pub fn barn_like_case(
+    fill: std::ops::Range<f64>,
+) -> impl proptest::strategy::Strategy<Value = BarnLikeCase> {
+    use proptest::strategy::Strategy;
+    (
+        0u64..1_000_000,
+        fill,
+        -0.2f64..0.5,
+        -3.2f64..3.2,
+        (0.0f64..3.0, 0.0f64..3.0),
+    )
+        .prop_map(|(seed, fill, speed, heading, c)| BarnLikeCase {
+            seed,
+            fill,
+            speed,
+            heading,
+            carrot: nalgebra::Vector2::new(c.0, c.1),
+        })
+}
+
+/// The BARN-like field's world: the cylinders of
+/// [`barn_like_field`] as balls in the bounds `[-0.5, 3.5]^2`, open, with
+/// the robot disk `radius` (0: the footprint's layers place the robot).
+pub fn barn_like_world(cylinders: &[[f64; 2]], radius: f64) -> World {
+    World::builder([-0.5, -0.5], [3.5, 3.5])
+        .obstacles(cylinders.iter().map(|c| Obstacle::ball(*c, 0.075)))
+        .robot_radius(radius)
+        .boundary(lbcbf_geometry::Boundary::Open)
+        .build()
+        .expect("a BARN-like field fits its bounds")
+}
+
+/// The first of 400 seeded positions in the field's square with speed
+/// `speed` and heading `heading` that `inside` accepts (a start in `C`).
+pub fn barn_like_start(
+    seed: u64,
+    speed: f64,
+    heading: f64,
+    inside: impl Fn(&nalgebra::Vector4<f64>) -> bool,
+) -> Option<nalgebra::Vector4<f64>> {
+    let mut r = rng(seed ^ 0x5eed);
+    (0..400).find_map(|_| {
+        let p = (3.0 * uniform(&mut r), 3.0 * uniform(&mut r));
+        let x = nalgebra::Vector4::new(p.0, p.1, speed, heading);
+        inside(&x).then_some(x)
+    })
+}
+
 /// A proptest strategy for states: `N` entries uniform in `[-scale, scale)`.
 pub fn state<const N: usize>(
     scale: f64,

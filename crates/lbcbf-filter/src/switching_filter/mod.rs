@@ -99,6 +99,7 @@ fn w_rate_of(map: &MarginMap, speed: f64) -> Result<f64, FilterError> {
 mod braking_box;
 mod construction;
 mod fallback;
+mod follow;
 mod lookahead;
 pub(crate) use lookahead::MAX_LOOKAHEAD_HOLDS;
 use lookahead::PlanCbf;

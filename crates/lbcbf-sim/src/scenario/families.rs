@@ -268,6 +268,7 @@ impl FamilySettings {
             a_m: params.a_m,
             mu_v: self.mu_v.unwrap_or(1.0),
             mu_theta: self.mu_theta.unwrap_or(1e-3),
+            ..Default::default()
         })?;
         Ok((model, clf))
     }
