@@ -7,7 +7,7 @@ dtypes are converted). Every error is an ``LbcbfError`` (a ``ValueError``).
 """
 
 import os
-from typing import Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union, overload
+from typing import Callable, List, Literal, Optional, Sequence, Tuple, TypedDict, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -186,6 +186,34 @@ class MarginMap:
         """``(max_q h_q(x), argmax index)``."""
     def h(self, x: ArrayLike, k: int) -> float: ...
 
+class Footprint:
+    """A robot's footprint as disks ``(x, y, radius)`` in its body frame."""
+    def __init__(self, disks: Sequence[Tuple[float, float, float]]) -> None: ...
+    @staticmethod
+    def rectangle(length: float, width: float, disks: int = 3) -> Footprint: ...
+    @property
+    def disks(self) -> List[Tuple[float, float, float]]: ...
+    @property
+    def circumradius(self) -> float: ...
+
+class HeadingLayers:
+    """The margin maps of a footprint's heading layers (a ``SafetyFilter``'s map, for the rover)."""
+    def __init__(
+        self,
+        world: World,
+        clf: RoverClf,
+        footprint: Footprint,
+        b: float,
+        spacing: float,
+        *,
+        layers: int = 16,
+        epsilon: float = 1e-6,
+    ) -> None: ...
+    @property
+    def headings(self) -> List[float]: ...
+    @property
+    def kept(self) -> List[int]: ...
+
 class StepInfo(TypedDict):
     status: Literal["nominal", "modified", "fallback"]
     index: int
@@ -195,6 +223,7 @@ class StepInfo(TypedDict):
     nu: float
     guaranteed: bool
     q: Tuple[float, float]
+    layer: Optional[int]
 
 class BatchInfo(TypedDict):
     status: npt.NDArray[np.int8]
@@ -215,7 +244,7 @@ class SafetyFilter:
         self,
         model: AnyModel,
         clf: AnyClf,
-        margin_map: MarginMap,
+        margin_map: Union[MarginMap, HeadingLayers],
         gamma: float = 1.0,
         delta_t: float = 0.0,
         selection: Literal["max_h", "hysteresis", "least_intervention"] = "max_h",

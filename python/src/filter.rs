@@ -19,6 +19,7 @@ use rayon::prelude::*;
 use crate::clf::{AnyClf, quadratic};
 use crate::convert::{Mat2, Vec1, fill, to_array};
 use crate::errors::{bad_argument, py_err};
+use crate::footprint::{HeadingLayers, footprint_filter};
 use crate::models::AnyModel;
 use crate::user_model::{Fixed, USER_DIMS, for_user_dims};
 use crate::world::{MarginMap, World};
@@ -26,14 +27,16 @@ use crate::world::{MarginMap, World};
 /// What one step reports besides `u`.
 #[derive(Debug, Clone, Copy)]
 pub struct StepInfo {
-    status: FilterStatus,
-    index: usize,
-    h: f64,
-    h_max: Option<f64>,
-    switched: bool,
-    nu: f64,
-    guaranteed: bool,
-    q: [f64; 2],
+    pub(crate) status: FilterStatus,
+    pub(crate) index: usize,
+    pub(crate) h: f64,
+    pub(crate) h_max: Option<f64>,
+    pub(crate) switched: bool,
+    pub(crate) nu: f64,
+    pub(crate) guaranteed: bool,
+    pub(crate) q: [f64; 2],
+    /// The heading layer (a footprint's filter; `None`: one margin map).
+    pub(crate) layer: Option<usize>,
 }
 
 fn status_name(s: FilterStatus) -> &'static str {
@@ -133,6 +136,7 @@ where
             nu: out.nu,
             guaranteed: out.guaranteed,
             q: [out.q.x, out.q.y],
+            layer: None,
         })
     }
 
@@ -317,7 +321,7 @@ impl SafetyFilter {
     fn new(
         model: &Bound<'_, PyAny>,
         clf: &Bound<'_, PyAny>,
-        margin_map: PyRef<'_, MarginMap>,
+        margin_map: &Bound<'_, PyAny>,
         gamma: f64,
         delta_t: f64,
         selection: &str,
@@ -348,7 +352,13 @@ impl SafetyFilter {
             fallback: self::fallback(fallback)?,
             ..FilterSettings::default()
         };
-        let inner = build(&model, &clf, &margin_map, settings, model_error.as_deref())?;
+        let err = model_error.as_deref();
+        let inner = if let Ok(layers) = margin_map.cast::<HeadingLayers>() {
+            footprint_filter(&model, &clf, layers.get(), settings, err)?
+        } else {
+            let map = margin_map.extract::<PyRef<'_, MarginMap>>()?;
+            build(&model, &clf, &map, settings, err)?
+        };
         let (n, m) = (inner.n(), inner.m());
         Ok(Self {
             inner,
@@ -387,6 +397,7 @@ impl SafetyFilter {
         d.set_item("nu", info.nu)?;
         d.set_item("guaranteed", info.guaranteed)?;
         d.set_item("q", (info.q[0], info.q[1]))?;
+        d.set_item("layer", info.layer)?;
         Ok((to_array(py, &ub[..m]), d))
     }
 

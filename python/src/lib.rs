@@ -6,7 +6,7 @@
 //! `C = union_q {h_q >= 0}`. This crate wraps the workspace's crates
 //! without changing them: the models (`Multirotor`, `CartPole`, `Rover`,
 //! `Model` from Python callables), the CLFs (`LqrClf`, `RoverClf`),
-//! `World`, `MarginMap`, `SafetyFilter`, the exact QP `cbf_qp` and the
+//! `World`, `MarginMap`, `Footprint` and `HeadingLayers`, `SafetyFilter`, the exact QP `cbf_qp` and the
 //! certificate `certify`. Every Rust error is a Python exception (a
 //! `ValueError` subclass named after the crate's error enum); nothing
 //! panics across the boundary.
@@ -16,6 +16,7 @@ mod clf;
 mod convert;
 mod errors;
 mod filter;
+mod footprint;
 mod models;
 mod qp;
 mod user_model;
@@ -35,6 +36,8 @@ fn lbcbf(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<clf::RoverClf>()?;
     m.add_class::<world::World>()?;
     m.add_class::<world::MarginMap>()?;
+    m.add_class::<footprint::Footprint>()?;
+    m.add_class::<footprint::HeadingLayers>()?;
     m.add_class::<filter::SafetyFilter>()?;
     m.add_function(wrap_pyfunction!(qp::cbf_qp, m)?)?;
     m.add_function(wrap_pyfunction!(certify::certify, m)?)?;

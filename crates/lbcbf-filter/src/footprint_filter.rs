@@ -8,6 +8,7 @@ use nalgebra::{Vector2, Vector4};
 
 use crate::alpha::{ExtendedClassK, LinearAlpha};
 use crate::error::FilterError;
+use crate::model_error::ModelError;
 use crate::output::FilterOutput;
 use crate::settings::{FilterSettings, Selection};
 use crate::switching_filter::SwitchingFilter;
@@ -113,6 +114,34 @@ where
     ) -> Result<Self, FilterError> {
         let built = footprint_layers(world, clf, &footprint, layers, d, margin)?;
         Self::new(model, footprint, built, settings)
+    }
+
+    /// Sets the bound on the plant's departure from the model for every
+    /// layer ([`SwitchingFilter::set_model_error`]).
+    pub fn set_model_error(&mut self, err: ModelError<4>) {
+        for f in &mut self.layers {
+            f.set_model_error(err);
+        }
+    }
+
+    /// Forgets the active layer, and each layer's active index and clock.
+    pub fn reset(&mut self) {
+        self.active = None;
+        self.next_switch = 0.0;
+        for f in &mut self.layers {
+            f.reset();
+        }
+    }
+
+    /// Replaces every layer's scan layer ([`lbcbf_grid::MapEdit::set_scan`]):
+    /// the layers' maps meet scan points with the footprint's
+    /// circumscribed disk. Returns the points recomputed over the layers.
+    pub fn set_scan(&mut self, hits: &[Vector2<f64>], rho: f64) -> Result<usize, FilterError> {
+        let mut touched = 0;
+        for f in &mut self.layers {
+            touched += f.map_mut().set_scan(hits, rho)?;
+        }
+        Ok(touched)
     }
 
     /// The footprint.

@@ -20,7 +20,6 @@ const RATE_HZ: f64 = 50.0;
 const SECONDS: f64 = 100.0;
 const GOAL_REACH: f64 = 1.0;
 const B_LEVEL: f64 = 10.0;
-const MU_V: f64 = 0.1;
 const SPACING: f64 = 0.05;
 const SUBSTEPS: usize = 10;
 /// The trajectory is kept every this many steps (for the figure).
@@ -93,7 +92,7 @@ impl Cover {
         let clf = |mu_theta: f64| {
             RoverClf::new(RoverClfParams {
                 a_m: model.params().a_m,
-                mu_v: MU_V,
+                mu_v: args.mu_v,
                 mu_theta,
                 ..Default::default()
             })
@@ -219,7 +218,7 @@ pub fn run_world(
         other => return Err(format!("--fallback {other}: ascent or brake")),
     };
     let settings = FilterSettings {
-        alpha: LinearAlpha { gamma: 1.0 },
+        alpha: LinearAlpha { gamma: args.gamma },
         timing: TimingSettings::sampled(RATE_HZ, 0.0, 0.0),
         fallback,
         ..Default::default()

@@ -64,6 +64,13 @@ pub struct Args {
     /// uses the paper's `1e-3`).
     #[arg(long, default_value_t = 0.05)]
     pub mu_theta: f64,
+    /// The class-K gain `gamma` (`alpha(h) = gamma h`; the sampled-data
+    /// rows keep their guarantee at any gamma).
+    #[arg(long, default_value_t = 25.0)]
+    pub gamma: f64,
+    /// The CLF's speed weight `mu_v`.
+    #[arg(long, default_value_t = 0.1)]
+    pub mu_v: f64,
     /// Output directory.
     #[arg(long, default_value = "target/barn")]
     pub out: PathBuf,
