@@ -78,6 +78,10 @@ pub struct Args {
     /// `docs/generated/barn.md`.
     #[arg(long)]
     pub markdown: Option<PathBuf>,
+    /// Also copy the trajectories' figure (PNG) to this file, e.g.
+    /// `docs/figures/barn-trajectories.png`.
+    #[arg(long)]
+    pub figure: Option<PathBuf>,
     /// Fail on a collision or on `h < 0` after a guaranteed step in `C`.
     #[arg(long)]
     pub require_safe: bool,
