@@ -187,12 +187,11 @@ pub fn run(args: &Args) -> Result<(), String> {
         &args.out.join("barn-summary.json"),
         &serde_json::to_string_pretty(&summaries).map_err(|e| e.to_string())?,
     )?;
-    figure::draw(
-        &args.out.join("barn-trajectories.png"),
-        &file,
-        &worlds,
-        &runs,
-    )?;
+    let png = args.out.join("barn-trajectories.png");
+    figure::draw(&png, &file, &worlds, &runs)?;
+    if let Some(copy) = &args.figure {
+        std::fs::copy(&png, copy).map_err(|e| format!("{}: {e}", copy.display()))?;
+    }
     if let Some(doc) = &args.markdown {
         write(doc, &summary::markdown(&runs))?;
     }
