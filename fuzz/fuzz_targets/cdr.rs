@@ -5,9 +5,10 @@
 #![no_main]
 
 use lbcbf_node::msgs::{
-    DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Twist,
-    TwistStamped,
+    DiagnosticArray, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage,
+    TfMessage, Twist, TwistStamped,
 };
+use lbcbf_node::viz_msgs::MarkerArray;
 use libfuzzer_sys::fuzz_target;
 
 fn check<M: RosMessage>(payload: &[u8]) {
@@ -22,7 +23,7 @@ fuzz_target!(|data: &[u8]| {
     let Some((&kind, payload)) = data.split_first() else {
         return;
     };
-    match kind % 8 {
+    match kind % 10 {
         0 => check::<Twist>(payload),
         1 => check::<TwistStamped>(payload),
         2 => check::<Odometry>(payload),
@@ -30,6 +31,8 @@ fuzz_target!(|data: &[u8]| {
         4 => check::<LaserScan>(payload),
         5 => check::<TfMessage>(payload),
         6 => check::<DiagnosticStatus>(payload),
+        7 => check::<DiagnosticArray>(payload),
+        8 => check::<MarkerArray>(payload),
         _ => {
             // the node's own dispatch, as its subscribers call it
             for topic in lbcbf_node::Topic::ALL {

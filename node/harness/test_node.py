@@ -43,6 +43,8 @@ from rosbags.typesys import Stores, get_typestore
 ROOT = Path(__file__).resolve().parents[2]
 TS = get_typestore(Stores.ROS2_HUMBLE)
 T = TS.types
+# Jazzy's Marker (textures and meshes added since Humble): the node writes it
+JAZZY = get_typestore(Stores.ROS2_JAZZY)
 RATE_HZ = 50.0
 PERIOD = 1.0 / RATE_HZ
 ODOM_TIMEOUT = 0.2
@@ -301,10 +303,15 @@ class Robot:
         self.cmds: list[tuple[float, float, float]] = []  # (t, v, omega)
         self.statuses: list[tuple[float, object]] = []
         self.diagnostics: list[tuple[float, object]] = []
+        # the safe set and the markers, with the true pose when they came
+        self.grids: list[tuple[float, object, tuple]] = []
+        self.markers: list[tuple[float, object]] = []
         link.subscribe("cmd_vel", self._on_cmd)
         link.subscribe("lbcbf/status", self._on_status)
         if getattr(link, "diagnostics", False):
             link.subscribe("diagnostics", self._on_diagnostics)
+            link.subscribe("lbcbf/safe_set", self._on_grid)
+            link.subscribe("lbcbf/markers", self._on_markers)
 
     def _on_cmd(self, payload: bytes):
         t = time.monotonic()
@@ -336,6 +343,16 @@ class Robot:
         m = de(payload, "diagnostic_msgs/msg/DiagnosticArray")
         with self.lock:
             self.diagnostics.append((time.monotonic(), m))
+
+    def _on_grid(self, payload: bytes):
+        m = JAZZY.deserialize_cdr(payload, "nav_msgs/msg/OccupancyGrid")
+        with self.lock:
+            self.grids.append((time.monotonic(), m, (self.x, self.y, self.th)))
+
+    def _on_markers(self, payload: bytes):
+        m = JAZZY.deserialize_cdr(payload, "visualization_msgs/msg/MarkerArray")
+        with self.lock:
+            self.markers.append((time.monotonic(), m))
 
     def put(self, topic: str, payload: bytes):
         self.link.put(topic, payload)
@@ -623,6 +640,7 @@ def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
     occ = room()
     send_map(robot, occ)
     result = scenario_drive(proc, robot, occ)
+    check_view(robot, occ)
     result["stale_odometry_stop_ms"] = scenario_stale_odometry(robot, occ)
 
     # malformed payloads: each stops the robot and says so; the node lives
@@ -677,6 +695,40 @@ def test_the_node_keeps_the_robot_clear_and_stops_on_every_fault(node):
     md = ["| quantity | value |", "|---|---|", *[f"| {a} | {b} |" for a, b in rows], "",
           f"Written by `pytest node/harness/test_node.py` at {RATE_HZ:.0f} Hz.", ""]
     result_path("node-harness.md").write_text("\n".join(md))
+
+
+def check_view(robot: Robot, occ: np.ndarray) -> None:
+    """The safe set and the markers, decoded by rosbags (Jazzy's
+    definitions): about one of each a second while the node filtered, the
+    grid 4 m at 0.1 m about the robot with every cell 0 (in C) or 100, the
+    robot's own cell in C, the markers the level set (49 points), the
+    braking point and two commands. The drive's view two seconds in (the
+    robot at speed) is drawn into `node-harness-view.png` (docs/ros2.md's
+    picture)."""
+    from view_png import render
+
+    with robot.lock:
+        grids, markers = list(robot.grids), list(robot.markers)
+    assert len(grids) >= 5 and len(markers) >= 5, (len(grids), len(markers))
+    for _, g, (x, y, _) in grids:
+        assert (g.info.width, g.info.height, g.header.frame_id) == (40, 40, "map")
+        assert abs(g.info.resolution - 0.1) < 1e-6
+        data = np.asarray(g.data)
+        assert set(np.unique(data)) <= {0, 100}, np.unique(data)
+        # the robot is in C; its cell's centre may be just outside C at
+        # the edge the planner drives it to: a free cell next to it
+        i = int((x - g.info.origin.position.x) / g.info.resolution)
+        j = int((y - g.info.origin.position.y) / g.info.resolution)
+        near = data.reshape(40, 40)[max(j - 1, 0):j + 2, max(i - 1, 0):i + 2]
+        assert 1 <= i < 39 and 1 <= j < 39 and (near == 0).any(), (x, y, i, j)
+    for _, m in markers:
+        assert [k.ns for k in m.markers] == ["lbcbf_level_set", "lbcbf_braking_point", "lbcbf_command", "lbcbf_command"]
+        assert [k.type for k in m.markers] == [4, 2, 0, 0]
+        assert len(m.markers[0].points) in (0, 49)
+    # two seconds into the drive, and the markers sent with it
+    t, g, pose = min(grids, key=lambda v: abs(v[0] - grids[0][0] - 2.0))
+    m = min(markers, key=lambda v: abs(v[0] - t))[1]
+    render(result_path("node-harness-view.png"), occ, RES, g, m, pose, PERSON)
 
 
 def scenario_stock(proc, robot: Robot) -> dict:

@@ -76,6 +76,13 @@ pub struct Topics {
     /// `diagnostics_period`). Default `/diagnostics` (absolute: where
     /// diagnostic_aggregator reads, whatever the namespace).
     pub diagnostics: String,
+    /// The safe set `C` about the robot (`nav_msgs/OccupancyGrid`, every
+    /// `view.period`). Default `lbcbf/safe_set`.
+    pub safe_set: String,
+    /// The active CBF's level set, the braking point and the commands
+    /// (`visualization_msgs/MarkerArray`, every `view.period`). Default
+    /// `lbcbf/markers`.
+    pub markers: String,
     /// Transforms (`tf2_msgs/TFMessage`). Default `tf`.
     pub tf: String,
     /// Static transforms (`tf2_msgs/TFMessage`). Default `tf_static`.
@@ -99,6 +106,8 @@ impl Default for Topics {
             scan: "scan".into(),
             status: "lbcbf/status".into(),
             diagnostics: "/diagnostics".into(),
+            safe_set: "lbcbf/safe_set".into(),
+            markers: "lbcbf/markers".into(),
             tf: "tf".into(),
             tf_static: "tf_static".into(),
             clock: "/clock".into(),
@@ -521,6 +530,8 @@ pub struct NodeConfig {
     pub scan: ScanConfig,
     /// Transforms.
     pub tf: TfConfig,
+    /// The safe set and markers for RViz and Foxglove.
+    pub view: crate::safe_set_view::ViewConfig,
     /// Zenoh.
     pub zenoh: ZenohConfig,
 }
@@ -552,6 +563,7 @@ impl Default for NodeConfig {
             map: MapConfig::default(),
             scan: ScanConfig::default(),
             tf: TfConfig::default(),
+            view: Default::default(),
             zenoh: ZenohConfig::default(),
         }
     }
@@ -828,6 +840,8 @@ impl NodeConfig {
             &self.topics.scan,
             &self.topics.status,
             &self.topics.diagnostics,
+            &self.topics.safe_set,
+            &self.topics.markers,
             &self.topics.tf,
             &self.topics.tf_static,
             &self.topics.clock,
@@ -848,6 +862,7 @@ impl NodeConfig {
         ] {
             check(v >= 1, field, v as f64, ">= 1")?;
         }
+        self.view.validate()?;
         crate::security::validate(self)?;
         let name = &self.rmw_zenoh.node_name;
         if name.is_empty()

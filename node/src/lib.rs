@@ -71,6 +71,7 @@ mod map_builder;
 mod map_input;
 pub mod msgs;
 pub mod rmw_zenoh;
+pub mod safe_set_view;
 mod safety;
 #[cfg(feature = "transport")]
 mod scheduling;
@@ -80,6 +81,7 @@ pub mod tf;
 #[cfg(feature = "transport")]
 mod transport;
 mod twist_map;
+pub mod viz_msgs;
 
 pub use config::{
     Barrier, FallbackConfig, MapConfig, NodeConfig, RmwZenohConfig, Robot, Role, ScanConfig,

@@ -35,7 +35,7 @@ pub trait RosMessage: Sized {
     }
 }
 
-fn invalid(what: &'static str, field: &'static str, message: String) -> NodeError {
+pub(crate) fn invalid(what: &'static str, field: &'static str, message: String) -> NodeError {
     NodeError::InvalidMessage {
         what,
         field,
@@ -43,7 +43,7 @@ fn invalid(what: &'static str, field: &'static str, message: String) -> NodeErro
     }
 }
 
-fn finite(what: &'static str, field: &'static str, v: &[f64]) -> Result<(), NodeError> {
+pub(crate) fn finite(what: &'static str, field: &'static str, v: &[f64]) -> Result<(), NodeError> {
     match v.iter().find(|x| !x.is_finite()) {
         Some(x) => Err(invalid(what, field, format!("{x} is not finite"))),
         None => Ok(()),
@@ -96,11 +96,11 @@ pub struct Time {
 }
 
 impl Time {
-    fn write(&self, w: &mut CdrWriter) {
+    pub(crate) fn write(&self, w: &mut CdrWriter) {
         w.i32(self.sec);
         w.u32(self.nanosec);
     }
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
+    pub(crate) fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
         Ok(Self {
             sec: r.i32()?,
             nanosec: r.u32()?,
@@ -130,11 +130,11 @@ pub struct Header {
 }
 
 impl Header {
-    fn write(&self, w: &mut CdrWriter) {
+    pub(crate) fn write(&self, w: &mut CdrWriter) {
         self.stamp.write(w);
         w.string(&self.frame_id);
     }
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
+    pub(crate) fn read(r: &mut CdrReader<'_>) -> Result<Self, NodeError> {
         Ok(Self {
             stamp: Time::read(r)?,
             frame_id: r.string()?,

@@ -28,6 +28,7 @@ use crate::msgs::{
     TfMessage, Twist, TwistStamped,
 };
 use crate::safety::Topic;
+use crate::viz_msgs::MarkerArray;
 
 /// Which key expressions the node speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize, Default)]
@@ -69,6 +70,9 @@ pub fn type_hash(ros_type: &str) -> Option<&'static str> {
         }
         "rosgraph_msgs/msg/Clock" => {
             "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"
+        }
+        "visualization_msgs/msg/MarkerArray" => {
+            "RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf"
         }
         "diagnostic_msgs/msg/DiagnosticArray" => {
             "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"
@@ -180,8 +184,8 @@ pub fn command_type(cfg: &NodeConfig) -> &'static str {
 }
 
 /// The node's endpoints in `cfg`: its subscriptions (those it declares)
-/// in [`Topic::ALL`]'s order, then its three publishers (the command, the
-/// status, the diagnostics).
+/// in [`Topic::ALL`]'s order, then its five publishers (the command, the
+/// status, the diagnostics, the safe set, the markers).
 pub fn endpoints(cfg: &NodeConfig) -> Vec<Endpoint> {
     let mut out = Vec::new();
     for topic in Topic::ALL {
@@ -199,6 +203,8 @@ pub fn endpoints(cfg: &NodeConfig) -> Vec<Endpoint> {
         (&cfg.topics.cmd_out, command_type(cfg)),
         (&cfg.topics.status, DiagnosticStatus::TYPE),
         (&cfg.topics.diagnostics, DiagnosticArray::TYPE),
+        (&cfg.topics.safe_set, OccupancyGridMsg::TYPE),
+        (&cfg.topics.markers, MarkerArray::TYPE),
     ] {
         out.push(Endpoint {
             publisher: true,

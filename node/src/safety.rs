@@ -18,8 +18,10 @@ use crate::msgs::{
     Clock, DiagnosticStatus, LaserScan, OccupancyGridMsg, Odometry, RosMessage, TfMessage, Time,
     Twist, TwistStamped,
 };
+use crate::safe_set_view::{StepView, markers, safe_set_grid};
 use crate::tf::{Pose2, TfBuffer, TfError};
 use crate::twist_map::TwistMapping;
+use crate::viz_msgs::MarkerArray;
 
 /// The node's inputs (in a configuration, by their role: `cmd`, `odom`,
 /// `scan`, `map`, `tf`, `tf_static`).
@@ -349,6 +351,8 @@ pub struct SafetyNode {
     t0: Option<f64>,
     /// The time of the node's first tick (idle from there until a command).
     first_tick: Option<f64>,
+    /// What the last filtered tick saw and sent (the view).
+    last_step: Option<StepView>,
 }
 
 impl SafetyNode {
@@ -391,6 +395,7 @@ impl SafetyNode {
             running: false,
             t0: None,
             first_tick: None,
+            last_step: None,
         })
     }
 
@@ -912,6 +917,13 @@ impl SafetyNode {
         let (twist, speed_clamped) = self.mapping.command(self.v_c, [out.u[0], out.u[1]]);
         self.v_c = twist.linear[0];
         self.running = true;
+        self.last_step = Some(StepView {
+            x,
+            cmd: self.cmd,
+            sent: twist,
+            status: out.status,
+            index: out.index,
+        });
         Tick {
             twist,
             stop: None,
@@ -923,6 +935,24 @@ impl SafetyNode {
             idle: false,
             publish: true,
         }
+    }
+
+    /// What the last filtered tick saw and sent (none before one).
+    pub fn last_step(&self) -> Option<&StepView> {
+        self.last_step.as_ref()
+    }
+
+    /// The safe set about the robot and the markers of the last filtered
+    /// tick ([`crate::safe_set_view`]), stamped `stamp` \[s, ROS time\];
+    /// `None` before a filtered tick.
+    pub fn view(&self, stamp: f64) -> Option<(OccupancyGridMsg, MarkerArray)> {
+        let (f, step) = (self.filter.as_ref()?, self.last_step.as_ref()?);
+        let stamp = Time::from_seconds(stamp.max(0.0));
+        let frame = &self.map_frame;
+        Some((
+            safe_set_grid(f, step, &self.cfg.view, frame, stamp),
+            markers(f, step, frame, stamp),
+        ))
     }
 
     /// The status message of a tick (`level` 0 nominal, 1 modified or

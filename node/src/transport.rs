@@ -355,6 +355,8 @@ pub fn run(
     let mut cmd_out = Output::declare(&session, &cfg, &keys, 0)?;
     let mut status_out = Output::declare(&session, &cfg, &keys, 1)?;
     let mut diagnostics_out = Output::declare(&session, &cfg, &keys, 2)?;
+    let mut safe_set_out = Output::declare(&session, &cfg, &keys, 3)?;
+    let mut markers_out = Output::declare(&session, &cfg, &keys, 4)?;
     let mut tokens = Vec::new();
     for key in &keys {
         let token = session.liveliness().declare_token(key.as_str());
@@ -403,7 +405,13 @@ pub fn run(
             &mut node,
             &mail,
             &builder,
-            &mut [&mut cmd_out, &mut status_out, &mut diagnostics_out],
+            &mut [
+                &mut cmd_out,
+                &mut status_out,
+                &mut diagnostics_out,
+                &mut safe_set_out,
+                &mut markers_out,
+            ],
             &mut summary,
         )
     }));
@@ -452,12 +460,15 @@ fn tick_loop(
     node: &mut SafetyNode,
     mail: &mpsc::Receiver<Inbox>,
     builder: &MapBuilder<(u64, OccupancyGrid, String)>,
-    outputs: &mut [&mut Output; 3],
+    outputs: &mut [&mut Output; 5],
     summary: &mut RunSummary,
 ) -> Result<(), NodeError> {
     let start = clock.start;
     let mut deadline = Instant::now();
-    let mut diagnostics = Diagnostics::new();
+    let mut periodic = Periodic {
+        diagnostics: Diagnostics::new(),
+        view_due: 0.0,
+    };
     // simulated time: the next tick's time on /clock, and the last tick's
     let (p, mut next_sim, mut last_t) = (period.as_secs_f64(), None::<f64>, f64::NEG_INFINITY);
     while !stop.load(Ordering::Relaxed) && seconds.is_none_or(|s| start.elapsed().as_secs_f64() < s)
@@ -473,7 +484,7 @@ fn tick_loop(
                     continue;
                 }
                 deadline += period;
-                tick_once(cfg, node, 0.0, builder, &mut diagnostics, outputs, summary)?;
+                tick_once(cfg, node, 0.0, builder, &mut periodic, outputs, summary)?;
                 continue;
             };
             if now < last_t {
@@ -504,7 +515,7 @@ fn tick_loop(
             start.elapsed().as_secs_f64()
         };
         last_t = t;
-        tick_once(cfg, node, t, builder, &mut diagnostics, outputs, summary)?;
+        tick_once(cfg, node, t, builder, &mut periodic, outputs, summary)?;
     }
     Ok(())
 }
@@ -524,15 +535,32 @@ fn drain(node: &mut SafetyNode, mail: &mpsc::Receiver<Inbox>) {
     }
 }
 
+/// What the ticks publish now and then: the diagnostics' window and the
+/// view's next time.
+struct Periodic {
+    diagnostics: Diagnostics,
+    view_due: f64,
+}
+
 /// One tick at the node's time `t`: the command (unless quiet), the
-/// status, the diagnostics when due, a map build when one was asked for.
+/// status, the diagnostics and the view when due, a map build when one
+/// was asked for.
 fn tick_once(
     cfg: &NodeConfig,
     node: &mut SafetyNode,
     t: f64,
     builder: &MapBuilder<(u64, OccupancyGrid, String)>,
-    diagnostics: &mut Diagnostics,
-    [cmd_out, status_out, diagnostics_out]: &mut [&mut Output; 3],
+    Periodic {
+        diagnostics,
+        view_due,
+    }: &mut Periodic,
+    [
+        cmd_out,
+        status_out,
+        diagnostics_out,
+        safe_set_out,
+        markers_out,
+    ]: &mut [&mut Output; 5],
     summary: &mut RunSummary,
 ) -> Result<(), NodeError> {
     let ros = node.ros_time(t).unwrap_or(f64::NAN);
@@ -547,6 +575,13 @@ fn tick_once(
     if diagnostics.due(t, cfg.diagnostics_period) {
         let array = diagnostics.take(node, &status, t, ros);
         diagnostics_out.put(array.to_cdr(), ros)?;
+    }
+    if cfg.view.period > 0.0 && t >= *view_due {
+        if let Some((grid, markers)) = node.view(ros) {
+            safe_set_out.put(grid.to_cdr(), ros)?;
+            markers_out.put(markers.to_cdr(), ros)?;
+        }
+        *view_due = t + cfg.view.period;
     }
     summary.ticks += 1;
     summary.stops += u64::from(tick.stop.is_some());

@@ -73,11 +73,15 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
         format!("@ros2_lv/7/aac3178e146ba6f1fc6e6a4085e77f21/0/0/NN/{node}")
     );
     // subscriptions (command, odometry, scan, map), then the publishers
+    // (command, status, diagnostics, safe set, markers)
     let kinds: Vec<&str> = t[1..]
         .iter()
         .map(|k| k.split('/').nth(5).unwrap())
         .collect();
-    assert_eq!(kinds, ["MS", "MS", "MS", "MS", "MP", "MP", "MP"]);
+    assert_eq!(
+        kinds,
+        ["MS", "MS", "MS", "MS", "MP", "MP", "MP", "MP", "MP"]
+    );
     assert_eq!(
         t[1],
         format!(
@@ -111,6 +115,8 @@ fn liveliness_tokens_name_the_node_and_each_endpoint() {
         t[7].contains("/MP/")
             && t[7].contains("/%diagnostics/diagnostic_msgs::msg::dds_::DiagnosticArray_/")
     );
+    assert!(t[8].contains("/%robot1%lbcbf%safe_set/nav_msgs::msg::dds_::OccupancyGrid_/"));
+    assert!(t[9].contains("/%robot1%lbcbf%markers/visualization_msgs::msg::dds_::MarkerArray_/"));
     // every token: 13 chunks, none empty (a Zenoh key has no `//`)
     for k in &t[1..] {
         assert_eq!(k.split('/').count(), 13, "{k}");
