@@ -29,12 +29,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {
     "cdr": "the node's CDR decoders (Twist, TwistStamped, Odometry, OccupancyGrid, LaserScan, "
-           "TFMessage, DiagnosticStatus, and its topic dispatch), with an encode/decode fixed point",
+           "TFMessage, DiagnosticStatus, DiagnosticArray, MarkerArray, and its topic dispatch), with an encode/decode fixed point",
     "node_config": "the node's YAML configuration, parsed and validated, with its Zenoh TLS "
                    "entries and access list",
     "map_yaml": "map_server YAML",
     "map_image": "map images (PGM, PNG) decoded and classified in each mode",
     "world_json": "world JSON, with a JSON round trip",
+    "safety_node": "the node's logic on hostile event sequences (odometry, commands, raw payloads "
+                   "on every topic, map rebuilds, ticks at fuzzed times): every command finite, "
+                   "within the limits, zero on a stop",
     "constructors": "every public constructor of the library crates on hostile values (models, CLFs "
                     "and the CARE, worlds, margin maps, the filter with its timing and model error, "
                     "the predictor, occupancy grids, distance fields, the LiDAR, the rolling window), "
