@@ -60,7 +60,7 @@ where
         x: &SVector<f64, N>,
         k: usize,
         u_applied: &SVector<f64, M>,
-    ) -> (CbfRow<M>, CbfRow<M>, f64, bool) {
+    ) -> HeldRows<M> {
         let timing = self.settings.timing;
         let period = timing.period;
         let q = self.pair.map().q(k);
@@ -96,8 +96,14 @@ where
             d: preferred.max(loosest.d),
             ..row
         };
+        let rows = |preferred, loosest, certifiable| HeldRows {
+            preferred,
+            loosest,
+            nu,
+            certifiable,
+        };
         let Some(profile) = &self.lag else {
-            return (preferred, loosest, nu, true);
+            return rows(preferred, loosest, true);
         };
         // hdot(x, v) = lf + c . v, and row.d = -(lf + alpha)
         let lf = -row.d - alpha;
@@ -108,11 +114,24 @@ where
                     d: preferred.d.max(lagged.d),
                     ..row
                 };
-                (preferred, lagged, nu, true)
+                rows(preferred, lagged, true)
             }
-            None => (preferred, loosest, nu, false),
+            None => rows(preferred, loosest, false),
         }
     }
+}
+
+/// The two rows of a sampled step ([`SwitchingFilter::held_rows`]).
+pub(super) struct HeldRows<const M: usize> {
+    /// The user's rate of approach, never looser than `loosest`.
+    pub(super) preferred: CbfRow<M>,
+    /// What keeps `h_j >= 0` over the hold (with a lag, `hdot >= A_star`).
+    pub(super) loosest: CbfRow<M>,
+    /// The hold's tightening `nu = M T / 2`.
+    pub(super) nu: f64,
+    /// Whether the rows certify the hold (`false`: a lag whose old input
+    /// empties the margin first).
+    pub(super) certifiable: bool,
 }
 
 /// The row of `h_k` held over one period with the bound `M` (and the
