@@ -1,8 +1,15 @@
 //! The braking box: the held CBF row over a small box of inputs around
 //! the braking input, where the hold's bound is that box's own.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::FilterOutput;
+use crate::QpSolution;
 use crate::hold_margin::{hdot_rate_bound, reach_box};
+use crate::switching_filter::input_box;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 
 /// The half-widths of the braking boxes tried, as fractions of `U`'s
 /// widths, largest first.

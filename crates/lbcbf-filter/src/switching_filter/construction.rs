@@ -1,6 +1,28 @@
 //! Building a switching filter, its accessors, and the hand-over of margin maps.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExactQp;
+use crate::ExtendedClassK;
+use crate::Fallback;
+use crate::FilterError;
+use crate::FilterSettings;
+use crate::ModelError;
+use crate::Predictor;
+use crate::switching_filter::HoldMarginCache;
+use crate::switching_filter::LagProfile;
+use crate::switching_filter::PlanCbf;
+use crate::switching_filter::input_box;
+use crate::switching_filter::w_rate_of;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_grid::MapEdit;
+use lbcbf_grid::MarginMap;
+use lbcbf_grid::PairedMap;
+use lbcbf_lyapunov::Clf;
+use lbcbf_lyapunov::Interval;
+use lbcbf_validate::InvalidSetting;
+use lbcbf_validate::Validate;
+use lbcbf_validate::finite_entries;
+use nalgebra::SVector;
 
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where

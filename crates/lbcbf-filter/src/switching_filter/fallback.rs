@@ -1,6 +1,17 @@
 //! The slew box, the hold fallback, and the QP solve with its least-intervention fallback.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::FilterOutput;
+use crate::FilterStatus;
+use crate::QpBackend;
+use crate::QpSolution;
+use crate::solve_cbf_clarabel;
+use crate::switching_filter::CbfRow;
+use crate::switching_filter::lagged;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 
 /// How far ahead the way back into `C` is looked for \[s\]
 /// ([`SwitchingFilter::way_back`]).

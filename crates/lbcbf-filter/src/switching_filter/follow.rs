@@ -1,6 +1,12 @@
 //! Keeping a filter in step with another one over the same plant.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::FilterError;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use lbcbf_validate::finite_entries;
+use nalgebra::SVector;
 
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where

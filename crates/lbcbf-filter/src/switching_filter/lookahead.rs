@@ -1,7 +1,15 @@
 //! The braking look-ahead: after the chosen input's hold, braking must still
 //! keep `h_j >= 0` while the actuator lag and the braking itself play out.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::FilterOutput;
+use crate::FilterStatus;
+use crate::switching_filter::CbfRow;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_grid::MarginMap;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 
 /// The braking commands of the look-ahead are held for the least number of
 /// periods that spans `BRAKE_HOLD_LAGS` lag time constants (at least one):

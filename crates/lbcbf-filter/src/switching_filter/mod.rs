@@ -1,9 +1,7 @@
 //! The multi-CBF switching safety filter of the paper's (9)–(14).
 
-use lbcbf_dynamics::ControlAffine;
-use lbcbf_grid::{MapEdit, MarginMap, PairedMap};
-use lbcbf_lyapunov::{Clf, Interval};
-use lbcbf_validate::Validate;
+use lbcbf_grid::{MarginMap, PairedMap};
+use lbcbf_lyapunov::Interval;
 use nalgebra::SVector;
 
 use crate::alpha::{ExtendedClassK, LinearAlpha};
@@ -11,12 +9,10 @@ use crate::error::FilterError;
 use crate::hold_margin::{HoldMarginCache, input_box};
 use crate::lag_bound::LagProfile;
 use crate::model_error::ModelError;
-use crate::output::{FilterOutput, FilterStatus};
 use crate::predictor::{Predictor, lagged};
-use crate::qp_clarabel::solve_cbf_clarabel;
-use crate::qp_exact::{ExactQp, QpSolution};
-use crate::settings::{Fallback, FilterSettings, QpBackend, Selection};
-use lbcbf_validate::{InvalidSetting, finite_entries, require};
+use crate::qp_exact::ExactQp;
+use crate::settings::FilterSettings;
+use lbcbf_validate::require;
 
 /// The CBF row `c . u >= d` of `h_j` at `x`: `c = Lg h_j`,
 /// `d = -(Lf h_j + alpha(h_j))`.
@@ -31,7 +27,7 @@ struct CbfRow<const M: usize> {
 ///
 /// It keeps an active index `j` into the margin map's grid. At every
 /// switching instant `t = k delta_t` (every call when `delta_t = 0`) it sets
-/// `j` by the [`Selection`] rule from the exact `argmax_q h_q(x)`; then it
+/// `j` by the [`Selection`](crate::Selection) rule from the exact `argmax_q h_q(x)`; then it
 /// solves the CBF-QP of `h_j(x) = W(q_j) - V(x - E q_j)`:
 ///
 /// ```text
@@ -40,7 +36,7 @@ struct CbfRow<const M: usize> {
 ///
 /// By Theorem 2 the QP is feasible whenever `h_j(x) >= 0` (a CLF input
 /// lowers `V(x - E q_j)`); when rounding makes it infeasible the input that
-/// maximises `hdot_j` is returned with [`FilterStatus::Fallback`].
+/// maximises `hdot_j` is returned with [`FilterStatus::Fallback`](crate::FilterStatus::Fallback).
 ///
 /// **Allocation:** the constructor allocates the QP cache (the half-spaces
 /// and vertices of `U`); [`SwitchingFilter::step`] allocates nothing with

@@ -1,6 +1,11 @@
 //! The CBF rows `c . u >= d` of the active `h_j`: continuous, and held over a sampling period.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::switching_filter::CbfRow;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where

@@ -1,6 +1,16 @@
 //! The selection of the active index `j` and the output of a solved row.
 
-use super::*;
+use super::SwitchingFilter;
+use crate::ExtendedClassK;
+use crate::FilterError;
+use crate::FilterOutput;
+use crate::FilterStatus;
+use crate::QpSolution;
+use crate::Selection;
+use crate::switching_filter::CbfRow;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use nalgebra::SVector;
 
 impl<S, C, A, const N: usize, const M: usize> SwitchingFilter<S, C, N, M, A>
 where

@@ -2,8 +2,17 @@
 //! map swap), the selection at the switching instants, the sampled output,
 //! the refusals and the commit.
 
+use super::SwitchingFilter;
 use super::rows::HeldRows;
-use super::*;
+use crate::ExtendedClassK;
+use crate::Fallback;
+use crate::FilterError;
+use crate::FilterOutput;
+use crate::FilterStatus;
+use lbcbf_dynamics::ControlAffine;
+use lbcbf_lyapunov::Clf;
+use lbcbf_validate::finite_entries;
+use nalgebra::SVector;
 
 /// The effect phase's result ([`SwitchingFilter::effect`]).
 struct Effect<const N: usize, const M: usize> {
