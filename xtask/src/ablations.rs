@@ -16,6 +16,7 @@ use std::time::Instant;
 
 use clap::Parser as _;
 use lbcbf::sim::scenario::RunOutput;
+use serde::Deserialize;
 use serde_json::Value;
 
 use crate::output::{self, thousands};
@@ -43,23 +44,25 @@ pub struct Args {
 }
 
 /// What a table measures of each row.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Deserialize)]
+#[serde(rename_all = "snake_case")]
 enum Kind {
     /// `cargo xtask experiments ...`: the runs' metrics.
-    Runs(&'static [Column]),
+    Runs(Vec<Column>),
     /// Two `experiments` runs per row, the row's and the same at
     /// `--tolerance-scale 0.001`: their largest position gap per world.
     Gap,
     /// `cargo xtask campaign ...`: its summary.
     Campaign,
     /// `cargo xtask navigate ...`: its `navigate.json`.
-    Navigate(&'static [NavColumn]),
+    Navigate(Vec<NavColumn>),
     /// `cargo xtask certify ...` of a quadratic CLF: its table row.
     Certify,
 }
 
 /// A column of an `experiments` table (`lbcbf_sim::Metrics`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
 enum Column {
     MinH,
     TimeNegative,
@@ -112,7 +115,8 @@ impl Column {
 }
 
 /// A column of a navigate table (its `navigate.json`).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "snake_case")]
 enum NavColumn {
     Cells,
     Load,
@@ -171,354 +175,45 @@ impl NavColumn {
 }
 
 /// One row: what it is, and the `cargo xtask` command line that runs it.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Row {
-    label: &'static str,
-    command: &'static str,
+    label: String,
+    command: String,
     /// navigate rows: the figure copied into the docs' `figures/` folder.
-    figure: Option<&'static str>,
+    #[serde(default)]
+    figure: Option<String>,
+    /// Why the row is as it is (for the reader of the file).
+    #[serde(default)]
+    #[allow(dead_code)]
+    note: Option<String>,
 }
 
-const fn row(label: &'static str, command: &'static str) -> Row {
-    Row {
-        label,
-        command,
-        figure: None,
-    }
-}
-
-const fn figure_row(label: &'static str, command: &'static str, figure: &'static str) -> Row {
-    Row {
-        label,
-        command,
-        figure: Some(figure),
-    }
-}
-
-/// A table of docs/experiments.md.
+/// A table of docs/experiments.md (or docs/method.md).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Table {
-    name: &'static str,
+    name: String,
     /// The page of the docs the table belongs to.
-    page: &'static str,
+    page: String,
     kind: Kind,
-    rows: &'static [Row],
+    rows: Vec<Row>,
 }
 
-const HW: &str = "experiments --only rover-hw";
-
-const TIMING: &[Column] = &[
-    Column::MinH,
-    Column::TimeNegative,
-    Column::Collided,
-    Column::Clearance,
-    Column::Variation,
-    Column::SignChanges,
-    Column::Intervention,
-    Column::Fallbacks,
-    Column::FilterMedian,
-];
-
-const TOLD: &[Column] = &[
-    Column::MinH,
-    Column::TimeNegative,
-    Column::Clearance,
-    Column::Variation,
-    Column::Intervention,
-    Column::Fallbacks,
-];
-
-const SAMPLED: &[Column] = &[
-    Column::MinH,
-    Column::TimeNegative,
-    Column::Collided,
-    Column::Goal,
-    Column::Variation,
-    Column::Fallbacks,
-];
-
-const NAV: &[NavColumn] = &[
-    NavColumn::Cells,
-    NavColumn::Load,
-    NavColumn::Margins,
-    NavColumn::Points,
-    NavColumn::Goal,
-    NavColumn::Collided,
-    NavColumn::MinH,
-    NavColumn::Clearance,
-    NavColumn::Filter,
-];
-
-const NAV_MULTIROTOR: &[NavColumn] = &[
-    NavColumn::Margins,
-    NavColumn::Goal,
-    NavColumn::Collided,
-    NavColumn::MinH,
-    NavColumn::Clearance,
-    NavColumn::Filter,
-];
-
-const NAV_SCAN: &[NavColumn] = &[
-    NavColumn::Goal,
-    NavColumn::Collided,
-    NavColumn::MinH,
-    NavColumn::Clearance,
-    NavColumn::Scans,
-    NavColumn::Filter,
-];
-
-const TB3: &str = "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5";
-const DEPOT: &str = "navigate --map $MAPS/depot.yaml --start=5,2 --goal=25,13 --seconds 300";
+/// The tables' file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Tables {
+    tables: Vec<Table>,
+}
 
 /// Every table, in the order of docs/experiments.md, then
-/// docs/method.md's.
-const TABLES: &[Table] = &[
-    Table {
-        name: "rover-hw-timing",
-        page: "experiments.md",
-        kind: Kind::Runs(TIMING),
-        rows: &[
-            row("told the timing (the default)", HW),
-            row(
-                "continuous-time, the paper's (`--untold`)",
-                "experiments --only rover-hw --untold",
-            ),
-            row(
-                "told, no slew limit (`--slew 0`)",
-                "experiments --only rover-hw --slew 0",
-            ),
-            row(
-                "told, 50 Hz, 30 ms delay, 80 ms lag",
-                "experiments --only rover-hw --rate-hz 50 --delay-ms 30 --lag-ms 80",
-            ),
-        ],
-    },
-    Table {
-        name: "rover-hw-campaign",
-        page: "experiments.md",
-        kind: Kind::Campaign,
-        rows: &[
-            row(
-                "rover-hw, 10,000 episodes, told 0.1 m/s (the default)",
-                "campaign --scenario rover-hw --episodes 10000",
-            ),
-            row(
-                "rover-hw, 10,000 episodes, untold",
-                "campaign --scenario rover-hw --episodes 10000 --obstacle-speed 0",
-            ),
-            // 120 drawn so that at least 100 run: the told filter refuses
-            // about one start in eight at this corner
-            row(
-                "worst corner (200 Hz, 40 ms, 100 ms), 120 episodes, told",
-                "campaign --scenario rover-hw --episodes 120 --timing 200,40,100",
-            ),
-            row(
-                "worst corner, 120 episodes, untold",
-                "campaign --scenario rover-hw --episodes 120 --timing 200,40,100 --obstacle-speed 0",
-            ),
-        ],
-    },
-    Table {
-        name: "rover-hw-told-wrong",
-        page: "experiments.md",
-        kind: Kind::Runs(TOLD),
-        rows: &[
-            row("20 / 50 (the truth)", HW),
-            row(
-                "10 / 50 (delay −50 %)",
-                "experiments --only rover-hw --told-delay-ms 10",
-            ),
-            row(
-                "30 / 50 (delay +50 %)",
-                "experiments --only rover-hw --told-delay-ms 30",
-            ),
-            row(
-                "20 / 25 (lag −50 %)",
-                "experiments --only rover-hw --told-lag-ms 25",
-            ),
-            row(
-                "20 / 75 (lag +50 %)",
-                "experiments --only rover-hw --told-lag-ms 75",
-            ),
-            row(
-                "10 / 25",
-                "experiments --only rover-hw --told-delay-ms 10 --told-lag-ms 25",
-            ),
-            row(
-                "30 / 75",
-                "experiments --only rover-hw --told-delay-ms 30 --told-lag-ms 75",
-            ),
-            row(
-                "0 / 0 (told nothing but the 100 Hz hold)",
-                "experiments --only rover-hw --told-delay-ms 0 --told-lag-ms 0",
-            ),
-        ],
-    },
-    Table {
-        name: "rover-hw-noise",
-        page: "experiments.md",
-        kind: Kind::Runs(TOLD),
-        rows: &[
-            row("none", HW),
-            row("1 mm", "experiments --only rover-hw --noise-std 0.001"),
-            row("2 mm", "experiments --only rover-hw --noise-std 0.002"),
-            row("5 mm", "experiments --only rover-hw --noise-std 0.005"),
-        ],
-    },
-    Table {
-        name: "rover-hw-obstacle-speed",
-        page: "experiments.md",
-        kind: Kind::Runs(TIMING),
-        rows: &[
-            row("0.1 m/s (the default), tolerance scale 1", HW),
-            row(
-                "0.1 m/s, tolerance scale 2",
-                "experiments --only rover-hw --tolerance-scale 2",
-            ),
-            row(
-                "0.1 m/s, tolerance scale 0.1",
-                "experiments --only rover-hw --tolerance-scale 0.1",
-            ),
-            row(
-                "0.1 m/s, tolerance scale 0.001",
-                "experiments --only rover-hw --tolerance-scale 0.001",
-            ),
-            row(
-                "0 (untold), tolerance scale 1",
-                "experiments --only rover-hw --obstacle-speed 0",
-            ),
-            row(
-                "0 (untold), tolerance scale 0.1",
-                "experiments --only rover-hw --obstacle-speed 0 --tolerance-scale 0.1",
-            ),
-        ],
-    },
-    Table {
-        name: "sampled-50hz",
-        page: "experiments.md",
-        kind: Kind::Runs(SAMPLED),
-        rows: &[
-            row(
-                "multirotor 1 / 2 / 3 / 4",
-                "experiments --only multirotor --sampled-hz 50",
-            ),
-            row(
-                "rover 1 / 2 / 3 / 4",
-                "experiments --only rover --sampled-hz 50",
-            ),
-            row(
-                "rover 1 / 2 / 3 / 4, no slew limit",
-                "experiments --only rover --sampled-hz 50 --slew 0",
-            ),
-            row(
-                "rover 1 / 2 / 3 / 4, no slew limit, no look-ahead",
-                "experiments --only rover --sampled-hz 50 --slew 0 --no-lookahead",
-            ),
-            row(
-                "rover 1 / 2 / 3 / 4, no slew limit, no look-ahead, braking fallback",
-                "experiments --only rover --sampled-hz 50 --slew 0 --no-lookahead --fallback brake",
-            ),
-        ],
-    },
-    Table {
-        name: "event-location",
-        page: "experiments.md",
-        kind: Kind::Gap,
-        rows: &[
-            row("multirotor", "experiments --only multirotor"),
-            row("rover", "experiments --only rover"),
-        ],
-    },
-    Table {
-        name: "multirotor-tolerance",
-        page: "experiments.md",
-        kind: Kind::Runs(&[Column::MinH, Column::TimeNegative, Column::Collided]),
-        rows: &[
-            row(
-                "10x looser",
-                "experiments --only multirotor --tolerance-scale 10",
-            ),
-            row("the scenarios' tolerances", "experiments --only multirotor"),
-            row(
-                "1000x tighter",
-                "experiments --only multirotor --tolerance-scale 0.001",
-            ),
-        ],
-    },
-    Table {
-        name: "navigate",
-        page: "experiments.md",
-        kind: Kind::Navigate(NAV),
-        rows: &[
-            figure_row("turtlebot3_world", TB3, "navigate-turtlebot3_world.png"),
-            figure_row("depot", DEPOT, "navigate-depot.png"),
-            figure_row(
-                "warehouse, 8 m window",
-                "navigate --map $MAPS/warehouse.yaml --start=-12.6,-22.8 --goal=12.1,20.8 --window 8 --seconds 400",
-                "navigate-warehouse-window.png",
-            ),
-        ],
-    },
-    Table {
-        name: "navigate-multirotor",
-        page: "experiments.md",
-        kind: Kind::Navigate(NAV_MULTIROTOR),
-        rows: &[
-            figure_row(
-                "turtlebot3_world, 200 Hz",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --model multirotor --rate-hz 200 --seconds 60",
-                "navigate-turtlebot3_world-multirotor.png",
-            ),
-            row(
-                "turtlebot3_world, 50 Hz",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --model multirotor --seconds 60",
-            ),
-            row(
-                "depot, 50 Hz",
-                "navigate --map $MAPS/depot.yaml --start=5,2 --goal=25,13 --model multirotor --seconds 120",
-            ),
-        ],
-    },
-    Table {
-        name: "navigate-scan",
-        page: "experiments.md",
-        kind: Kind::Navigate(NAV_SCAN),
-        rows: &[
-            figure_row(
-                "turtlebot3_world, seed 0",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --scan --people 3 --seed 0",
-                "navigate-turtlebot3_world-scan.png",
-            ),
-            row(
-                "turtlebot3_world, seed 1",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --scan --people 3 --seed 1",
-            ),
-            row(
-                "turtlebot3_world, seed 2",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --scan --people 3 --seed 2",
-            ),
-            row(
-                "turtlebot3_world, seed 3",
-                "navigate --map $MAPS/turtlebot3_world.yaml --start=-2.0,-0.5 --goal=1.8,0.5 --scan --people 3 --seed 3",
-            ),
-            row(
-                "depot, seed 0",
-                "navigate --map $MAPS/depot.yaml --start=5,2 --goal=25,13 --seconds 300 --scan --people 3 --seed 0",
-            ),
-        ],
-    },
-    Table {
-        name: "certify",
-        page: "method.md",
-        kind: Kind::Certify,
-        rows: &[
-            row("cart-pole, Q = I4, R = 1", "certify --model cartpole"),
-            row("multirotor, Q = I6, R = I2", "certify --model multirotor"),
-            row(
-                "multirotor, Q = 10 I6, R = 10 I2",
-                "certify --model multirotor --q-scale 10 --r-scale 10",
-            ),
-        ],
-    },
-];
+/// docs/method.md's: `xtask/ablations.json`, built into the binary.
+fn tables() -> Result<Vec<Table>, String> {
+    serde_json::from_str::<Tables>(include_str!("../ablations.json"))
+        .map(|t| t.tables)
+        .map_err(|e| format!("xtask/ablations.json: {e}"))
+}
 
 fn sci(v: f64) -> String {
     format!("{v:.2e}")
@@ -558,7 +253,7 @@ fn experiments(command: &str) -> Result<Vec<RunOutput>, String> {
 
 /// The table's Markdown: a header, one line per row, the commands.
 fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
-    let header: Vec<&str> = match t.kind {
+    let header: Vec<&str> = match &t.kind {
         Kind::Runs(cols) => cols.iter().map(|c| c.title()).collect(),
         Kind::Gap => vec![
             "largest position gap [m], world 1 / 2 / 3 / 4",
@@ -592,15 +287,15 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
     let mut commands = String::new();
     let mut notes = String::new();
     for (i, r) in t.rows.iter().enumerate() {
-        let cells: Vec<String> = match t.kind {
+        let cells: Vec<String> = match &t.kind {
             Kind::Runs(cols) => {
-                let runs = experiments(r.command)?;
+                let runs = experiments(&r.command)?;
                 cols.iter()
                     .map(|c| joined(runs.iter().map(|run| c.cell(run)).collect()))
                     .collect()
             }
             Kind::Gap => {
-                let coarse = experiments(r.command)?;
+                let coarse = experiments(&r.command)?;
                 let fine = experiments(&format!("{} --tolerance-scale 0.001", r.command))?;
                 let gaps: Vec<(f64, usize)> = coarse
                     .iter()
@@ -636,7 +331,7 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
                 let scenario = a.scenario.clone().unwrap_or_default();
                 let summary = read_json(&dir.join(format!("{scenario}-summary.json")))?;
                 notes.push_str(&campaign_notes(
-                    r.label,
+                    &r.label,
                     &dir.join(format!("{scenario}-episodes.jsonl")),
                     &verdict,
                 )?);
@@ -653,7 +348,7 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
                 };
                 crate::navigate::run(&a)?;
                 let v = read_json(&dir.join("navigate.json"))?;
-                if let (Some(fig), Some(doc)) = (r.figure, &args.docs) {
+                if let (Some(fig), Some(doc)) = (&r.figure, &args.docs) {
                     let to = doc.join("figures").join(fig);
                     fs::copy(dir.join("navigate.png"), &to)
                         .map_err(|e| format!("{}: {e}", to.display()))?;
@@ -661,7 +356,7 @@ fn table(t: &Table, args: &Args, out: &Path) -> Result<String, String> {
                 cols.iter().map(|c| c.cell(&v)).collect()
             }
             Kind::Certify => {
-                let Command::Certify(a) = parse(r.command, None)? else {
+                let Command::Certify(a) = parse(&r.command, None)? else {
                     return Err(format!("`{}`: not a certify command", r.command));
                 };
                 crate::certify::quadratic(&a)?
@@ -762,11 +457,16 @@ pub fn run(args: &Args) -> Result<(), String> {
         crate::workspace_root().join(&args.out)
     };
     fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let tables = tables()?;
     for name in &args.only {
-        if !TABLES.iter().any(|t| t.name == name) {
+        if !tables.iter().any(|t| &t.name == name) {
             return Err(format!(
                 "--only {name}: no such table ({})",
-                TABLES.iter().map(|t| t.name).collect::<Vec<_>>().join(", ")
+                tables
+                    .iter()
+                    .map(|t| t.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
     }
@@ -775,8 +475,8 @@ pub fn run(args: &Args) -> Result<(), String> {
         "# Ablations\n\nGit `{revision}`; machine: {}.\n\n",
         output::machine()
     );
-    for t in TABLES {
-        if !args.only.is_empty() && !args.only.iter().any(|n| n == t.name) {
+    for t in &tables {
+        if !args.only.is_empty() && !args.only.iter().any(|n| n == &t.name) {
             continue;
         }
         if matches!(t.kind, Kind::Navigate(_)) && args.maps.is_none() {
@@ -793,7 +493,7 @@ pub fn run(args: &Args) -> Result<(), String> {
         let _ = writeln!(all, "## {}\n\n{body}", t.name);
         if let Some(docs) = &args.docs {
             output::splice(
-                &docs.join(t.page),
+                &docs.join(&t.page),
                 &format!("ablation:{}", t.name),
                 &format!("cargo xtask ablations --docs {}", docs.display()),
                 &body,
@@ -813,9 +513,16 @@ mod tests {
     /// its table measures.
     #[test]
     fn every_row_parses_as_its_kind() {
-        for t in TABLES {
-            for r in t.rows {
-                let c = parse(r.command, Some(Path::new("/maps"))).unwrap();
+        let tables = tables().unwrap();
+        assert!(tables.len() >= 10);
+        let mut names: Vec<&str> = tables.iter().map(|t| t.name.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        assert_eq!(names.len(), tables.len(), "table names are unique");
+        for t in &tables {
+            assert!(!t.rows.is_empty(), "{}", t.name);
+            for r in &t.rows {
+                let c = parse(&r.command, Some(Path::new("/maps"))).unwrap();
                 let ok = match t.kind {
                     Kind::Runs(_) | Kind::Gap => matches!(c, Command::Experiments(_)),
                     Kind::Campaign => matches!(c, Command::Campaign(_)),
