@@ -194,6 +194,8 @@ fn rover(u: &mut Unstructured) -> Result<()> {
         a_m: params.a_m,
         mu_v: value(u, 0.1, 5.0)?,
         mu_theta: value(u, 0.1, 5.0)?,
+        // the paper's target (the corpus's bytes keep their meaning)
+        heading: 0.0,
     };
     let (Ok(model), Ok(clf)) = (Rover::new(params), RoverClf::new(clf_params)) else {
         return Ok(());
