@@ -40,7 +40,8 @@ TARGETS = {
                    "within the limits, zero on a stop",
     "constructors": "every public constructor of the library crates on hostile values (models, CLFs "
                     "and the CARE, worlds, margin maps, the filter with its timing and model error, "
-                    "the predictor, occupancy grids, distance fields, the LiDAR, the rolling window), "
+                    "the predictor, occupancy grids, distance fields, the LiDAR, the rolling window, the footprint "
+                    "cover: its disks, point clearances, heading layers and their filter), "
                     "and what each builds used at once",
 }
 STATS = re.compile(r"#(\d+)\s+DONE\s+cov: (\d+) ft: (\d+) corp: (\d+)/(\S+)")

@@ -13,11 +13,11 @@ use lbcbf_dynamics::{
     PlanarMultirotor, Rover, RoverParams,
 };
 use lbcbf_filter::{
-    FilterBuilder, FilterSettings, ModelError, Predictor, QpBackend, SwitchingFilter,
-    TimingSettings,
+    FilterBuilder, FilterSettings, FootprintFilter, ModelError, Predictor, QpBackend,
+    SwitchingFilter, TimingSettings,
 };
-use lbcbf_geometry::{Boundary, Metric, Obstacle, World};
-use lbcbf_grid::{MarginMap, MarginSettings};
+use lbcbf_geometry::{Boundary, ClearanceIndex, Metric, Obstacle, World};
+use lbcbf_grid::{CoverDisk, Footprint, MarginMap, MarginSettings, footprint_layers};
 use lbcbf_lyapunov::{CareSettings, Clf, Interval, QuadraticClf, RoverClf, RoverClfParams};
 use lbcbf_map::{
     Cell, Disk, DistanceField, Lidar, LidarSettings, MapSettings, OccupancyGrid, RollingWindow,
@@ -307,6 +307,67 @@ fn small_pieces(u: &mut Unstructured) -> Result<()> {
     let [a, b] = values::<2>(u, -2.0, 2.0)?;
     let i = Interval::new(a, b);
     let _ = (i * i, i.min(Interval::point(a)), i.max(Interval::entire()));
+    footprint_pieces(u)
+}
+
+/// The footprint cover: its disks, the rectangle, the point clearances, the
+/// heading layers and their filter (after the other small pieces, so that
+/// the corpus's bytes keep their meaning for those).
+fn footprint_pieces(u: &mut Unstructured) -> Result<()> {
+    let disks = (0..u.int_in_range(0usize..=18)?)
+        .map(|_| {
+            Ok(CoverDisk {
+                offset: values(u, -1.0, 1.0)?,
+                radius: value(u, 0.0, 0.5)?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let _ = Footprint::new(disks);
+    let rect = Footprint::rectangle(
+        value(u, 0.0, 1.0)?,
+        value(u, 0.0, 1.0)?,
+        u.int_in_range(0usize..=20)?,
+    );
+    let Some(world) = world(u)? else {
+        return Ok(());
+    };
+    let index = ClearanceIndex::new(&world, value(u, 0.0, 2.0)?);
+    let _ = index.clearance(&Vector2::from(values::<2>(u, -2.0, 5.0)?));
+    let (Ok(fp), Ok(clf)) = (
+        rect,
+        RoverClf::new(RoverClfParams {
+            a_m: value(u, 0.05, 2.0)?,
+            mu_v: value(u, 0.1, 5.0)?,
+            mu_theta: value(u, 0.01, 1.0)?,
+            heading: value(u, -4.0, 4.0)?,
+        }),
+    ) else {
+        return Ok(());
+    };
+    let settings = MarginSettings {
+        b: value(u, 0.01, 2.0)?,
+        max_cells: MAX_CELLS,
+        ..Default::default()
+    };
+    let layers = u.int_in_range(0usize..=6)?;
+    let Ok(built) = footprint_layers(&world, &clf, &fp, layers, value(u, 0.02, 0.5)?, settings)
+    else {
+        return Ok(());
+    };
+    let model = Rover::new(RoverParams {
+        a_m: clf.params().a_m,
+        omega_m: value(u, 0.1, 3.0)?,
+    });
+    let Ok(model) = model else {
+        return Ok(());
+    };
+    let mut settings = FilterSettings::default();
+    settings.timing = timing(u)?;
+    if let Ok(mut f) = FootprintFilter::new(model, fp, built, settings) {
+        let x = SVector::<f64, 4>::from(values::<4>(u, -1.0, 4.0)?);
+        let _ = f.step(0.0, &x, &SVector::from(values::<2>(u, -1.0, 1.0)?));
+        let _ = f.h_max(&x);
+    }
     Ok(())
 }
 
