@@ -11,8 +11,8 @@ use nalgebra::{Vector2, Vector4};
 use pyo3::prelude::*;
 
 use crate::clf::AnyClf;
+use crate::dyn_filter::{DynFilter, StepInfo};
 use crate::errors::{bad_argument, py_err};
-use crate::filter::{DynFilter, StepInfo};
 use crate::models::AnyModel;
 use crate::world::World;
 

@@ -14,6 +14,7 @@
 mod certify;
 mod clf;
 mod convert;
+mod dyn_filter;
 mod errors;
 mod filter;
 mod footprint;
