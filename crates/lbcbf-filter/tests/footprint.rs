@@ -136,6 +136,47 @@ fn layers_share_the_sent_inputs_under_a_delay() {
     assert!(run.min_h >= 0.0 && run.min_clearance > 0.0, "{run:?}");
 }
 
+/// One BARN-like closed loop of `case` (`None`: no start in `C` found).
+fn run_case(case: &lbcbf_testkit::BarnLikeCase) -> Option<Loop> {
+    let cylinders = lbcbf_testkit::barn_like_field(case.seed, case.fill);
+    let w = lbcbf_testkit::barn_like_world(&cylinders, 0.0);
+    let (model, mut f) = jackal(&w, 0.0);
+    let x = lbcbf_testkit::barn_like_start(case.seed, case.speed, case.heading, |x| {
+        f.h_max(x).unwrap().1.h >= 1e-3
+    })?;
+    Some(drive(&model, &mut f, &cylinders, x, case.carrot, 6.0))
+}
+
+/// Over 64 seeded fields and starts, at most one step in 100 falls back
+/// (a single start can fall back far more often: one reversing at the
+/// edge of a layer's set in a dense field, the heading band holding the
+/// robot where it would turn, falls back in a quarter of its steps, safely).
+#[test]
+fn fallbacks_are_rare_over_seeded_fields() {
+    use proptest::strategy::{Strategy, ValueTree};
+    use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+    let rng = TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]);
+    let mut runner = TestRunner::new_with_rng(Config::default(), rng);
+    let (mut fallbacks, mut steps, mut runs) = (0, 0, 0);
+    for _ in 0..64 {
+        let case = lbcbf_testkit::barn_like_case(0.04..0.2)
+            .new_tree(&mut runner)
+            .unwrap()
+            .current();
+        if let Some(run) = run_case(&case) {
+            assert!(run.min_h >= 0.0 && run.min_clearance > 0.0, "{run:?}");
+            fallbacks += run.fallbacks;
+            steps += run.steps;
+            runs += 1;
+        }
+    }
+    assert!(runs >= 48, "{runs} of 64 cases started in C");
+    assert!(
+        fallbacks * 100 <= steps,
+        "{fallbacks} fallbacks in {steps} steps"
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 24,
@@ -144,21 +185,14 @@ proptest! {
     })]
 
     /// From a state in `C` of a random field, pure pursuit of a point
-    /// across it for 6 s: `h >= 0` at every substep, the rectangle clear
-    /// of every cylinder, fallbacks rare.
+    /// across it for 6 s: `h >= 0` at every substep and the rectangle clear
+    /// of every cylinder, whatever the start.
     #[test]
     fn the_rectangle_never_touches_a_cylinder(case in lbcbf_testkit::barn_like_case(0.04..0.2)) {
-        let cylinders = lbcbf_testkit::barn_like_field(case.seed, case.fill);
-        let w = lbcbf_testkit::barn_like_world(&cylinders, 0.0);
-        let (model, mut f) = jackal(&w, 0.0);
-        let start = lbcbf_testkit::barn_like_start(case.seed, case.speed, case.heading, |x| {
-            f.h_max(x).unwrap().1.h >= 1e-3
-        });
-        prop_assume!(start.is_some());
-        let x = start.unwrap_or_default();
-        let run = drive(&model, &mut f, &cylinders, x, case.carrot, 6.0);
+        let run = run_case(&case);
+        prop_assume!(run.is_some());
+        let run = run.unwrap_or_default();
         prop_assert!(run.min_h >= 0.0, "{:?}", run);
         prop_assert!(run.min_clearance > 0.0, "{:?}", run);
-        prop_assert!(run.fallbacks * 20 <= run.steps, "{:?}", run);
     }
 }
