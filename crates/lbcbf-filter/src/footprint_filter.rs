@@ -161,15 +161,31 @@ where
 
     /// `h(x) = max_{q,k} h_{q,k}(x)`: the best layer and its argmax.
     pub fn h_max(&self, x: &Vector4<f64>) -> Result<(usize, lbcbf_grid::Argmax), FilterError> {
+        Ok(self.best_layer(x, 0)?.0)
+    }
+
+    /// The best layer at `x` and its argmax, with `max_q h_{q,k}(x)` of
+    /// the layer `k = current`.
+    fn best_layer(
+        &self,
+        x: &Vector4<f64>,
+        current: usize,
+    ) -> Result<((usize, lbcbf_grid::Argmax), f64), FilterError> {
         let mut best: Option<(usize, lbcbf_grid::Argmax)> = None;
+        let mut h_current = f64::NEG_INFINITY;
         for (k, f) in self.layers.iter().enumerate() {
             let a = f.h_max(x)?;
+            if k == current {
+                h_current = a.h;
+            }
             if best.as_ref().is_none_or(|(_, b)| a.h > b.h) {
                 best = Some((k, a));
             }
         }
         // at least one layer (checked at construction)
-        best.ok_or_else(|| InvalidSetting::new("heading layers", 0.0, "at least one").into())
+        let best =
+            best.ok_or_else(|| InvalidSetting::new("heading layers", 0.0, "at least one"))?;
+        Ok((best, h_current))
     }
 
     /// One step at time `t` for the state `x` and the reference `u_ref`
@@ -187,23 +203,11 @@ where
         let mut layer = current;
         if reselect {
             let x_eff = self.layers[current].effect_state(t, x)?;
-            let mut best: Option<(usize, f64, usize)> = None;
-            let mut h_current = f64::NEG_INFINITY;
-            for (k, f) in self.layers.iter().enumerate() {
-                let a = f.h_max(&x_eff)?;
-                if k == current {
-                    h_current = a.h;
-                }
-                if best.is_none_or(|(_, h, _)| a.h > h) {
-                    best = Some((k, a.h, a.index));
-                }
-            }
-            if let Some((k, h, index)) = best {
-                let keep = self.active.is_some() && h_current >= 0.0 && h - h_current < self.eta;
-                if !keep && (self.active.is_none() || k != current) {
-                    layer = k;
-                    self.layers[k].set_active(Some(index));
-                }
+            let ((k, best), h_current) = self.best_layer(&x_eff, current)?;
+            let keep = self.active.is_some() && h_current >= 0.0 && best.h - h_current < self.eta;
+            if !keep && (self.active.is_none() || k != current) {
+                layer = k;
+                self.layers[k].set_active(Some(best.index));
             }
         }
         let output = self.layers[layer].step(t, x, u_ref)?;

@@ -101,16 +101,7 @@ impl Cover {
         let radius = args.radius.unwrap_or_else(jackal::circumradius);
         Ok(match cover {
             "disk" => {
-                let world = World::new(
-                    world.data().bounds_min,
-                    world.data().bounds_max,
-                    world.obstacles().to_vec(),
-                    radius,
-                    None,
-                    None,
-                    Boundary::Open,
-                )
-                .map_err(|e| e.to_string())?;
+                let world = with_radius(world, radius).map_err(|e| e.to_string())?;
                 Cover::Disk(Box::new(
                     FilterBuilder::new(model.clone(), clf(1e-3)?)
                         .spacing(SPACING)
@@ -168,6 +159,19 @@ impl Cover {
     }
 }
 
+/// The BARN world `world` (open, its cylinders) with the robot disk `r`.
+fn with_radius(world: &World, r: f64) -> Result<World, lbcbf::geometry::GeometryError> {
+    World::new(
+        world.data().bounds_min,
+        world.data().bounds_max,
+        world.obstacles().to_vec(),
+        r,
+        None,
+        None,
+        Boundary::Open,
+    )
+}
+
 /// The project's planner: A* (8-connected, 5 cm) for a disk of the
 /// Jackal's half-width plus the widest of [`PLANNER_MARGINS`] that has a
 /// path; `None` when none has.
@@ -176,16 +180,7 @@ fn planned(
     from: Vector2<f64>,
     to: Vector2<f64>,
 ) -> Option<(f64, Vec<Vector2<f64>>)> {
-    let world = World::new(
-        world.data().bounds_min,
-        world.data().bounds_max,
-        world.obstacles().to_vec(),
-        0.5 * jackal::SIZE[1],
-        None,
-        None,
-        Boundary::Open,
-    )
-    .ok()?;
+    let world = with_radius(world, 0.5 * jackal::SIZE[1]).ok()?;
     PLANNER_MARGINS.iter().find_map(|&m| {
         let planner = GridPlanner::new(&world, 0.05, m, Connectivity::Eight).ok()?;
         let mut path = planner.plan(&from, &to).ok()?;
